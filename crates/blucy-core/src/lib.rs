@@ -1,0 +1,41 @@
+//! # blucy-core
+//!
+//! The numerical core of **blucy**: a simulator and flight-ready controller library for Blucy, an
+//! underactuated hybrid ROV/AUV. It implements
+//!
+//! * the 6-DOF Fossen plant (Fossen 2021, eqs 6.1-6.2 with currents, §10.3) and the 4-DOF design model of
+//!   the paper (eqs 6-7, 21-23), in [`model`];
+//! * the Kaplan Ka 4-70 / nozzle 19A ducted thrusters (eqs 4-5) and the linear control allocation, in
+//!   [`actuators`];
+//! * line-of-sight look-ahead guidance (eqs 8-20), in [`guidance`];
+//! * the neuro-adaptive integral sliding mode controller with composite learning (eqs 24-34) and the
+//!   baselines (PID, ISMC, feedback-error learning), in [`control`];
+//! * fixed-step RK4 ([`integrate`]) and, with the `std` feature, the closed-loop simulation, logs and
+//!   metrics (`sim`, `metrics`).
+//!
+//! The guidance, controller and allocator are plain values with `update` methods: they never allocate,
+//! never panic and need no `std`, so onboard software can link them directly
+//! (`default-features = false, features = ["libm"]`).
+#![cfg_attr(not(feature = "std"), no_std)]
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+#[cfg(not(any(feature = "std", feature = "libm")))]
+compile_error!("blucy-core needs either the `std` feature or the `libm` feature for floating-point maths");
+
+pub mod actuators;
+pub mod control;
+pub mod error;
+pub mod guidance;
+pub mod integrate;
+pub mod math;
+pub mod model;
+
+#[cfg(feature = "std")]
+pub mod config;
+#[cfg(feature = "std")]
+pub mod metrics;
+#[cfg(feature = "std")]
+pub mod sim;
+
+pub use error::{Error, Result};
