@@ -1,1 +1,1 @@
-//! control (in progress).
+//! Control: the composite-learning NAISMC (eqs 24-34) and the baselines.

@@ -1,1 +1,4 @@
-//! guidance (in progress).
+//! Guidance: the waypoint path and line-of-sight look-ahead guidance (eqs 8-20).
+
+pub mod los;
+pub mod path;

@@ -1,5 +1,10 @@
-//! Vehicle models: parameters, the 6-DOF Fossen plant, the 4-DOF design model, disturbances.
+//! Vehicle models: parameters, kinematics, the 6-DOF Fossen plant, the 4-DOF design model,
+//! parameter uncertainty and disturbances.
 
+pub mod design;
+pub mod kinematics;
 pub mod params;
+pub mod plant;
+pub mod uncertainty;
 
 pub use params::{ThrusterParams, ThrusterRole, VehicleParams, DEFAULT_VEHICLE_TOML, N_THRUSTERS};
