@@ -1,1 +1,574 @@
-//! (in progress)
+//! Ducted thruster model (Ka 4-70 in nozzle 19A), first-order rpm dynamics and the thrusters' wrench on
+//! the hull (eqs 4-5).
+//!
+//! # Thrust and torque
+//! For shaft speed `n` [rev/s] (from rpm, `n = rpm / 60`), propeller diameter `D` and water density `rho`,
+//! the standard open-water relations (DESIGN §3.6; Fossen 2021, Ch. 9) with the Ka 4-70 coefficients of
+//! [`super::ka470`]:
+//!
+//! * `T = rho n|n| D^4 K_T(J)`, `Q = rho n|n| D^5 K_Q(J)`, advance ratio `J = V_a / (|n| D)`;
+//! * axial inflow `V_a = (1 - w) (v_p . e_i)`, with `w` the wake fraction and `v_p` the water-relative
+//!   velocity of the propeller, see [`Thruster::inflow`].
+//!
+//! # What the Ka 4-70 table does not cover, and how it is modelled here
+//! The regression is valid in the first quadrant only (`n > 0`, `0 <= J <= J_0` with `K_T(J_0) = 0`).
+//!
+//! * **Negative inflow** (`J < 0`, the propeller pushed backwards through the water): `J` is clamped to
+//!   0, i.e. the bollard value is used. The true second-quadrant thrust is somewhat larger; the
+//!   difference is small at the speeds of this vehicle.
+//! * **Beyond `J_0`**: `J` is clamped to `J_0`, which gives zero thrust and the (positive) torque at
+//!   `J_0`. The windmilling/braking regime (negative thrust at `J > J_0`) is **not modelled**.
+//! * **Reverse rotation** (`n < 0`): the forward formulas are used with the inflow sign flipped
+//!   (`J = -V_a / (|n| D)`, the inflow as seen by the reversed propeller), clamped as above, and the
+//!   thrust is multiplied by `reverse_efficiency` (a forward-optimised blade in a 19A duct delivers
+//!   roughly half its forward thrust astern) with a negative sign. The torque is not reduced: the
+//!   reversed blade absorbs about the same torque for less thrust. Torque keeps the sign of `n`.
+//! * `n = 0` gives zero thrust and torque (no division by zero: `J` is then taken as 0).
+//!
+//! `max_thrust` is **not** a hard limit here: physically the thrust follows from the rpm, limited by
+//! `max_rpm` (through [`Thruster::rpm_rate`]). `max_thrust` is the allocator's limit.
+//!
+//! # Shaft-torque reaction (eq 5)
+//! A propeller with `spin = +1` is right-handed about `e_i`: positive `n` turns it in the positive
+//! (right-hand) sense about `e_i`, i.e. with angular velocity `spin * 2 pi n * e_i`. The motor, fixed to
+//! the hull, drives it against the water's drag torque, so the reaction on the hull is opposite to the
+//! rotation: `M_Q,i = -spin_i * Q_i * e_i`, with `Q_i` signed like `n_i`. Hence eq 5 reads here
+//! `M = Σ l_i × (T_i e_i) - spin_i Q_i e_i` (the paper's `+ Q_i` with the sign made explicit, DESIGN §3.6).
+//! A counter-rotating pair (`spin = ±1`) at equal rpm cancels its shaft torques.
+
+use core::f64::consts::PI;
+
+use nalgebra::{Vector3, Vector6};
+
+use super::ka470;
+use crate::math::{sat, sqrt};
+use crate::model::params::{ThrusterParams, VehicleParams, N_THRUSTERS};
+
+/// Density used by a [`Thruster`] built on its own (sea water, kg/m^3); [`ThrusterSet::new`] sets the
+/// vehicle's `rho`.
+pub const DEFAULT_RHO: f64 = 1025.0;
+
+/// One ducted thruster with everything cached that the per-step evaluation needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Thruster {
+    direction: Vector3<f64>,
+    position: Vector3<f64>,
+    diameter: f64,
+    pitch_ratio: f64,
+    max_rpm: f64,
+    max_thrust: f64,
+    time_constant: f64,
+    spin: f64,
+    wake_fraction: f64,
+    reverse_efficiency: f64,
+    allocate: bool,
+    rho: f64,
+    thrust_factor: f64,
+    kt0: f64,
+    kq0: f64,
+    j_zero: f64,
+}
+
+impl Thruster {
+    /// Builds the thruster from its (already validated, see `VehicleParams::validate`) parameters, with
+    /// the density [`DEFAULT_RHO`] and thrust factor 1. Invalid parameters do not panic but give
+    /// meaningless (possibly NaN) outputs.
+    pub fn new(p: &ThrusterParams) -> Self {
+        let d = Vector3::from(p.direction);
+        let pd = p.pitch_ratio;
+        Self {
+            direction: d / d.norm(),
+            position: Vector3::from(p.position),
+            diameter: p.diameter,
+            pitch_ratio: pd,
+            max_rpm: p.max_rpm,
+            max_thrust: p.max_thrust,
+            time_constant: p.time_constant,
+            spin: p.spin,
+            wake_fraction: p.wake_fraction,
+            reverse_efficiency: p.reverse_efficiency,
+            allocate: p.allocate,
+            rho: DEFAULT_RHO,
+            thrust_factor: 1.0,
+            kt0: ka470::k_t(0.0, pd),
+            kq0: ka470::k_q(0.0, pd),
+            j_zero: ka470::j_zero(pd),
+        }
+    }
+
+    /// The same thruster in water of density `rho` [kg/m^3].
+    #[must_use]
+    pub fn with_density(mut self, rho: f64) -> Self {
+        self.rho = rho;
+        self
+    }
+
+    /// The same thruster with its thrust coefficient `K_T` scaled by `factor` (Case 2 uncertainty on the
+    /// thrust coefficients, DESIGN §5). The torque coefficient is left unchanged.
+    #[must_use]
+    pub fn with_thrust_factor(mut self, factor: f64) -> Self {
+        self.thrust_factor = factor;
+        self
+    }
+
+    /// Unit direction `e_i` of positive thrust (body axes).
+    pub fn direction(&self) -> Vector3<f64> {
+        self.direction
+    }
+
+    /// Position `l_i` of the propeller from the body origin [m].
+    pub fn position(&self) -> Vector3<f64> {
+        self.position
+    }
+
+    /// Propeller diameter `D` [m].
+    pub fn diameter(&self) -> f64 {
+        self.diameter
+    }
+
+    /// Pitch ratio `P/D`.
+    pub fn pitch_ratio(&self) -> f64 {
+        self.pitch_ratio
+    }
+
+    /// Maximum shaft speed [rpm] (both directions).
+    pub fn max_rpm(&self) -> f64 {
+        self.max_rpm
+    }
+
+    /// The allocator's thrust limit `max_thrust` [N] (not applied by [`Thruster::thrust_torque`]).
+    pub fn max_thrust(&self) -> f64 {
+        self.max_thrust
+    }
+
+    /// Time constant of the first-order rpm response [s].
+    pub fn time_constant(&self) -> f64 {
+        self.time_constant
+    }
+
+    /// Sense of rotation for positive thrust (`+1` right-handed about `e_i`, `-1` left-handed).
+    pub fn spin(&self) -> f64 {
+        self.spin
+    }
+
+    /// Wake fraction `w`.
+    pub fn wake_fraction(&self) -> f64 {
+        self.wake_fraction
+    }
+
+    /// Reverse-thrust efficiency (fraction of forward thrust delivered at the same |rpm| astern).
+    pub fn reverse_efficiency(&self) -> f64 {
+        self.reverse_efficiency
+    }
+
+    /// Whether the allocator commands this thruster.
+    pub fn allocate(&self) -> bool {
+        self.allocate
+    }
+
+    /// Water density `rho` used [kg/m^3].
+    pub fn rho(&self) -> f64 {
+        self.rho
+    }
+
+    /// Multiplier on `K_T` (1 for the nominal thruster).
+    pub fn thrust_factor(&self) -> f64 {
+        self.thrust_factor
+    }
+
+    /// Bollard (`J = 0`) thrust coefficient `K_T(0, P/D)` (without the thrust factor).
+    pub fn bollard_kt(&self) -> f64 {
+        self.kt0
+    }
+
+    /// Bollard (`J = 0`) torque coefficient `K_Q(0, P/D)`.
+    pub fn bollard_kq(&self) -> f64 {
+        self.kq0
+    }
+
+    /// Advance ratio `J_0` where `K_T = 0` (see [`ka470::j_zero`]).
+    pub fn j_zero(&self) -> f64 {
+        self.j_zero
+    }
+
+    /// Bollard thrust per `n|n|`: `rho D^4 K_T(0) * thrust_factor` [N s^2].
+    fn bollard_gain(&self) -> f64 {
+        self.rho
+            * self.diameter
+            * self.diameter
+            * self.diameter
+            * self.diameter
+            * self.kt0
+            * self.thrust_factor
+    }
+
+    /// Largest forward and astern bollard thrust magnitudes reachable within `max_rpm`
+    /// (`rho n_max^2 D^4 K_T(0)`, times `reverse_efficiency` astern) [N].
+    pub fn bollard_thrust_at_max_rpm(&self) -> (f64, f64) {
+        let n = self.max_rpm / 60.0;
+        let fwd = self.bollard_gain() * n * n;
+        (fwd, self.reverse_efficiency * fwd)
+    }
+
+    /// Thrust limits `(lo, hi)` [N] for the allocator: `hi = min(max_thrust, forward bollard thrust at
+    /// max_rpm)`, `lo = -min(max_thrust, astern bollard thrust at max_rpm)`.
+    pub fn thrust_limits(&self) -> (f64, f64) {
+        let (fwd, rev) = self.bollard_thrust_at_max_rpm();
+        (-self.max_thrust.min(rev), self.max_thrust.min(fwd))
+    }
+
+    /// Axial inflow `V_a = (1 - w) (v_p . e_i)` [m/s] from the water-relative body velocity
+    /// `nu_r = [u_r, v_r, w_r, p, q, r]`.
+    ///
+    /// Deviation from the plain `(nu_r linear) . e_i` of DESIGN §3.6: the propeller's velocity includes
+    /// the rotational part, `v_p = v_r + omega × l_i` (velocity of a body-fixed point of a rigid body),
+    /// which matters for off-centre thrusters while turning; at zero angular rate both agree.
+    pub fn inflow(&self, nu_r: &Vector6<f64>) -> f64 {
+        let v = Vector3::new(nu_r[0], nu_r[1], nu_r[2]);
+        let omega = Vector3::new(nu_r[3], nu_r[4], nu_r[5]);
+        let v_p = v + omega.cross(&self.position);
+        (1.0 - self.wake_fraction) * v_p.dot(&self.direction)
+    }
+
+    /// Thrust `T` [N] and shaft torque `Q` [N m] at shaft speed `rpm` and axial inflow `v_a` [m/s]
+    /// (`T = rho n|n| D^4 K_T(J)`, `Q = rho n|n| D^5 K_Q(J)`, DESIGN §3.6; reverse and out-of-table
+    /// operation as described in the module documentation). Both carry the sign of `rpm`; NaN inputs give NaN.
+    pub fn thrust_torque(&self, rpm: f64, v_a: f64) -> (f64, f64) {
+        let n = rpm / 60.0;
+        let nd = n.abs() * self.diameter;
+        // Inflow as seen by the propeller in its own sense of thrust: flipped for reverse rotation.
+        let v_own = if n < 0.0 { -v_a } else { v_a };
+        let j_raw = if nd > 0.0 { v_own / nd } else { 0.0 };
+        // Outside the first quadrant: clamp (module docs). `sat` lets NaN through.
+        let j = sat(j_raw, 0.0, self.j_zero);
+        let d2 = self.diameter * self.diameter;
+        let nn = n * n.abs();
+        let kt = ka470::k_t(j, self.pitch_ratio) * self.thrust_factor;
+        let kq = ka470::k_q(j, self.pitch_ratio);
+        let eff = if n < 0.0 {
+            self.reverse_efficiency
+        } else {
+            1.0
+        };
+        let thrust = eff * self.rho * nn * d2 * d2 * kt;
+        let torque = self.rho * nn * d2 * d2 * self.diameter * kq;
+        (thrust, torque)
+    }
+
+    /// First-order rpm dynamics `d rpm / dt = (sat(rpm_cmd, ±max_rpm) - rpm) / time_constant`
+    /// [rpm/s] (a first-order motor lag, DESIGN §3.6; the paper gives no motor model).
+    pub fn rpm_rate(&self, rpm: f64, rpm_cmd: f64) -> f64 {
+        (sat(rpm_cmd, -self.max_rpm, self.max_rpm) - rpm) / self.time_constant
+    }
+
+    /// Shaft speed [rpm] that gives `thrust` [N] at bollard (`J = 0`): the inverse of
+    /// `T = rho n|n| D^4 K_T(0)` (times `reverse_efficiency` for `T < 0`), clamped to `±max_rpm`.
+    /// NaN gives NaN.
+    pub fn rpm_for_thrust(&self, thrust: f64) -> f64 {
+        let g = self.bollard_gain();
+        let n = if thrust < 0.0 {
+            -sqrt(-thrust / (self.reverse_efficiency * g))
+        } else {
+            sqrt(thrust / g)
+        };
+        sat(60.0 * n, -self.max_rpm, self.max_rpm)
+    }
+}
+
+/// The thrusters' combined effect on the hull at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThrusterWrench {
+    /// Generalised force `[X, Y, Z, K, M, N]` on the body (eqs 4-5, shaft-torque reaction included).
+    pub tau: Vector6<f64>,
+    /// Thrust `T_i` of each thruster [N].
+    pub thrust: [f64; N_THRUSTERS],
+    /// Shaft torque `Q_i` of each thruster [N m], signed like its rpm.
+    pub torque: [f64; N_THRUSTERS],
+}
+
+/// The vehicle's six thrusters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ThrusterSet {
+    thrusters: [Thruster; N_THRUSTERS],
+    rho: f64,
+}
+
+impl ThrusterSet {
+    /// The thrusters of `params` (already validated) in water of density `params.rho`.
+    pub fn new(params: &VehicleParams) -> Self {
+        Self::with_thrust_factor(params, [1.0; N_THRUSTERS])
+    }
+
+    /// As [`ThrusterSet::new`], with thruster `i`'s `K_T` scaled by `factor[i]` (Case 2 uncertainty).
+    pub fn with_thrust_factor(params: &VehicleParams, factor: [f64; N_THRUSTERS]) -> Self {
+        let rho = params.rho;
+        let mut k = 0;
+        let thrusters = params.thrusters.each_ref().map(|p| {
+            let f = factor.get(k).copied().unwrap_or(1.0);
+            k += 1;
+            Thruster::new(p).with_density(rho).with_thrust_factor(f)
+        });
+        Self { thrusters, rho }
+    }
+
+    /// The individual thrusters.
+    pub fn thrusters(&self) -> &[Thruster; N_THRUSTERS] {
+        &self.thrusters
+    }
+
+    /// Water density `rho` [kg/m^3].
+    pub fn rho(&self) -> f64 {
+        self.rho
+    }
+
+    /// Wrench of all thrusters at shaft speeds `rpm` and water-relative velocity `nu_r`:
+    /// eq 4, `F = Σ T_i e_i`, and eq 5, `M = Σ l_i × (T_i e_i) - spin_i Q_i e_i` (reaction sign: module
+    /// docs).
+    pub fn wrench(&self, rpm: &[f64; N_THRUSTERS], nu_r: &Vector6<f64>) -> ThrusterWrench {
+        let mut force = Vector3::zeros();
+        let mut moment = Vector3::zeros();
+        let mut thrust = [0.0; N_THRUSTERS];
+        let mut torque = [0.0; N_THRUSTERS];
+        for (((th, &n), t_out), q_out) in self
+            .thrusters
+            .iter()
+            .zip(rpm)
+            .zip(&mut thrust)
+            .zip(&mut torque)
+        {
+            let (t, q) = th.thrust_torque(n, th.inflow(nu_r));
+            let f = th.direction * t;
+            force += f;
+            moment += th.position.cross(&f) - th.direction * (th.spin * q);
+            *t_out = t;
+            *q_out = q;
+        }
+        let tau = Vector6::new(force.x, force.y, force.z, moment.x, moment.y, moment.z);
+        ThrusterWrench {
+            tau,
+            thrust,
+            torque,
+        }
+    }
+
+    /// First-order rpm dynamics of every thruster (see [`Thruster::rpm_rate`]) [rpm/s].
+    pub fn rpm_rates(
+        &self,
+        rpm: &[f64; N_THRUSTERS],
+        rpm_cmd: &[f64; N_THRUSTERS],
+    ) -> [f64; N_THRUSTERS] {
+        let mut out = [0.0; N_THRUSTERS];
+        for (((o, th), &n), &c) in out.iter_mut().zip(&self.thrusters).zip(rpm).zip(rpm_cmd) {
+            *o = th.rpm_rate(n, c);
+        }
+        out
+    }
+
+    /// Total shaft power, see [`shaft_power`].
+    pub fn shaft_power(&self, rpm: &[f64; N_THRUSTERS], torque: &[f64; N_THRUSTERS]) -> f64 {
+        shaft_power(rpm, torque)
+    }
+}
+
+/// Total shaft power `P = Σ 2 pi |n_i Q_i|` [W] (`n_i = rpm_i / 60` in rev/s; power delivered to the
+/// propellers, not the electrical power).
+pub fn shaft_power(rpm: &[f64; N_THRUSTERS], torque: &[f64; N_THRUSTERS]) -> f64 {
+    rpm.iter()
+        .zip(torque)
+        .map(|(&n, &q)| 2.0 * PI * (n / 60.0 * q).abs())
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn set() -> ThrusterSet {
+        ThrusterSet::new(&VehicleParams::blucy_default())
+    }
+
+    fn surge() -> Thruster {
+        set().thrusters()[0].clone()
+    }
+
+    #[test]
+    fn zero_rpm_gives_zero_thrust_and_torque() {
+        let s = set();
+        for th in s.thrusters() {
+            for v in [-2.0, 0.0, 0.7] {
+                let (t, q) = th.thrust_torque(0.0, v);
+                assert_eq!((t, q), (0.0, 0.0));
+            }
+        }
+        let w = s.wrench(&[0.0; 6], &Vector6::new(0.5, 0.1, -0.2, 0.1, 0.0, 0.3));
+        assert_eq!(w.tau, Vector6::zeros());
+    }
+
+    #[test]
+    fn bollard_matches_formula_and_scales_with_rpm_squared() {
+        let s = set();
+        let th = &s.thrusters()[0];
+        let (t1, q1) = th.thrust_torque(1000.0, 0.0);
+        let n = 1000.0 / 60.0;
+        let d = th.diameter();
+        assert!((t1 - 1025.0 * n * n * d.powi(4) * ka470::k_t(0.0, 1.0)).abs() < 1e-12 * t1);
+        assert!((q1 - 1025.0 * n * n * d.powi(5) * ka470::k_q(0.0, 1.0)).abs() < 1e-12 * q1);
+        let (t2, q2) = th.thrust_torque(2000.0, 0.0);
+        assert!((t2 / t1 - 4.0).abs() < 1e-12);
+        assert!((q2 / q1 - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn thrust_decreases_with_inflow_at_fixed_rpm() {
+        let th = &surge();
+        let rpm = 1500.0;
+        let mut prev = f64::INFINITY;
+        for k in 0..=40 {
+            let v = 0.05 * f64::from(k);
+            let (t, _) = th.thrust_torque(rpm, v);
+            assert!(t <= prev, "thrust grew with inflow at v = {v}");
+            assert!(t >= 0.0);
+            prev = t;
+        }
+        // Beyond J_0 the thrust is zero (windmilling not modelled), torque still positive.
+        let v_big = 2.0 * th.j_zero() * rpm / 60.0 * th.diameter() / (1.0 - th.wake_fraction());
+        let (t, q) = th.thrust_torque(rpm, v_big);
+        assert!(t.abs() < 1e-9, "{t}");
+        assert!(q > 0.0);
+        // Negative inflow is clamped to the bollard value.
+        assert_eq!(th.thrust_torque(rpm, -0.5), th.thrust_torque(rpm, 0.0));
+    }
+
+    #[test]
+    fn reverse_rotation_is_weaker_and_negative() {
+        let th = &surge();
+        let (tf, qf) = th.thrust_torque(1500.0, 0.0);
+        let (tr, qr) = th.thrust_torque(-1500.0, 0.0);
+        assert!((tr + th.reverse_efficiency() * tf).abs() < 1e-12 * tf);
+        assert!((qr + qf).abs() < 1e-12 * qf);
+        // Astern, moving astern is inflow for the reversed propeller: thrust magnitude drops.
+        let (tr_moving, _) = th.thrust_torque(-1500.0, -0.5);
+        assert!(tr_moving > tr && tr_moving < 0.0);
+        // Moving ahead while reversing is negative inflow for it: clamped to bollard.
+        assert_eq!(th.thrust_torque(-1500.0, 0.5).0, tr);
+    }
+
+    #[test]
+    fn rpm_for_thrust_inverts_bollard_forward_and_reverse() {
+        for th in set().thrusters() {
+            let (lo, hi) = th.thrust_limits();
+            assert!(lo < 0.0 && hi > 0.0);
+            for k in -10..=10 {
+                let t = if k < 0 {
+                    -lo * f64::from(k) / 10.0
+                } else {
+                    hi * f64::from(k) / 10.0
+                };
+                let rpm = th.rpm_for_thrust(t);
+                assert!(rpm.abs() <= th.max_rpm() + 1e-9);
+                let (t_back, _) = th.thrust_torque(rpm, 0.0);
+                assert!(
+                    (t_back - t).abs() < 1e-9 * (1.0 + t.abs()),
+                    "T {t} -> rpm {rpm} -> T {t_back}"
+                );
+            }
+            // Beyond reach the rpm saturates.
+            assert_eq!(th.rpm_for_thrust(1e6), th.max_rpm());
+            assert_eq!(th.rpm_for_thrust(-1e6), -th.max_rpm());
+            assert!(th.rpm_for_thrust(f64::NAN).is_nan());
+        }
+    }
+
+    #[test]
+    fn thrust_factor_scales_thrust_not_torque() {
+        let p = VehicleParams::blucy_default();
+        let s = ThrusterSet::with_thrust_factor(&p, [1.05, 0.95, 1.0, 1.0, 1.0, 1.0]);
+        let nominal = ThrusterSet::new(&p);
+        let (t, q) = s.thrusters()[0].thrust_torque(1200.0, 0.2);
+        let (t0, q0) = nominal.thrusters()[0].thrust_torque(1200.0, 0.2);
+        assert!((t / t0 - 1.05).abs() < 1e-12);
+        assert_eq!(q, q0);
+        // The inverse accounts for the factor.
+        let rpm = s.thrusters()[1].rpm_for_thrust(20.0);
+        assert!((s.thrusters()[1].thrust_torque(rpm, 0.0).0 - 20.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn rpm_dynamics_converge_to_saturated_command() {
+        let th = &surge();
+        assert_eq!(th.rpm_rate(500.0, 500.0), 0.0);
+        assert!(th.rpm_rate(0.0, 1000.0) > 0.0);
+        // Command beyond max_rpm: the equilibrium is max_rpm.
+        assert_eq!(th.rpm_rate(th.max_rpm(), 1e5), 0.0);
+        assert_eq!(th.rpm_rate(-th.max_rpm(), -1e5), 0.0);
+        // Exact first-order rate.
+        assert!((th.rpm_rate(100.0, 600.0) - 500.0 / th.time_constant()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn counter_rotating_surge_pair_has_no_roll_or_yaw_moment() {
+        let s = set();
+        let rpm = [1400.0, 1400.0, 0.0, 0.0, 0.0, 0.0];
+        for nu_r in [Vector6::zeros(), Vector6::new(0.5, 0.0, 0.0, 0.0, 0.0, 0.0)] {
+            let w = s.wrench(&rpm, &nu_r);
+            assert!(w.thrust[0] > 0.0);
+            assert!((w.thrust[0] - w.thrust[1]).abs() < 1e-12);
+            // Both shaft torques are there, but opposite spins cancel their reactions.
+            assert!(w.torque[0] > 0.0);
+            assert!(w.tau[3].abs() < 1e-12, "roll {}", w.tau[3]);
+            assert!(w.tau[5].abs() < 1e-12, "yaw {}", w.tau[5]);
+            assert!((w.tau[0] - 2.0 * w.thrust[0]).abs() < 1e-12);
+        }
+        // A single propeller's reaction is opposite to its rotation: spin +1 turning positively about +x
+        // rolls the hull negatively.
+        let w = s.wrench(&[1400.0, 0.0, 0.0, 0.0, 0.0, 0.0], &Vector6::zeros());
+        assert!((w.tau[3] + w.torque[0]).abs() < 1e-12);
+        assert!(w.tau[3] < 0.0);
+    }
+
+    #[test]
+    fn wrench_force_and_lever_moments_follow_configuration_matrix() {
+        // With zero torque reaction removed, tau = B T (eqs 4-5) for any rpm set.
+        let p = VehicleParams::blucy_default();
+        let s = ThrusterSet::new(&p);
+        let b = p.configuration_matrix();
+        let rpm = [1200.0, -900.0, 700.0, -1600.0, 300.0, 1000.0];
+        let nu_r = Vector6::new(0.4, -0.1, 0.05, 0.02, -0.03, 0.2);
+        let w = s.wrench(&rpm, &nu_r);
+        let t = nalgebra::SVector::<f64, 6>::from(w.thrust);
+        let mut reaction = Vector6::zeros();
+        for (th, &q) in s.thrusters().iter().zip(&w.torque) {
+            let m = -th.direction() * (th.spin() * q);
+            reaction += Vector6::new(0.0, 0.0, 0.0, m.x, m.y, m.z);
+        }
+        assert!((b * t + reaction - w.tau).norm() < 1e-10);
+    }
+
+    #[test]
+    fn inflow_includes_wake_and_rotation() {
+        let s = set();
+        let th = &s.thrusters()[0]; // at (-0.6, 0.2, 0), +x
+        let v = th.inflow(&Vector6::new(1.0, 0.3, -0.2, 0.0, 0.0, 0.0));
+        assert!((v - (1.0 - th.wake_fraction())).abs() < 1e-15);
+        // Yaw rate r: point velocity x-component = -r * y.
+        let v = th.inflow(&Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.5));
+        assert!((v - (1.0 - th.wake_fraction()) * (-0.5 * 0.2)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn shaft_power_is_non_negative_and_matches_definition() {
+        let s = set();
+        let rpm = [1200.0, -900.0, 700.0, -1600.0, 0.0, 0.0];
+        let w = s.wrench(&rpm, &Vector6::new(0.3, 0.0, 0.0, 0.0, 0.0, 0.0));
+        let p = s.shaft_power(&rpm, &w.torque);
+        let expect: f64 = rpm
+            .iter()
+            .zip(&w.torque)
+            .map(|(n, q)| 2.0 * PI * n / 60.0 * q)
+            .sum();
+        // n Q >= 0 for every thruster (torque signed like rpm), so |.| changes nothing.
+        assert!((p - expect).abs() < 1e-9 * p);
+        assert!(p > 0.0);
+        assert_eq!(shaft_power(&[0.0; 6], &w.torque), 0.0);
+    }
+}
