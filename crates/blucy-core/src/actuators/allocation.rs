@@ -1,1 +1,519 @@
-//! (in progress)
+//! Linear control allocation (paper Section 3.2, "a linear control allocation is used to map the required
+//! surge, heave forces, and yaw moment to the required rpm of the motors"; DESIGN §3.6).
+//!
+//! # Mapping
+//! Let `B` be the thrust configuration matrix (`tau = B T`, eqs 4-5 without the shaft-torque reaction;
+//! [`VehicleParams::configuration_matrix`]) with the columns of thrusters that have `allocate = false`
+//! set to zero. Split its rows into the commanded ones, `B_c = B[X, Z, N]`, and the ones that must stay
+//! zero, `B_0 = B[Y, K, M]`. With `P = I - B_0^+ B_0` the projector onto the null space of `B_0`, the
+//! allocation matrix is the Moore-Penrose pseudo-inverse
+//!
+//! `A = (B_c P)^+`, `T = A [X, Z, N]^T`,
+//!
+//! which is the minimum-norm thrust vector that produces exactly `[X, Z, N]` **and** `Y = K = M = 0`
+//! (every column of `A` lies in the range of `P`, so `B_0 T = 0`). Both pseudo-inverses are computed once,
+//! in [`Allocator::new`], by nalgebra's fixed-size SVD (no heap). If the allocated thrusters cannot produce
+//! `X`, `Z`, `N` without parasitic `Y`, `K`, `M` (`B_c P` rank-deficient), the allocator falls back to the
+//! plain `A = B_c^+` and reports it through [`Allocator::is_decoupled`].
+//!
+//! # Saturation with priority
+//! Thruster `i` may deliver `lo_i <= T_i <= hi_i`, with `hi_i = min(max_thrust, bollard thrust at max_rpm)`
+//! and `lo_i = -min(max_thrust, astern bollard thrust at max_rpm)` (the astern limit includes the reverse
+//! efficiency). The command is split into its per-channel parts `T_X = A_X X`, `T_Z = A_Z Z`, `T_N = A_N N`
+//! (columns of `A`; they add up to `A tau` by linearity, and each produces only its own channel), and the
+//! thrust is built in priority order, each stage taking the largest fraction in `[0, 1]` of its part
+//! that keeps every thruster within its limits on top of the earlier stages:
+//!
+//! 1. the heave + yaw part `T_Z + T_N`, scaled as a whole (direction-preserving) by `s`;
+//! 2. restoring, in order, the yaw part and then the heave part from `s` towards 1 where thrusters still
+//!    have room (on the default vehicle heave and yaw use different thrusters, so a saturated yaw moment
+//!    does not cut the heave force; where they share thrusters yaw wins);
+//! 3. the surge part `T_X`, scaled by the largest `alpha` that fits.
+//!
+//! So yaw moment and heave are never sacrificed to surge. Deviation from the brief's two-stage scheme
+//! ("scale Z + N, drop X"): stages 2 and 3 still run after a saturated stage 1, so that a channel whose
+//! thrusters have room keeps its command (e.g. surge while the vertical thrusters saturate in heave).
+//! Finally `rpm_i = rpm_for_thrust(T_i)`, the inverse of the bollard characteristic
+//! ([`Thruster::rpm_for_thrust`]); thrusters with `allocate = false` get rpm 0.
+
+use nalgebra::{Matrix6, SMatrix, Vector3, Vector6};
+
+use super::thruster::Thruster;
+use crate::error::{each, positive, Error, Result};
+use crate::math::sat;
+use crate::model::params::{VehicleParams, N_THRUSTERS};
+
+/// Relative tolerance for "at the limit" and "command met".
+const TOL: f64 = 1e-9;
+
+/// The result of one allocation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Allocation {
+    /// Commanded shaft speed of each thruster [rpm] (0 for non-allocated thrusters).
+    pub rpm: [f64; N_THRUSTERS],
+    /// Allocated (bollard) thrust of each thruster [N].
+    pub thrust: [f64; N_THRUSTERS],
+    /// Achieved `[X, Z, N]` = the commanded rows of `B T` [N, N, N m].
+    pub tau: Vector3<f64>,
+    /// Whether each thruster is at its thrust limit or at `max_rpm`.
+    pub saturated: [bool; N_THRUSTERS],
+    /// Whether the `X`, `Z`, `N` command could not be met (more than `1e-9` relative off).
+    pub channel_saturated: [bool; 3],
+}
+
+impl Allocation {
+    /// All thrusters idle: zero thrust, zero rpm, nothing achieved, every channel marked unmet.
+    fn idle() -> Self {
+        Self {
+            rpm: [0.0; N_THRUSTERS],
+            thrust: [0.0; N_THRUSTERS],
+            tau: Vector3::zeros(),
+            saturated: [false; N_THRUSTERS],
+            channel_saturated: [true; 3],
+        }
+    }
+
+    /// Whether any thruster is saturated.
+    pub fn any_saturated(&self) -> bool {
+        self.saturated.iter().any(|&s| s)
+    }
+}
+
+/// Pseudo-inverse allocator from `[X, Z, N]` to thrust and rpm with prioritised saturation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Allocator {
+    thrusters: [Thruster; N_THRUSTERS],
+    allocated: [bool; N_THRUSTERS],
+    /// Full 6-DOF configuration matrix with non-allocated columns zeroed.
+    b: Matrix6<f64>,
+    /// Rows `X, Z, N` of `b`.
+    b_c: SMatrix<f64, 3, N_THRUSTERS>,
+    /// Allocation matrix `A` (columns for `X, Z, N`).
+    a: SMatrix<f64, N_THRUSTERS, 3>,
+    lo: [f64; N_THRUSTERS],
+    hi: [f64; N_THRUSTERS],
+    decoupled: bool,
+}
+
+/// Largest `k` in `[0, 1]` with `lo <= base + k dir <= hi` elementwise (assuming `base` itself fits).
+fn max_step(
+    base: &[f64; N_THRUSTERS],
+    dir: &[f64; N_THRUSTERS],
+    lo: &[f64; N_THRUSTERS],
+    hi: &[f64; N_THRUSTERS],
+) -> f64 {
+    // Components below this are roundoff of the SVD, not a request for that thruster: they must not
+    // block a step because `base` sits (to the last ulp) on that thruster's limit.
+    let negligible = 1e-12 * dir.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
+    let mut k: f64 = 1.0;
+    for (((&b, &d), &l), &h) in base.iter().zip(dir).zip(lo).zip(hi) {
+        if d > negligible {
+            k = k.min((h - b) / d);
+        } else if d < -negligible {
+            k = k.min((l - b) / d);
+        }
+    }
+    k.max(0.0)
+}
+
+/// `base += k dir` elementwise.
+fn add_scaled(base: &mut [f64; N_THRUSTERS], dir: &[f64; N_THRUSTERS], k: f64) {
+    for (b, &d) in base.iter_mut().zip(dir) {
+        *b += k * d;
+    }
+}
+
+/// Column `c` of `a` times `x`, as an array.
+fn column_times(a: &SMatrix<f64, N_THRUSTERS, 3>, c: usize, x: f64) -> [f64; N_THRUSTERS] {
+    let mut out = [0.0; N_THRUSTERS];
+    for (k, o) in out.iter_mut().enumerate() {
+        *o = a.get((k, c)).copied().unwrap_or(0.0) * x;
+    }
+    out
+}
+
+impl Allocator {
+    /// Builds the allocator for the nominal thrusters of `params` (validated here).
+    pub fn new(params: &VehicleParams) -> Result<Self> {
+        Self::with_thrust_factor(params, [1.0; N_THRUSTERS])
+    }
+
+    /// As [`Allocator::new`], with thruster `i`'s thrust coefficient scaled by `factor[i]` (when the
+    /// allocator is meant to know the thrusters' true characteristics; each factor must be positive).
+    pub fn with_thrust_factor(params: &VehicleParams, factor: [f64; N_THRUSTERS]) -> Result<Self> {
+        params.validate()?;
+        each("thrust_factor", &factor, positive)?;
+        let rho = params.rho;
+        let mut k = 0;
+        let thrusters = params.thrusters.each_ref().map(|p| {
+            let f = factor.get(k).copied().unwrap_or(1.0);
+            k += 1;
+            Thruster::new(p).with_density(rho).with_thrust_factor(f)
+        });
+        let allocated = params.thrusters.each_ref().map(|p| p.allocate);
+
+        let mut b = params.configuration_matrix();
+        for (i, &on) in allocated.iter().enumerate() {
+            if !on {
+                b.column_mut(i).fill(0.0);
+            }
+        }
+        let rows = |r: [usize; 3]| {
+            let mut m = SMatrix::<f64, 3, N_THRUSTERS>::zeros();
+            for (k, &ri) in r.iter().enumerate() {
+                m.row_mut(k).copy_from(&b.row(ri));
+            }
+            m
+        };
+        let b_c = rows([0, 2, 5]);
+        let b_0 = rows([1, 3, 4]);
+
+        let scale = b.norm().max(f64::MIN_POSITIVE);
+        let eps = 1e-12 * scale;
+        let fail = |_| {
+            Error::param(
+                "thrusters",
+                "the thrust configuration matrix has no pseudo-inverse",
+            )
+        };
+        // P = I - B_0^+ B_0, projector onto null(B_0) (Moore-Penrose identities).
+        let b0_pinv = b_0.pseudo_inverse(eps).map_err(fail)?;
+        let p = Matrix6::identity() - b0_pinv * b_0;
+        let bcp = b_c * p;
+        let sv = bcp.singular_values();
+        let (smin, smax) = (sv.min(), sv.max());
+        let decoupled = smax > 0.0 && smin / smax > 1e-9;
+        // Fallback (documented): plain pseudo-inverse of the commanded rows, parasitic Y, K, M allowed.
+        let mut a = if decoupled {
+            bcp.pseudo_inverse(eps)
+        } else {
+            b_c.pseudo_inverse(eps)
+        }
+        .map_err(fail)?;
+        // Clean SVD roundoff so that a channel's part has exact zeros on thrusters it does not use.
+        for mut col in a.column_iter_mut() {
+            let big = col.amax();
+            col.iter_mut()
+                .filter(|v| v.abs() <= 1e-13 * big)
+                .for_each(|v| *v = 0.0);
+        }
+
+        let mut lo = [0.0; N_THRUSTERS];
+        let mut hi = [0.0; N_THRUSTERS];
+        for (((l, h), th), &on) in lo
+            .iter_mut()
+            .zip(hi.iter_mut())
+            .zip(&thrusters)
+            .zip(&allocated)
+        {
+            if on {
+                (*l, *h) = th.thrust_limits();
+            }
+        }
+        Ok(Self {
+            thrusters,
+            allocated,
+            b,
+            b_c,
+            a,
+            lo,
+            hi,
+            decoupled,
+        })
+    }
+
+    /// The thrusters the allocator inverts (with density and thrust factor).
+    pub fn thrusters(&self) -> &[Thruster; N_THRUSTERS] {
+        &self.thrusters
+    }
+
+    /// Which thrusters are allocated.
+    pub fn allocated(&self) -> [bool; N_THRUSTERS] {
+        self.allocated
+    }
+
+    /// The allocation matrix `A` (6 x 3; columns for `X`, `Z`, `N`).
+    pub fn allocation_matrix(&self) -> &SMatrix<f64, N_THRUSTERS, 3> {
+        &self.a
+    }
+
+    /// The full configuration matrix `B` with the columns of non-allocated thrusters zeroed.
+    pub fn configuration_matrix(&self) -> &Matrix6<f64> {
+        &self.b
+    }
+
+    /// Per-thruster thrust limits `(lo, hi)` [N] (zero for non-allocated thrusters).
+    pub fn thrust_limits(&self) -> ([f64; N_THRUSTERS], [f64; N_THRUSTERS]) {
+        (self.lo, self.hi)
+    }
+
+    /// Whether the allocation keeps `Y = K = M = 0` exactly (false only for thruster layouts that
+    /// cannot produce `X`, `Z`, `N` without them; then the plain pseudo-inverse is used).
+    pub fn is_decoupled(&self) -> bool {
+        self.decoupled
+    }
+
+    /// The 6-DOF wrench `B T` of thrusts `thrust` on the allocated thrusters (no shaft-torque reaction).
+    pub fn wrench_of(&self, thrust: &[f64; N_THRUSTERS]) -> Vector6<f64> {
+        self.b * Vector6::from(*thrust)
+    }
+
+    /// Allocates the command `tau_cmd = [X, Z, N]` [N, N, N m] (module docs for the mapping and the
+    /// priorities). A non-finite command (NaN or infinite component) gives all thrusters idle (zero
+    /// thrust and rpm, `tau = 0`) with every channel marked saturated; it never panics.
+    pub fn allocate(&self, tau_cmd: &Vector3<f64>) -> Allocation {
+        if !tau_cmd.iter().all(|x| x.is_finite()) {
+            return Allocation::idle();
+        }
+        let (x, z, n) = (tau_cmd.x, tau_cmd.y, tau_cmd.z);
+        let t_x = column_times(&self.a, 0, x);
+        let t_z = column_times(&self.a, 1, z);
+        let t_n = column_times(&self.a, 2, n);
+        let (lo, hi) = (&self.lo, &self.hi);
+
+        // Stage 1: heave + yaw together, direction-preserving.
+        let mut t_zn = t_z;
+        add_scaled(&mut t_zn, &t_n, 1.0);
+        let zero = [0.0; N_THRUSTERS];
+        let s = max_step(&zero, &t_zn, lo, hi);
+        let mut t = zero;
+        add_scaled(&mut t, &t_zn, s);
+        // Stage 2: restore yaw, then heave, from s towards 1 where thrusters have room.
+        if s < 1.0 {
+            for part in [&t_n, &t_z] {
+                let mut rest = *part;
+                for v in &mut rest {
+                    *v *= 1.0 - s;
+                }
+                let k = max_step(&t, &rest, lo, hi);
+                add_scaled(&mut t, &rest, k);
+            }
+        }
+        // Stage 3: surge on top.
+        let alpha = max_step(&t, &t_x, lo, hi);
+        add_scaled(&mut t, &t_x, alpha);
+
+        let mut out = Allocation::idle();
+        for (i, (((ti, th), &on), (&l, &h))) in t
+            .iter()
+            .zip(&self.thrusters)
+            .zip(&self.allocated)
+            .zip(lo.iter().zip(hi))
+            .enumerate()
+        {
+            if !on {
+                continue;
+            }
+            // Guard against the last-ulp overshoot of the step computation.
+            let ti = sat(*ti, l, h);
+            let rpm = th.rpm_for_thrust(ti);
+            if let (Some(to), Some(ro), Some(so)) = (
+                out.thrust.get_mut(i),
+                out.rpm.get_mut(i),
+                out.saturated.get_mut(i),
+            ) {
+                *to = ti;
+                *ro = rpm;
+                *so = ti >= h * (1.0 - TOL)
+                    || ti <= l * (1.0 - TOL)
+                    || rpm.abs() >= th.max_rpm() * (1.0 - TOL);
+            }
+        }
+        out.tau = self.b_c * nalgebra::SVector::<f64, N_THRUSTERS>::from(out.thrust);
+        let cmd_scale = tau_cmd.amax();
+        for ((flag, &c), &a) in out
+            .channel_saturated
+            .iter_mut()
+            .zip(tau_cmd.iter())
+            .zip(out.tau.iter())
+        {
+            *flag = (a - c).abs() > TOL * c.abs() + 1e-12 * cmd_scale;
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn alloc() -> Allocator {
+        Allocator::new(&VehicleParams::blucy_default()).unwrap()
+    }
+
+    fn assert_within_limits(al: &Allocator, out: &Allocation) {
+        let (lo, hi) = al.thrust_limits();
+        for (i, th) in al.thrusters().iter().enumerate() {
+            assert!(
+                out.thrust[i] >= lo[i] - 1e-12 && out.thrust[i] <= hi[i] + 1e-12,
+                "thruster {i}: {}",
+                out.thrust[i]
+            );
+            assert!(out.thrust[i].abs() <= th.max_thrust() + 1e-12);
+            assert!(
+                out.rpm[i].abs() <= th.max_rpm() + 1e-9,
+                "thruster {i}: {} rpm",
+                out.rpm[i]
+            );
+            if !al.allocated()[i] {
+                assert_eq!(out.rpm[i], 0.0);
+                assert_eq!(out.thrust[i], 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn default_vehicle_is_decoupled() {
+        let al = alloc();
+        assert!(al.is_decoupled());
+        // Limits: forward limited by max_thrust, astern by the reverse efficiency at max rpm.
+        let (lo, hi) = al.thrust_limits();
+        assert_eq!(hi[0], 40.0);
+        assert!(lo[0] > -40.0 && lo[0] < 0.0);
+        assert_eq!((lo[4], hi[4]), (0.0, 0.0));
+    }
+
+    #[test]
+    fn reproduces_unsaturated_commands_with_no_parasitic_wrench() {
+        let al = alloc();
+        for cmd in [
+            Vector3::new(10.0, 0.0, 0.0),
+            Vector3::new(0.0, -8.0, 0.0),
+            Vector3::new(0.0, 0.0, 2.0),
+            Vector3::new(15.0, 12.0, -3.0),
+            Vector3::new(-5.0, -3.0, 1.5),
+            Vector3::zeros(),
+        ] {
+            let out = al.allocate(&cmd);
+            assert!(
+                (out.tau - cmd).norm() < 1e-9 * (1.0 + cmd.norm()),
+                "{cmd:?} -> {:?}",
+                out.tau
+            );
+            assert_eq!(out.channel_saturated, [false; 3], "{cmd:?}");
+            assert!(!out.any_saturated());
+            let w = al.wrench_of(&out.thrust);
+            assert!((Vector3::new(w[0], w[2], w[5]) - cmd).norm() < 1e-9 * (1.0 + cmd.norm()));
+            assert!(
+                w[1].abs() < 1e-12 && w[3].abs() < 1e-12 && w[4].abs() < 1e-12,
+                "{w:?}"
+            );
+            // The rpm deliver the allocated thrust at bollard.
+            for (th, (&rpm, &t)) in al.thrusters().iter().zip(out.rpm.iter().zip(&out.thrust)) {
+                assert!((th.thrust_torque(rpm, 0.0).0 - t).abs() < 1e-9 * (1.0 + t.abs()));
+            }
+        }
+    }
+
+    #[test]
+    fn huge_commands_never_exceed_limits() {
+        let al = alloc();
+        for k in 0..27 {
+            let sgn = |d: i32| f64::from(d - 1);
+            let cmd = Vector3::new(1e4 * sgn(k % 3), 1e4 * sgn((k / 3) % 3), 1e3 * sgn(k / 9));
+            let out = al.allocate(&cmd);
+            assert_within_limits(&al, &out);
+            if cmd.norm() > 0.0 {
+                assert!(out.any_saturated(), "{cmd:?}");
+            }
+            // Whatever is achieved points the same way as the command, channel by channel.
+            for c in 0..3 {
+                assert!(out.tau[c] * cmd[c] >= -1e-9, "{cmd:?} -> {:?}", out.tau);
+            }
+        }
+    }
+
+    #[test]
+    fn yaw_has_priority_over_surge() {
+        let al = alloc();
+        // X = 200 N is far beyond 2 x 40 N; N = 3 N m fits.
+        let cmd = Vector3::new(200.0, 0.0, 3.0);
+        let out = al.allocate(&cmd);
+        assert!((out.tau[2] - 3.0).abs() < 1e-9, "N = {}", out.tau[2]);
+        assert!(out.tau[0] < 200.0 && out.tau[0] > 0.0);
+        assert_eq!(out.channel_saturated, [true, false, false]);
+        // The surge thrusters are used to the limit: one of them is saturated.
+        assert!(out.saturated[0] || out.saturated[1]);
+        assert_within_limits(&al, &out);
+        // Achieved X is the most possible with that yaw moment: one surge thruster at 40 N.
+        let max_t = out.thrust[0].max(out.thrust[1]);
+        assert!((max_t - 40.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn heave_is_kept_when_yaw_saturates_and_surge_when_heave_saturates() {
+        let al = alloc();
+        // Yaw beyond reach: the surge thrusters saturate, heave (vertical thrusters) is untouched.
+        let out = al.allocate(&Vector3::new(0.0, 10.0, 100.0));
+        assert!((out.tau[1] - 10.0).abs() < 1e-9);
+        assert_eq!(out.channel_saturated, [false, false, true]);
+        // Heave beyond reach: surge and yaw still delivered.
+        let out = al.allocate(&Vector3::new(20.0, 500.0, 1.0));
+        assert!(
+            (out.tau[0] - 20.0).abs() < 1e-9 && (out.tau[2] - 1.0).abs() < 1e-9,
+            "{out:?}"
+        );
+        assert_eq!(out.channel_saturated, [false, true, false]);
+        assert!(out.saturated[2] && out.saturated[3]);
+        assert_within_limits(&al, &out);
+    }
+
+    #[test]
+    fn non_finite_command_idles_without_panic() {
+        let al = alloc();
+        for cmd in [
+            Vector3::new(f64::NAN, 0.0, 0.0),
+            Vector3::new(0.0, f64::INFINITY, 1.0),
+        ] {
+            let out = al.allocate(&cmd);
+            assert_eq!(out.rpm, [0.0; 6]);
+            assert_eq!(out.thrust, [0.0; 6]);
+            assert_eq!(out.channel_saturated, [true; 3]);
+        }
+    }
+
+    #[test]
+    fn thrust_factor_changes_rpm_not_thrust() {
+        let p = VehicleParams::blucy_default();
+        let weak = Allocator::with_thrust_factor(&p, [0.9; 6]).unwrap();
+        let cmd = Vector3::new(10.0, 5.0, 1.0);
+        let (a, b) = (alloc().allocate(&cmd), weak.allocate(&cmd));
+        for i in 0..4 {
+            assert!((a.thrust[i] - b.thrust[i]).abs() < 1e-12);
+            assert!(b.rpm[i].abs() > a.rpm[i].abs());
+        }
+        assert!(Allocator::with_thrust_factor(&p, [1.0, 1.0, 0.0, 1.0, 1.0, 1.0]).is_err());
+    }
+
+    #[test]
+    fn coupled_layout_falls_back_and_still_meets_commands() {
+        // Vertical thrusters at x = +0.30 and -0.45: heave without pitch needs an unequal split.
+        let mut p = VehicleParams::blucy_default();
+        p.thrusters[2].position = [0.30, 0.0, 0.0];
+        let al = Allocator::new(&p).unwrap();
+        assert!(al.is_decoupled());
+        let cmd = Vector3::new(5.0, 10.0, 0.5);
+        let out = al.allocate(&cmd);
+        let w = al.wrench_of(&out.thrust);
+        assert!((out.tau - cmd).norm() < 1e-9);
+        // Pitch moment cancelled by an unequal split: 0.30 T3 = 0.45 T4.
+        assert!(w[4].abs() < 1e-12, "M = {}", w[4]);
+        assert!((out.thrust[2] * 0.30 - out.thrust[3] * 0.45).abs() < 1e-9);
+
+        // A single vertical thruster off the CG cannot give Z without M: plain pseudo-inverse.
+        let mut p = VehicleParams::blucy_default();
+        p.thrusters[3].allocate = false;
+        let al = Allocator::new(&p).unwrap();
+        assert!(!al.is_decoupled());
+        let out = al.allocate(&Vector3::new(0.0, 5.0, 0.0));
+        assert!((out.tau[1] - 5.0).abs() < 1e-9);
+        assert_eq!(out.rpm[3], 0.0);
+    }
+
+    #[test]
+    fn invalid_vehicle_is_rejected() {
+        let mut p = VehicleParams::blucy_default();
+        p.thrusters[0].max_thrust = -1.0;
+        assert!(Allocator::new(&p).is_err());
+    }
+}
