@@ -1,0 +1,786 @@
+//! Neuro-adaptive integral sliding mode control with composite learning (NAISMC, eqs 24-34).
+//!
+//! # The law
+//! With `X = [u, w, r]`, the uncertain model `X_dot = f(X) + g tau + Delta(X) + d(t)` (eq 23) and the
+//! guidance reference `X_r`:
+//!
+//! ```text
+//! e    = X - X_r,             S   = e  + lambda1 ∫e           (eq 24)
+//! e0   = X_hat - X,           S0  = e0 + lambda2 ∫e0          (eq 29)
+//! E_x  = S - K_E S0                                           (eq 28)
+//! Delta_hat = W_hat^T mu(X)                                   (eq 26)
+//! tau  = g^-1 (X_r_dot - lambda1 e - f(X) - Delta_hat - D_hat ⊙ tanh(E_x/eps) - K1 S)          (eq 27)
+//! X_hat_dot = f(X) + g tau + Delta_hat + D_hat ⊙ tanh(E_x/eps) - K0 S0 - lambda2 e0             (eq 30)
+//! W_hat_dot = Gamma mu(X) E_x^T,     D_hat_dot = K_D |E_x|                                       (eqs 33, 34)
+//! ```
+//!
+//! `sgn` is replaced by `tanh(E_x / epsilon)` (paper §4.2). The paper prints `X_d_dot` in eq 27; it is the
+//! derivative of the reference `X_r` (DESIGN §3.5).
+//!
+//! # Why these signs (eqs 31-32, re-derived)
+//! Write `Delta = W*^T mu + eps_N`, `D = d + eps_N` (bounded), `W~ = W_hat - W*`, `D~ = D_hat - |D|`.
+//! Substituting eq 27 into eq 25 gives `S_dot = -K1 S - W~^T mu + D - D_hat ⊙ sgn(E_x)`, and eq 30 minus
+//! eq 23 gives `S0_dot = e0_dot + lambda2 e0 = -K0 S0 + W~^T mu - D + D_hat ⊙ sgn(E_x)`. For
+//! `V3 = S^T S/2 + S0^T K_E S0/2 + tr(W~^T Gamma^-1 W~)/2 + D~^T K_D^-1 D~/2` (eq 31) and diagonal `K_E`:
+//!
+//! ```text
+//! V3_dot = -S^T K1 S - S0^T K_E K0 S0 - E_x^T W~^T mu + E_x^T D - D_hat^T |E_x|
+//!          + tr(W~^T Gamma^-1 W_hat_dot) + D~^T K_D^-1 D_hat_dot
+//! ```
+//!
+//! because `S^T(.) - S0^T K_E(.)` collects every shared term into `E_x = S - K_E S0` and
+//! `E_x ⊙ sgn(E_x) = |E_x|`. Since `E_x^T W~^T mu = tr(W~^T mu E_x^T)`, the choice
+//! `W_hat_dot = + Gamma mu E_x^T` (eq 33) cancels the weight cross term; with `E_x^T D <= |D|^T |E_x|`,
+//! `D_hat_dot = + K_D |E_x|` (eq 34) cancels `-D~^T |E_x|`. What remains is
+//! `V3_dot <= -S^T K1 S - S0^T K_E K0 S0 <= 0` (the paper's eq 35 prints `S^T K_E K0 S`: it is `S0`).
+//! With `tanh` instead of `sgn`, `E_x tanh(E_x/eps) >= |E_x| - 0.2785 eps` per channel, so the bound gains
+//! a constant `0.2785 eps |D|`: ultimate boundedness in a layer of width `O(eps)` instead of convergence.
+//!
+//! # Deviations from the paper (DESIGN §3.5), each switchable off
+//! That residual means `E_x` never reaches zero, so eq 34 grows `D_hat` without end and eq 33 drifts:
+//! * **projection of `D_hat`** onto `[0, d_max]` per channel (`d_max = 0` disables the upper bound);
+//! * **sigma-modification** `W_hat_dot = Gamma (mu E_x^T - sigma W_hat)` (`sigma = 0` disables): adds
+//!   `-sigma tr(W~^T W_hat) <= -sigma |W~|^2/2 + sigma |W*|^2/2` to `V3_dot` (uniform ultimate boundedness);
+//! * **ball projection** `||W_hat||_F <= w_max` (`w_max = 0` disables): does not increase `V3` while
+//!   `||W*||_F <= w_max`;
+//! * **freezing** (`freeze_on_saturation`): in a channel that saturated at the previous allocation, the
+//!   tracking integral `∫e`, that channel's weight column and `D_hat` entry are held (anti-windup). The
+//!   state estimator is not frozen: it is fed the force actually applied, so it stays consistent.
+//!
+//! # Discretisation and update order
+//! The controller runs at the control period `dt` (explicit Euler of its own integrators). One update at
+//! sample `k`, with `X_k` measured and `tau_applied` the force the allocator achieved over `[t_k-1, t_k]`:
+//! 1. estimator step over the interval just ended (eq 30, explicit Euler): `X_hat_k = X_hat_k-1 + dt
+//!    (r_k-1 + g ⊙ tau_applied)`, where `r_k-1 = f + Delta_hat + D_hat ⊙ tanh - K0 S0 - lambda2 e0` was
+//!    stored at sample `k-1`; at the first update `X_hat = X`;
+//! 2. `e`, `∫e += e dt` (held in a frozen channel), `S` (eq 24); `e0`, `∫e0 += e0 dt`, `S0` (eq 29);
+//!    `E_x` (eq 28);
+//! 3. `mu(X_k)`, `Delta_hat` (eq 26) and `tau_k` (eq 27) with the current `W_hat_k`, `D_hat_k`;
+//! 4. store `r_k`; learning step `W_hat_k+1`, `D_hat_k+1` (eqs 33, 34 with the modifications above).
+//!
+//! # Discrete-time chattering condition (DESIGN §7)
+//! At the control period the loop is a sampled system; keep `(lambda1 + K1) dt`, `(lambda2 + K0) dt` and
+//! `(d_max / epsilon) dt` (the slope of the smoothed switching term) well below 2, or the command
+//! alternates from sample to sample. The configuration is not rejected when they are not (the condition
+//! depends on `dt`, which is the simulator's); [`NaismcConfig::chattering_number`] returns the largest.
+//!
+//! The feedback-error-learning baseline (FEL) is this controller with `use_composite = false`: no state
+//! estimator and `K_E = 0`, so the network and observer learn from `S` alone.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use super::rbf::{RbfBasis, RbfConfig, MAX_NODES};
+use super::{active_mask, actuated, ControlInput, ControlOutput, Controller};
+use crate::error::{each, non_negative, positive, Result};
+use crate::math::{sqrt, tanh};
+use crate::model::design::DesignModel;
+
+/// Parameters of the NAISMC (TOML table `[controller.naismc]`). Gains are per channel `[u, w, r]`
+/// (diagonal matrices of the paper).
+///
+/// Discrete-time chattering condition (DESIGN §7): at the control period `dt`, keep
+/// `(lambda1 + k1) dt`, `(lambda2 + k0) dt` and `(d_max / epsilon) dt` well below 2 (see
+/// [`NaismcConfig::chattering_number`]); `validate` does not enforce it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NaismcConfig {
+    /// `lambda1` of the sliding surface (eq 24) [1/s], positive.
+    pub lambda1: [f64; 3],
+    /// `K1` of the control law (eq 27) [1/s], positive.
+    pub k1: [f64; 3],
+    /// `lambda2` of the estimator surface (eq 29) [1/s], positive.
+    pub lambda2: [f64; 3],
+    /// `K0` of the state estimator (eq 30) [1/s], positive.
+    pub k0: [f64; 3],
+    /// `K_E` of the composite error (eq 28), positive (ignored when `use_composite = false`).
+    pub k_e: [f64; 3],
+    /// Learning rate `Gamma` of the network (eq 33), positive.
+    pub gamma: f64,
+    /// Learning rate `K_D` of the disturbance observer (eq 34), positive.
+    pub k_d: [f64; 3],
+    /// Boundary-layer width `epsilon` of `tanh(E_x / epsilon)` replacing `sgn` (paper §4.2), positive.
+    pub epsilon: [f64; 3],
+    /// RBF grid (eq 26).
+    pub rbf: RbfConfig,
+    /// Upper bound of the projection of `D_hat` onto `[0, d_max]` [m/s^2, m/s^2, rad/s^2]; 0 disables
+    /// the upper bound (paper's exact eq 34). Deviation from the paper (DESIGN §3.5).
+    pub d_max: [f64; 3],
+    /// Leakage (sigma-modification) on `W_hat`; 0 gives the paper's exact eq 33. Deviation (DESIGN §3.5).
+    pub sigma: f64,
+    /// Radius of the ball projection `||W_hat||_F <= w_max`; 0 disables it. Deviation (DESIGN §3.5).
+    pub w_max: f64,
+    /// Hold the tracking integral and the adaptation of a channel that saturated at the previous
+    /// allocation (anti-windup). Deviation (DESIGN §3.5).
+    pub freeze_on_saturation: bool,
+    /// Use the RBF network `Delta_hat` (ablation switch).
+    pub use_network: bool,
+    /// Use the adaptive disturbance observer `D_hat` (ablation switch).
+    pub use_observer: bool,
+    /// Composite learning: state estimator and `K_E` (false: `K_E = 0`, no estimator = FEL).
+    pub use_composite: bool,
+}
+
+impl Default for NaismcConfig {
+    /// DESIGN §4 gains and boundedness measures.
+    fn default() -> Self {
+        Self {
+            lambda1: [1.0; 3],
+            k1: [3.0; 3],
+            lambda2: [2.0; 3],
+            k0: [5.0; 3],
+            k_e: [0.5; 3],
+            gamma: 2.0,
+            k_d: [0.5; 3],
+            epsilon: [0.02; 3],
+            rbf: RbfConfig::default(),
+            d_max: [0.05; 3],
+            sigma: 0.01,
+            w_max: 10.0,
+            freeze_on_saturation: true,
+            use_network: true,
+            use_observer: true,
+            use_composite: true,
+        }
+    }
+}
+
+impl NaismcConfig {
+    /// The paper's exact laws: no projection, no leakage, no freezing (DESIGN §3.5 measures off).
+    pub fn paper_exact() -> Self {
+        Self {
+            d_max: [0.0; 3],
+            sigma: 0.0,
+            w_max: 0.0,
+            freeze_on_saturation: false,
+            ..Self::default()
+        }
+    }
+
+    /// Checks every gain the law needs positive, the boundary layer and the boundedness parameters.
+    pub fn validate(&self) -> Result<()> {
+        each("controller.naismc.lambda1", &self.lambda1, positive)?;
+        each("controller.naismc.k1", &self.k1, positive)?;
+        each("controller.naismc.lambda2", &self.lambda2, positive)?;
+        each("controller.naismc.k0", &self.k0, positive)?;
+        each("controller.naismc.k_e", &self.k_e, positive)?;
+        positive("controller.naismc.gamma", self.gamma)?;
+        each("controller.naismc.k_d", &self.k_d, positive)?;
+        each("controller.naismc.epsilon", &self.epsilon, positive)?;
+        self.rbf.validate()?;
+        each("controller.naismc.d_max", &self.d_max, non_negative)?;
+        non_negative("controller.naismc.sigma", self.sigma)?;
+        non_negative("controller.naismc.w_max", self.w_max)
+    }
+
+    /// The largest of `(lambda1 + k1) dt`, `(lambda2 + k0) dt` and `(d_max / epsilon) dt` over the
+    /// channels (DESIGN §7): it should stay well below 2 at the control period `dt` to avoid
+    /// discrete-time chattering. Channels with `d_max = 0` (unbounded `D_hat`) contribute no third term.
+    pub fn chattering_number(&self, dt: f64) -> f64 {
+        let mut worst = 0.0_f64;
+        for i in 0..3 {
+            let (l1, k1, l2, k0) = (self.lambda1[i], self.k1[i], self.lambda2[i], self.k0[i]);
+            worst = worst.max((l1 + k1) * dt);
+            if self.use_composite {
+                worst = worst.max((l2 + k0) * dt);
+            }
+            if self.use_observer {
+                worst = worst.max(self.d_max[i] / self.epsilon[i] * dt);
+            }
+        }
+        worst
+    }
+}
+
+/// The NAISMC controller state (fixed capacity: no heap).
+#[derive(Clone, Debug)]
+pub struct Naismc {
+    cfg: NaismcConfig,
+    model: DesignModel,
+    basis: RbfBasis,
+    /// Number of network nodes in use.
+    n: usize,
+    /// `g = [1/m11, 1/m33, 1/m66]` and its inverse `[m11, m33, m66]`.
+    g: Vector3<f64>,
+    g_inv: Vector3<f64>,
+    lambda1: Vector3<f64>,
+    k1: Vector3<f64>,
+    lambda2: Vector3<f64>,
+    k0: Vector3<f64>,
+    /// `K_E`, zero in FEL mode.
+    k_e: Vector3<f64>,
+    k_d: Vector3<f64>,
+    inv_eps: Vector3<f64>,
+    /// Network weights `W_hat` (`L x 3`, row `j` = node `j`).
+    w: [[f64; 3]; MAX_NODES],
+    /// Basis values of the last update.
+    mu: [f64; MAX_NODES],
+    d_hat: Vector3<f64>,
+    int_e: Vector3<f64>,
+    x_hat: Vector3<f64>,
+    int_e0: Vector3<f64>,
+    /// Estimator rate without `g tau`, stored for the next Euler step (see module docs).
+    pending: Vector3<f64>,
+    started: bool,
+}
+
+impl Naismc {
+    /// Builds the controller on the design model; validates both.
+    pub fn new(cfg: NaismcConfig, model: DesignModel) -> Result<Self> {
+        cfg.validate()?;
+        model.validate()?;
+        let basis = RbfBasis::new(&cfg.rbf)?;
+        let v = Vector3::from;
+        let k_e = if cfg.use_composite {
+            v(cfg.k_e)
+        } else {
+            Vector3::zeros()
+        };
+        Ok(Self {
+            n: basis.len(),
+            basis,
+            g: model.g(),
+            g_inv: Vector3::new(model.m11, model.m33, model.m66),
+            lambda1: v(cfg.lambda1),
+            k1: v(cfg.k1),
+            lambda2: v(cfg.lambda2),
+            k0: v(cfg.k0),
+            k_e,
+            k_d: v(cfg.k_d),
+            inv_eps: v(cfg.epsilon).map(|e| 1.0 / e),
+            w: [[0.0; 3]; MAX_NODES],
+            mu: [0.0; MAX_NODES],
+            d_hat: Vector3::zeros(),
+            int_e: Vector3::zeros(),
+            x_hat: Vector3::zeros(),
+            int_e0: Vector3::zeros(),
+            pending: Vector3::zeros(),
+            started: false,
+            cfg,
+            model,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &NaismcConfig {
+        &self.cfg
+    }
+
+    /// The design model.
+    pub fn model(&self) -> &DesignModel {
+        &self.model
+    }
+
+    /// The network weights in use, one row `[u, w, r]` per node.
+    pub fn weights(&self) -> &[[f64; 3]] {
+        self.w.get(..self.n).unwrap_or(&[])
+    }
+
+    /// `||W_hat||_F`.
+    pub fn weight_norm(&self) -> f64 {
+        sqrt(self.weights().iter().flatten().map(|x| x * x).sum())
+    }
+
+    /// The disturbance-observer bounds `D_hat`.
+    pub fn d_hat(&self) -> Vector3<f64> {
+        self.d_hat
+    }
+
+    /// The tracking-error integral `∫e`.
+    pub fn integral(&self) -> Vector3<f64> {
+        self.int_e
+    }
+
+    /// The estimator state `X_hat` (zero in FEL mode and before the first update).
+    pub fn x_hat(&self) -> Vector3<f64> {
+        self.x_hat
+    }
+
+    /// Weight update (eq 33 with sigma-modification) and ball projection for the active channels; returns
+    /// `||W_hat||_F` after the update.
+    #[inline]
+    fn learn_weights(&mut self, e_x: &Vector3<f64>, active: &Vector3<f64>, dt: f64) -> f64 {
+        let gamma = self.cfg.gamma;
+        // Per channel: W_c <- (1 - dt Gamma sigma) W_c + dt Gamma E_x,c mu   (explicit Euler of eq 33 + leakage)
+        let rate = (e_x * (dt * gamma)).component_mul(active);
+        let keep = active.map(|a| 1.0 - a * dt * gamma * self.cfg.sigma);
+        let (rate, keep) = ([rate.x, rate.y, rate.z], [keep.x, keep.y, keep.z]);
+        let mut sq = [0.0; 3];
+        for (wj, &mj) in self.w.iter_mut().zip(self.mu.iter()).take(self.n) {
+            for (((wjc, r), k), s) in wj.iter_mut().zip(rate).zip(keep).zip(sq.iter_mut()) {
+                *wjc = *wjc * k + r * mj;
+                *s += *wjc * *wjc;
+            }
+        }
+        let total: f64 = sq.iter().sum();
+        let w_max = self.cfg.w_max;
+        if w_max > 0.0 && total > w_max * w_max {
+            // Ball projection restricted to the active columns: the frozen ones are held, the active ones
+            // scaled onto the sphere of radius sqrt(w_max^2 - |W_frozen|^2).
+            let [a0, a1, a2] = [active.x, active.y, active.z];
+            let act = [a0, a1, a2];
+            let frozen: f64 = sq
+                .iter()
+                .zip(act)
+                .map(|(s, a)| if a > 0.0 { 0.0 } else { *s })
+                .sum();
+            let moving = total - frozen;
+            let room = (w_max * w_max - frozen).max(0.0);
+            let scale = if moving > 0.0 {
+                sqrt(room / moving)
+            } else {
+                1.0
+            };
+            let factor = act.map(|a| if a > 0.0 { scale } else { 1.0 });
+            for wj in self.w.iter_mut().take(self.n) {
+                for (wjc, f) in wj.iter_mut().zip(factor) {
+                    *wjc *= f;
+                }
+            }
+            return sqrt(frozen + room.min(moving));
+        }
+        sqrt(total)
+    }
+}
+
+impl Controller for Naismc {
+    fn update(&mut self, input: &ControlInput) -> ControlOutput {
+        let dt = input.dt;
+        let nu = &input.nu;
+        let (u, v, w, r) = (nu.x, nu.y, nu.z, nu.b);
+        let x = actuated(nu);
+        let composite = self.cfg.use_composite;
+        let active = active_mask(input.saturated, self.cfg.freeze_on_saturation);
+
+        // 1. State estimator (eq 30), explicit Euler over the interval just ended, with the applied force.
+        if composite {
+            if self.started {
+                self.x_hat += (self.pending + self.g.component_mul(&input.tau_applied)) * dt;
+            } else {
+                self.x_hat = x;
+            }
+        }
+
+        // 2. Surfaces. Tracking: e = X - X_r, S = e + lambda1 ∫e (eq 24), integral held when frozen.
+        let e = x - input.x_r;
+        self.int_e += (e * dt).component_mul(&active);
+        let s = e + self.lambda1.component_mul(&self.int_e);
+        // Estimator: e0 = X_hat - X, S0 = e0 + lambda2 ∫e0 (eq 29); zero without the estimator (FEL).
+        let (e0, s0) = if composite {
+            let e0 = self.x_hat - x;
+            self.int_e0 += e0 * dt;
+            (e0, e0 + self.lambda2.component_mul(&self.int_e0))
+        } else {
+            (Vector3::zeros(), Vector3::zeros())
+        };
+        // Composite error E_x = S - K_E S0 (eq 28).
+        let e_x = s - self.k_e.component_mul(&s0);
+
+        // 3. Network Delta_hat = W_hat^T mu(X) (eq 26).
+        let mut delta_hat = Vector3::zeros();
+        if self.cfg.use_network {
+            let n = self.basis.eval(&[u, w, r], &mut self.mu);
+            let mut acc = [0.0; 3];
+            for (wj, &mj) in self.w.iter().zip(self.mu.iter()).take(n) {
+                for (a, wjc) in acc.iter_mut().zip(wj) {
+                    *a += wjc * mj;
+                }
+            }
+            delta_hat = Vector3::from(acc);
+        }
+        // Smoothed switching term D_hat ⊙ tanh(E_x / epsilon) (paper §4.2 replaces sgn).
+        let switching = self
+            .d_hat
+            .component_mul(&e_x.component_mul(&self.inv_eps).map(tanh));
+        let fx = self.model.f(u, v, w, r);
+        let estimate = delta_hat + switching;
+
+        // Control law (eq 27), with X_r_dot where the paper prints X_d_dot.
+        let accel = input.x_r_dot
+            - self.lambda1.component_mul(&e)
+            - fx
+            - estimate
+            - self.k1.component_mul(&s);
+        let tau = self.g_inv.component_mul(&accel);
+
+        // 4. Estimator rate without g tau (eq 30), used at the next update with the applied force.
+        if composite {
+            self.pending =
+                fx + estimate - self.k0.component_mul(&s0) - self.lambda2.component_mul(&e0);
+        }
+
+        // Learning (eqs 33, 34 with the DESIGN §3.5 boundedness measures), explicit Euler.
+        let w_norm = if self.cfg.use_network {
+            self.learn_weights(&e_x, &active, dt)
+        } else {
+            0.0
+        };
+        if self.cfg.use_observer {
+            let step = self.k_d.component_mul(&e_x.abs()).component_mul(&active) * dt;
+            let d_hat = self.d_hat + step;
+            let [m0, m1, m2] = self.cfg.d_max;
+            let cap = |d: f64, m: f64| if m > 0.0 { d.min(m) } else { d };
+            // Projection onto [0, d_max] (eq 34 alone never decreases D_hat; the lower clamp is inert).
+            self.d_hat = Vector3::new(
+                cap(d_hat.x, m0).max(0.0),
+                cap(d_hat.y, m1).max(0.0),
+                cap(d_hat.z, m2).max(0.0),
+            );
+        }
+        self.started = true;
+
+        ControlOutput {
+            tau,
+            w_norm,
+            d_hat: self.d_hat,
+            estimate,
+            x_hat: self.x_hat,
+            s,
+            e_x,
+        }
+    }
+
+    fn reset(&mut self) {
+        self.w = [[0.0; 3]; MAX_NODES];
+        self.mu = [0.0; MAX_NODES];
+        self.d_hat = Vector3::zeros();
+        self.int_e = Vector3::zeros();
+        self.x_hat = Vector3::zeros();
+        self.int_e0 = Vector3::zeros();
+        self.pending = Vector3::zeros();
+        self.started = false;
+    }
+
+    fn name(&self) -> &'static str {
+        if self.cfg.use_composite {
+            "naismc"
+        } else {
+            "fel"
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::params::VehicleParams;
+    use crate::Error;
+    use nalgebra::Vector6;
+
+    fn model() -> DesignModel {
+        DesignModel::from_params(&VehicleParams::blucy_default())
+    }
+
+    fn input(nu: [f64; 6], x_r: [f64; 3]) -> ControlInput {
+        ControlInput {
+            nu: Vector6::from(nu),
+            x_r: Vector3::from(x_r),
+            dt: 0.05,
+            ..ControlInput::default()
+        }
+    }
+
+    #[test]
+    fn defaults_are_valid_and_below_chattering_limit() {
+        let c = NaismcConfig::default();
+        c.validate().unwrap();
+        // DESIGN §7 at the default 0.05 s period: (1 + 3) 0.05 = 0.2, (2 + 5) 0.05 = 0.35, 0.05/0.02 0.05.
+        assert!((c.chattering_number(0.05) - 0.35).abs() < 1e-12);
+        assert!(NaismcConfig::paper_exact().validate().is_ok());
+    }
+
+    #[test]
+    fn validate_rejects_nonpositive_gains() {
+        let bad = |f: fn(&mut NaismcConfig)| {
+            let mut c = NaismcConfig::default();
+            f(&mut c);
+            c.validate().unwrap_err()
+        };
+        assert_eq!(
+            bad(|c| c.lambda1[1] = 0.0),
+            Error::param_at("controller.naismc.lambda1", 1, "must be positive")
+        );
+        assert_eq!(
+            bad(|c| c.k1[0] = -3.0).field(),
+            Some("controller.naismc.k1")
+        );
+        assert_eq!(bad(|c| c.k0[2] = 0.0).field(), Some("controller.naismc.k0"));
+        assert_eq!(
+            bad(|c| c.lambda2[2] = f64::NAN).field(),
+            Some("controller.naismc.lambda2")
+        );
+        assert_eq!(
+            bad(|c| c.k_e[0] = 0.0).field(),
+            Some("controller.naismc.k_e")
+        );
+        assert_eq!(
+            bad(|c| c.gamma = 0.0).field(),
+            Some("controller.naismc.gamma")
+        );
+        assert_eq!(
+            bad(|c| c.k_d[0] = 0.0).field(),
+            Some("controller.naismc.k_d")
+        );
+        assert_eq!(
+            bad(|c| c.epsilon[1] = 0.0).field(),
+            Some("controller.naismc.epsilon")
+        );
+        assert_eq!(
+            bad(|c| c.sigma = -0.1).field(),
+            Some("controller.naismc.sigma")
+        );
+        assert_eq!(
+            bad(|c| c.w_max = f64::INFINITY).field(),
+            Some("controller.naismc.w_max")
+        );
+        assert_eq!(
+            bad(|c| c.d_max[1] = -0.1).field(),
+            Some("controller.naismc.d_max")
+        );
+        assert_eq!(
+            bad(|c| c.rbf.nodes[2] = 0).field(),
+            Some("controller.naismc.rbf.nodes")
+        );
+        let mut m = model();
+        m.m66 = -1.0;
+        assert_eq!(
+            Naismc::new(NaismcConfig::default(), m).unwrap_err().field(),
+            Some("m66")
+        );
+    }
+
+    /// Eq 27 (and eqs 28-30) computed independently of the implementation, from a hand-set state.
+    #[test]
+    fn control_law_reproduces_eq27() {
+        let m = model();
+        let cfg = NaismcConfig {
+            lambda1: [1.0, 1.5, 0.8],
+            k1: [3.0, 2.0, 4.0],
+            lambda2: [2.0, 1.0, 3.0],
+            k0: [5.0, 4.0, 6.0],
+            k_e: [0.5, 0.3, 0.7],
+            epsilon: [0.02, 0.05, 0.1],
+            ..NaismcConfig::default()
+        };
+        let mut c = Naismc::new(cfg.clone(), m).unwrap();
+        // Hand-set internal state.
+        for (j, wj) in c.w.iter_mut().enumerate().take(c.n) {
+            *wj = [
+                0.01 * (j as f64).sin(),
+                -0.02 * (j as f64 * 0.3).cos(),
+                0.005 * (j % 7) as f64,
+            ];
+        }
+        c.d_hat = Vector3::new(0.03, 0.01, 0.04);
+        c.int_e = Vector3::new(0.1, -0.05, 0.02);
+        c.int_e0 = Vector3::new(-0.01, 0.02, 0.005);
+        c.x_hat = Vector3::new(0.55, 0.04, 0.08);
+        c.pending = Vector3::new(0.02, -0.01, 0.03);
+        c.started = true;
+
+        let (u, v, w, r) = (0.52, 0.03, 0.05, 0.1);
+        let dt = 0.05;
+        let inp = ControlInput {
+            nu: Vector6::new(u, v, w, 0.01, -0.02, r),
+            x_r: Vector3::new(0.5, 0.1, 0.05),
+            x_r_dot: Vector3::new(0.01, -0.02, 0.03),
+            tau_applied: Vector3::new(12.0, -3.0, 1.5),
+            dt,
+            ..ControlInput::default()
+        };
+        let w_before = c.weights().to_vec(); // the update learns after using them
+        let out = c.update(&inp);
+
+        // Independent computation, component by component.
+        let xs = [u, w, r];
+        let mass = [m.m11, m.m33, m.m66];
+        let dam = [
+            m.d_lin[0] + m.d_quad[0] * u.abs(),
+            m.d_lin[2] + m.d_quad[2] * w.abs(),
+            m.d_lin[3] + m.d_quad[3] * r.abs(),
+        ];
+        let f = [
+            (m.m22 * v * r - dam[0] * u) / m.m11,
+            -dam[1] * w / m.m33,
+            ((m.m11 - m.m22) * u * v - dam[2] * r) / m.m66,
+        ];
+        let basis = RbfBasis::new(&cfg.rbf).unwrap();
+        let inv = basis.inv_width2();
+        let mut delta = [0.0; 3];
+        for j in 0..basis.len() {
+            let cj = basis.centre(j).unwrap();
+            let mu: f64 = (-(0..3)
+                .map(|a| (xs[a] - cj[a]).powi(2) * inv[a])
+                .sum::<f64>())
+            .exp();
+            for ch in 0..3 {
+                delta[ch] += w_before[j][ch] * mu;
+            }
+        }
+        let x_hat0 = [0.55, 0.04, 0.08];
+        let pend = [0.02, -0.01, 0.03];
+        let tau_ap = [12.0, -3.0, 1.5];
+        let int_track = [0.1, -0.05, 0.02];
+        let int_est = [-0.01, 0.02, 0.005];
+        let dh = [0.03, 0.01, 0.04];
+        for i in 0..3 {
+            let x_hat = x_hat0[i] + dt * (pend[i] + tau_ap[i] / mass[i]);
+            let e = xs[i] - inp.x_r[i];
+            let s = e + cfg.lambda1[i] * (int_track[i] + e * dt);
+            let e0 = x_hat - xs[i];
+            let s0 = e0 + cfg.lambda2[i] * (int_est[i] + e0 * dt);
+            let ex = s - cfg.k_e[i] * s0;
+            let tau = mass[i]
+                * (inp.x_r_dot[i]
+                    - cfg.lambda1[i] * e
+                    - f[i]
+                    - delta[i]
+                    - dh[i] * (ex / cfg.epsilon[i]).tanh()
+                    - cfg.k1[i] * s);
+            assert!(
+                (out.tau[i] - tau).abs() <= 1e-12 * tau.abs().max(1.0),
+                "channel {i}: {} vs {tau}",
+                out.tau[i]
+            );
+            assert!((out.x_hat[i] - x_hat).abs() < 1e-15);
+            assert!((out.s[i] - s).abs() < 1e-15);
+            assert!((out.e_x[i] - ex).abs() < 1e-15);
+            assert!(
+                (out.estimate[i] - delta[i] - dh[i] * (ex / cfg.epsilon[i]).tanh()).abs() < 1e-14
+            );
+        }
+    }
+
+    #[test]
+    fn learning_signs_follow_composite_error() {
+        // Too slow in surge (E_x,u < 0): eq 33 moves the active weights along mu E_x (negative: the
+        // network learns a negative uncertainty, which eq 27 then compensates with more thrust), and eq 34
+        // raises D_hat by K_D |E_x| dt.
+        let mut c = Naismc::new(
+            NaismcConfig {
+                sigma: 0.0,
+                ..NaismcConfig::default()
+            },
+            model(),
+        )
+        .unwrap();
+        let out = c.update(&input([0.3, 0.0, 0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0]));
+        assert!(out.e_x.x < 0.0);
+        let sum_u: f64 = c.weights().iter().map(|w| w[0]).sum();
+        let mu_sum: f64 = c.mu.iter().take(c.n).sum();
+        let expect = 0.05 * 2.0 * out.e_x.x * mu_sum;
+        assert!(
+            sum_u < 0.0 && (sum_u - expect).abs() < 1e-12 * expect.abs(),
+            "{sum_u} vs {expect}"
+        );
+        assert!((c.d_hat().x - 0.05 * 0.5 * out.e_x.x.abs()).abs() < 1e-15);
+        // Channels without error do not learn.
+        assert!(c.weights().iter().all(|w| w[1] == 0.0 && w[2] == 0.0));
+    }
+
+    #[test]
+    fn fel_has_no_estimator() {
+        let mut c = Naismc::new(
+            NaismcConfig {
+                use_composite: false,
+                ..NaismcConfig::default()
+            },
+            model(),
+        )
+        .unwrap();
+        assert_eq!(c.name(), "fel");
+        let mut inp = input([0.3, 0.05, 0.1, 0.0, 0.0, 0.05], [0.5, 0.0, 0.1]);
+        for k in 0..50 {
+            inp.tau_applied = Vector3::new(10.0, 2.0 * f64::from(k), -1.0);
+            let out = c.update(&inp);
+            // K_E = 0: E_x = S, and the estimator is unused.
+            assert_eq!(out.e_x, out.s);
+            assert_eq!(out.x_hat, Vector3::zeros());
+            assert_eq!(c.int_e0, Vector3::zeros());
+        }
+    }
+
+    #[test]
+    fn saturated_channel_freezes_integral_and_adaptation() {
+        let mut c = Naismc::new(NaismcConfig::default(), model()).unwrap();
+        let mut inp = input([0.3, 0.0, 0.05, 0.0, 0.0, 0.05], [0.5, 0.0, 0.1]);
+        for _ in 0..20 {
+            c.update(&inp);
+        }
+        let (int0, w0, d0) = (c.integral(), c.weights().to_vec(), c.d_hat());
+        inp.saturated = [false, true, false];
+        for _ in 0..20 {
+            c.update(&inp);
+        }
+        assert_eq!(c.integral().y, int0.y, "heave integral must be held");
+        assert_eq!(c.d_hat().y, d0.y);
+        assert!(
+            c.weights().iter().zip(&w0).all(|(a, b)| a[1] == b[1]),
+            "heave weights must be held"
+        );
+        // The others keep adapting.
+        assert_ne!(c.integral().x, int0.x);
+        assert_ne!(c.integral().z, int0.z);
+        assert!(c.weights().iter().zip(&w0).any(|(a, b)| a[0] != b[0]));
+
+        // With freezing off, the saturated channel adapts.
+        let mut c = Naismc::new(
+            NaismcConfig {
+                freeze_on_saturation: false,
+                ..NaismcConfig::default()
+            },
+            model(),
+        )
+        .unwrap();
+        inp.saturated = [true; 3];
+        c.update(&inp);
+        let i1 = c.integral();
+        c.update(&inp);
+        assert_ne!(c.integral().y, i1.y);
+    }
+
+    #[test]
+    fn ball_projection_holds_frozen_columns() {
+        let cfg = NaismcConfig {
+            w_max: 0.02,
+            sigma: 0.0,
+            gamma: 50.0,
+            ..NaismcConfig::default()
+        };
+        let mut c = Naismc::new(cfg, model()).unwrap();
+        let mut inp = input([0.2, 0.0, 0.1, 0.0, 0.0, 0.1], [0.5, 0.0, 0.0]);
+        for k in 0..100 {
+            inp.saturated = [k % 3 == 0, false, k % 5 == 0];
+            let before = c.weights().to_vec();
+            let out = c.update(&inp);
+            assert!(out.w_norm <= 0.02 * (1.0 + 1e-12), "{}", out.w_norm);
+            assert!((out.w_norm - c.weight_norm()).abs() < 1e-12);
+            for (ch, sat) in inp.saturated.iter().enumerate() {
+                if *sat {
+                    assert!(c.weights().iter().zip(&before).all(|(a, b)| a[ch] == b[ch]));
+                }
+            }
+        }
+        // The bound was active (the test exercised the projection).
+        assert!(c.weight_norm() > 0.019);
+    }
+
+    #[test]
+    fn non_finite_input_does_not_panic_and_reset_recovers() {
+        let mut c = Naismc::new(NaismcConfig::default(), model()).unwrap();
+        let good = input([0.3, 0.0, 0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0]);
+        let first = c.update(&good);
+        let out = c.update(&input(
+            [f64::NAN, 0.0, f64::INFINITY, 0.0, 0.0, 0.0],
+            [0.5, f64::NAN, 0.0],
+        ));
+        assert!(!out.tau.x.is_finite());
+        let nan_dt = ControlInput {
+            dt: f64::NAN,
+            ..good
+        };
+        let _ = c.update(&nan_dt);
+        c.reset();
+        assert_eq!(c.update(&good), first);
+    }
+}

@@ -1,0 +1,352 @@
+//! Gaussian radial-basis-function network over a regular grid of centres (eq 26).
+//!
+//! The network approximates the model uncertainty of the actuated velocities `X = [u, w, r]` as
+//! `Delta_hat = W_hat^T mu(X)` with Gaussian basis functions
+//! `mu_j(X) = exp(-sum_a (X_a - c_ja)^2 / b_a^2)` (eq 26; DESIGN §3.5 writes `exp(-|X - c_j|^2 / b_j^2)`;
+//! because the three axes have different units and ranges, the width is taken per axis, `b_a` = grid
+//! spacing of axis `a` times `width_scale`, which is the diagonal-metric form of the same Gaussian).
+//!
+//! Because the centres form a tensor grid and the metric is diagonal, every basis function factorises into
+//! a product of three one-dimensional Gaussians, `mu_(i,j,k) = g_u[i] g_w[j] g_r[k]`: one evaluation costs
+//! `n_u + n_w + n_r` exponentials (15 for the default 5x5x5 grid) and one multiplication per node, instead of
+//! one exponential per node.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{each, finite, positive, Error, Result};
+use crate::math::exp;
+
+/// Largest number of grid nodes along one axis.
+pub const MAX_NODES_PER_AXIS: usize = 9;
+/// Largest number of nodes of the network (`MAX_NODES_PER_AXIS^3`).
+pub const MAX_NODES: usize = MAX_NODES_PER_AXIS * MAX_NODES_PER_AXIS * MAX_NODES_PER_AXIS;
+
+/// Grid of the RBF network (TOML table `[controller.naismc.rbf]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RbfConfig {
+    /// Number of centres along `u`, `w`, `r` (each in `1..=9`).
+    pub nodes: [usize; 3],
+    /// Lowest centre along `u` [m/s], `w` [m/s], `r` [rad/s].
+    pub lower: [f64; 3],
+    /// Highest centre along `u`, `w`, `r` (greater than `lower`).
+    pub upper: [f64; 3],
+    /// Gaussian width as a multiple of the grid spacing (`b_a = spacing_a * width_scale`; with a single
+    /// node on an axis the spacing is taken as `upper - lower`).
+    pub width_scale: f64,
+}
+
+impl Default for RbfConfig {
+    /// DESIGN §4: 5x5x5 nodes over `u in [-0.2, 1.4]`, `w in [-0.4, 0.4]`, `r in [-0.4, 0.4]`, widths equal
+    /// to the spacing.
+    fn default() -> Self {
+        Self {
+            nodes: [5, 5, 5],
+            lower: [-0.2, -0.4, -0.4],
+            upper: [1.4, 0.4, 0.4],
+            width_scale: 1.0,
+        }
+    }
+}
+
+impl RbfConfig {
+    /// Checks the node counts (`1..=9` per axis), the bounds (finite, `lower < upper`) and the width.
+    pub fn validate(&self) -> Result<()> {
+        for (i, &n) in self.nodes.iter().enumerate() {
+            if n == 0 {
+                return Err(Error::param_at(
+                    "controller.naismc.rbf.nodes",
+                    i,
+                    "RBF grid has no nodes",
+                ));
+            }
+            if n > MAX_NODES_PER_AXIS {
+                return Err(Error::param_at(
+                    "controller.naismc.rbf.nodes",
+                    i,
+                    "at most 9 RBF nodes per axis are supported",
+                ));
+            }
+        }
+        each("controller.naismc.rbf.lower", &self.lower, finite)?;
+        each("controller.naismc.rbf.upper", &self.upper, finite)?;
+        for (i, (lo, hi)) in self.lower.iter().zip(self.upper.iter()).enumerate() {
+            if lo >= hi {
+                return Err(Error::param_at(
+                    "controller.naismc.rbf.upper",
+                    i,
+                    "must be greater than controller.naismc.rbf.lower",
+                ));
+            }
+        }
+        positive("controller.naismc.rbf.width_scale", self.width_scale)
+    }
+}
+
+/// One axis of the grid: centres and the inverse squared width.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Axis {
+    n: usize,
+    centres: [f64; MAX_NODES_PER_AXIS],
+    inv_b2: f64,
+}
+
+impl Axis {
+    fn new(n: usize, lo: f64, hi: f64, scale: f64) -> Self {
+        let mut centres = [0.0; MAX_NODES_PER_AXIS];
+        let spacing = if n > 1 {
+            (hi - lo) / (n - 1) as f64
+        } else {
+            hi - lo
+        };
+        for (k, c) in centres.iter_mut().enumerate().take(n) {
+            *c = if n > 1 {
+                lo + spacing * k as f64
+            } else {
+                0.5 * (lo + hi)
+            };
+        }
+        let b = spacing * scale;
+        Self {
+            n,
+            centres,
+            inv_b2: 1.0 / (b * b),
+        }
+    }
+
+    /// The 1-D Gaussians `exp(-(x - c_k)^2 / b^2)` of this axis into `out[..n]`.
+    #[inline]
+    fn eval(&self, x: f64, out: &mut [f64; MAX_NODES_PER_AXIS]) {
+        for (o, c) in out.iter_mut().zip(self.centres.iter()).take(self.n) {
+            let d = x - c;
+            *o = exp(-d * d * self.inv_b2);
+        }
+    }
+}
+
+/// The Gaussian basis `mu(X)` over a grid of centres (eq 26). The weights live with the controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RbfBasis {
+    axes: [Axis; 3],
+}
+
+impl RbfBasis {
+    /// Builds the grid from a validated configuration.
+    pub fn new(cfg: &RbfConfig) -> Result<Self> {
+        cfg.validate()?;
+        let ax = |a: usize| Axis::new(cfg.nodes[a], cfg.lower[a], cfg.upper[a], cfg.width_scale);
+        Ok(Self {
+            axes: [ax(0), ax(1), ax(2)],
+        })
+    }
+
+    /// Number of nodes `L = n_u n_w n_r`.
+    pub fn len(&self) -> usize {
+        self.axes.iter().map(|a| a.n).product()
+    }
+
+    /// Whether the network has no nodes (never, for a validated grid).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Centre `c_j` of node `j` (node order: `r` fastest, then `w`, then `u`); `None` if out of range.
+    pub fn centre(&self, j: usize) -> Option<[f64; 3]> {
+        if j >= self.len() {
+            return None;
+        }
+        let [au, aw, ar] = &self.axes;
+        let k = j % ar.n;
+        let i2 = (j / ar.n) % aw.n;
+        let i1 = j / (ar.n * aw.n);
+        Some([
+            *au.centres.get(i1)?,
+            *aw.centres.get(i2)?,
+            *ar.centres.get(k)?,
+        ])
+    }
+
+    /// Inverse squared widths `1 / b_a^2` of the three axes.
+    pub fn inv_width2(&self) -> [f64; 3] {
+        let [au, aw, ar] = &self.axes;
+        [au.inv_b2, aw.inv_b2, ar.inv_b2]
+    }
+
+    /// Evaluates `mu(X)` (eq 26) into `mu[..len()]` by the per-axis factorisation and returns `len()`.
+    /// Entries beyond `len()` are left untouched. Every value lies in `(0, 1]` for finite `X` (it can
+    /// underflow to 0 far outside the grid).
+    #[inline]
+    pub fn eval(&self, x: &[f64; 3], mu: &mut [f64; MAX_NODES]) -> usize {
+        let mut gu = [0.0; MAX_NODES_PER_AXIS];
+        let mut gw = [0.0; MAX_NODES_PER_AXIS];
+        let mut gr = [0.0; MAX_NODES_PER_AXIS];
+        let [au, aw, ar] = &self.axes;
+        let [xu, xw, xr] = *x;
+        au.eval(xu, &mut gu);
+        aw.eval(xw, &mut gw);
+        ar.eval(xr, &mut gr);
+        let mut out = mu.iter_mut();
+        for &a in gu.iter().take(au.n) {
+            for &b in gw.iter().take(aw.n) {
+                let ab = a * b;
+                for (&c, m) in gr.iter().take(ar.n).zip(out.by_ref()) {
+                    *m = ab * c;
+                }
+            }
+        }
+        self.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn basis(cfg: &RbfConfig) -> RbfBasis {
+        RbfBasis::new(cfg).unwrap()
+    }
+
+    #[test]
+    fn factorised_equals_direct_gaussian() {
+        let cfg = RbfConfig {
+            nodes: [5, 4, 3],
+            ..RbfConfig::default()
+        };
+        let b = basis(&cfg);
+        assert_eq!(b.len(), 60);
+        let inv = b.inv_width2();
+        let mut mu = [0.0; MAX_NODES];
+        for x in [
+            [0.5, 0.1, -0.2],
+            [-0.3, 0.5, 0.45],
+            [1.0, -0.05, 0.0],
+            [2.0, 0.0, 1.0],
+        ] {
+            let n = b.eval(&x, &mut mu);
+            for (j, &m) in mu.iter().enumerate().take(n) {
+                let c = b.centre(j).unwrap();
+                let d2: f64 = (0..3).map(|a| (x[a] - c[a]).powi(2) * inv[a]).sum();
+                let direct = (-d2).exp();
+                assert!(
+                    (m - direct).abs() <= 1e-14 * direct.max(1e-300) + 1e-300,
+                    "node {j}: {m} vs {direct}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn widths_equal_spacing_and_centres_span_range() {
+        let cfg = RbfConfig::default();
+        let b = basis(&cfg);
+        assert_eq!(b.len(), 125);
+        // Spacings 0.4, 0.2, 0.2 -> 1/b^2 = 6.25, 25, 25.
+        let inv = b.inv_width2();
+        assert!(
+            (inv[0] - 6.25).abs() < 1e-12
+                && (inv[1] - 25.0).abs() < 1e-9
+                && (inv[2] - 25.0).abs() < 1e-9,
+            "{inv:?}"
+        );
+        assert_eq!(b.centre(0).unwrap(), [-0.2, -0.4, -0.4]);
+        let last = b.centre(124).unwrap();
+        assert!(
+            (last[0] - 1.4).abs() < 1e-12
+                && (last[1] - 0.4).abs() < 1e-12
+                && (last[2] - 0.4).abs() < 1e-12
+        );
+        assert!(b.centre(125).is_none());
+    }
+
+    #[test]
+    fn mu_in_unit_interval_and_peaks_at_centre() {
+        let b = basis(&RbfConfig::default());
+        let mut mu = [0.0; MAX_NODES];
+        for x in [[0.1, 0.03, -0.3], [1.3, -0.39, 0.2], [0.0, 0.0, 0.0]] {
+            let n = b.eval(&x, &mut mu);
+            assert!(mu.iter().take(n).all(|&m| m > 0.0 && m <= 1.0));
+        }
+        // At a centre, that node is exactly 1 and is the largest.
+        let j = 37;
+        let c = b.centre(j).unwrap();
+        let n = b.eval(&c, &mut mu);
+        assert!((mu[j] - 1.0).abs() < 1e-15);
+        let argmax = mu
+            .iter()
+            .take(n)
+            .enumerate()
+            .fold(0, |best, (k, &m)| if m > mu[best] { k } else { best });
+        assert_eq!(argmax, j);
+        // Moving away from the centre decreases the node's activation.
+        b.eval(&[c[0] + 0.05, c[1], c[2]], &mut mu);
+        assert!(mu[j] < 1.0);
+    }
+
+    #[test]
+    fn single_node_axis_and_invalid_grids() {
+        let cfg = RbfConfig {
+            nodes: [1, 1, 1],
+            ..RbfConfig::default()
+        };
+        let b = basis(&cfg);
+        assert_eq!(b.len(), 1);
+        let c = b.centre(0).unwrap();
+        assert!(
+            (c[0] - 0.6).abs() < 1e-12 && c[1] == 0.0 && c[2] == 0.0,
+            "{c:?}"
+        );
+
+        let cfg = RbfConfig {
+            nodes: [5, 0, 5],
+            ..RbfConfig::default()
+        };
+        assert_eq!(
+            cfg.validate().unwrap_err(),
+            Error::param_at("controller.naismc.rbf.nodes", 1, "RBF grid has no nodes")
+        );
+        let cfg = RbfConfig {
+            nodes: [10, 5, 5],
+            ..RbfConfig::default()
+        };
+        assert_eq!(
+            cfg.validate().unwrap_err().field(),
+            Some("controller.naismc.rbf.nodes")
+        );
+        let cfg = RbfConfig {
+            lower: [0.0, 0.5, 0.0],
+            ..RbfConfig::default()
+        };
+        assert_eq!(
+            cfg.validate().unwrap_err().field(),
+            Some("controller.naismc.rbf.upper")
+        );
+        let cfg = RbfConfig {
+            width_scale: 0.0,
+            ..RbfConfig::default()
+        };
+        assert_eq!(
+            cfg.validate().unwrap_err().field(),
+            Some("controller.naismc.rbf.width_scale")
+        );
+        let cfg = RbfConfig {
+            lower: [f64::NAN, 0.0, 0.0],
+            ..RbfConfig::default()
+        };
+        assert_eq!(
+            cfg.validate().unwrap_err().field(),
+            Some("controller.naismc.rbf.lower")
+        );
+    }
+
+    #[test]
+    fn max_grid_fits_capacity() {
+        let cfg = RbfConfig {
+            nodes: [9, 9, 9],
+            ..RbfConfig::default()
+        };
+        let b = basis(&cfg);
+        let mut mu = [-1.0; MAX_NODES];
+        assert_eq!(b.eval(&[0.3, 0.0, 0.1], &mut mu), MAX_NODES);
+        assert!(mu.iter().all(|&m| m > 0.0));
+    }
+}
