@@ -1,1 +1,740 @@
-//! (in progress)
+//! The 6-DOF Fossen plant of Blucy (the paper's eq 3; Fossen 2021, eqs 6.1-6.2 with an ocean current,
+//! §10.3; DESIGN §3.2):
+//!
+//! ```text
+//! eta_dot = J(eta) nu                                                              (eq 3a, Fossen eq 2.40)
+//! M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r + g(eta) = tau   (eq 3b + current)
+//! ```
+//!
+//! with `nu_r = nu - nu_c`, `nu_c = [R(Theta)^T v_c; 0]` for a current `v_c` constant in NED and irrotational.
+//! The state is `x = [eta; nu]` (12 values). Everything that depends only on the parameters (`M`, `M^-1`,
+//! the blocks of `M_RB` and `M_A`, `W`, `B`, ...) is computed once in [`Plant::new`]; the per-step path
+//! ([`Plant::accelerations`], [`Plant::state_derivative`]) uses cross products (the vector form of the
+//! skew-symmetric `C` matrices) and never builds a 6 x 6 matrix except the cached `M^-1`.
+
+use nalgebra::{Matrix3, Matrix6, SVector, Vector3, Vector6};
+
+use crate::error::{Error, Result};
+use crate::integrate::System;
+use crate::math::smtrx;
+use crate::model::kinematics::{eta_dot, EulerTrig};
+use crate::model::params::VehicleParams;
+
+/// Input of the plant held over one integration step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PlantInput {
+    /// External generalised force `tau = [X, Y, Z, K, M, N]` in body axes (thrusters plus disturbances) [N, N m].
+    pub tau: Vector6<f64>,
+    /// Ocean current `v_c` in NED [m/s], constant over the step and irrotational.
+    pub current: Vector3<f64>,
+}
+
+/// The 6-DOF plant with its parameter-only quantities cached.
+#[derive(Clone, Debug)]
+pub struct Plant {
+    params: VehicleParams,
+    /// `M = M_RB + M_A`.
+    m: Matrix6<f64>,
+    /// `M^-1` (from the Cholesky factorisation, computed once).
+    m_inv: Matrix6<f64>,
+    m_rb: Matrix6<f64>,
+    m_a: Matrix6<f64>,
+    mass: f64,
+    r_g: Vector3<f64>,
+    /// Inertia about the body origin, `I_b = I_g - m S(r_g)^2` (parallel-axis theorem, Fossen 2021, §3.3; the (3,3) block of eq 3.44).
+    i_b: Matrix3<f64>,
+    /// Blocks of `M_A = [[A11, A12], [A21, A22]]`.
+    a11: Matrix3<f64>,
+    a12: Matrix3<f64>,
+    a21: Matrix3<f64>,
+    a22: Matrix3<f64>,
+    d_lin: Vector6<f64>,
+    d_quad: Vector6<f64>,
+    weight: f64,
+    buoyancy: f64,
+    /// `W r_g - B r_b`, the first moment of the gravity and buoyancy forces (Fossen 2021, eq 4.5).
+    restoring_moment_arm: Vector3<f64>,
+}
+
+/// Splits a 6-vector into its linear and angular parts.
+#[inline]
+fn split(x: &Vector6<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    (
+        Vector3::new(x[0], x[1], x[2]),
+        Vector3::new(x[3], x[4], x[5]),
+    )
+}
+
+/// Joins linear and angular parts into a 6-vector.
+#[inline]
+fn join(a: &Vector3<f64>, b: &Vector3<f64>) -> Vector6<f64> {
+    Vector6::new(a.x, a.y, a.z, b.x, b.y, b.z)
+}
+
+/// The 3 x 3 block of `m` at `(r, c)`.
+fn block(m: &Matrix6<f64>, r: usize, c: usize) -> Matrix3<f64> {
+    m.fixed_view::<3, 3>(r, c).into_owned()
+}
+
+/// The skew-symmetric Coriolis-centripetal matrix of a symmetric 6 x 6 inertia matrix with blocks
+/// `[[M11, M12], [M21, M22]]` (Fossen 2021, eq 6.43 / Theorem 3.2, Kirchhoff form):
+/// `C(nu) = [[0, -S(M11 nu1 + M12 nu2)], [-S(M11 nu1 + M12 nu2), -S(M21 nu1 + M22 nu2)]]`.
+fn kirchhoff_matrix(m: &Matrix6<f64>, nu: &Vector6<f64>) -> Matrix6<f64> {
+    let (v, w) = split(nu);
+    let a = block(m, 0, 0) * v + block(m, 0, 3) * w;
+    let b = block(m, 3, 0) * v + block(m, 3, 3) * w;
+    let sa = -smtrx(&a);
+    let mut c = Matrix6::zeros();
+    c.fixed_view_mut::<3, 3>(0, 3).copy_from(&sa);
+    c.fixed_view_mut::<3, 3>(3, 0).copy_from(&sa);
+    c.fixed_view_mut::<3, 3>(3, 3).copy_from(&-smtrx(&b));
+    c
+}
+
+impl Plant {
+    /// Validates `params` and caches the parameter-only quantities (`M`, `M^-1`, blocks, `W`, `B`).
+    pub fn new(params: &VehicleParams) -> Result<Self> {
+        params.validate()?;
+        let m_rb = params.m_rb();
+        let m_a = params.m_a();
+        let m = m_rb + m_a;
+        let m_inv = nalgebra::Cholesky::new(m)
+            .ok_or(Error::param(
+                "added_mass",
+                "the inertia matrix M = M_RB + M_A is not positive definite",
+            ))?
+            .inverse();
+        if !m_inv.iter().all(|x| x.is_finite()) {
+            return Err(Error::param(
+                "added_mass",
+                "the inertia matrix M = M_RB + M_A is singular",
+            ));
+        }
+        let r_g = Vector3::from(params.r_g);
+        let r_b = Vector3::from(params.r_b);
+        let weight = params.weight();
+        let buoyancy = params.buoyancy;
+        Ok(Self {
+            params: params.clone(),
+            m,
+            m_inv,
+            m_rb,
+            m_a,
+            mass: params.mass,
+            r_g,
+            i_b: block(&m_rb, 3, 3),
+            a11: block(&m_a, 0, 0),
+            a12: block(&m_a, 0, 3),
+            a21: block(&m_a, 3, 0),
+            a22: block(&m_a, 3, 3),
+            d_lin: Vector6::from(params.linear_damping),
+            d_quad: Vector6::from(params.quadratic_damping),
+            weight,
+            buoyancy,
+            restoring_moment_arm: r_g * weight - r_b * buoyancy,
+        })
+    }
+
+    /// The parameters the plant was built from.
+    pub fn params(&self) -> &VehicleParams {
+        &self.params
+    }
+
+    /// The inertia matrix `M = M_RB + M_A` (the paper's eq 3b; Fossen 2021, eq 6.3).
+    pub fn mass_matrix(&self) -> &Matrix6<f64> {
+        &self.m
+    }
+
+    /// The cached inverse `M^-1`.
+    pub fn mass_matrix_inverse(&self) -> &Matrix6<f64> {
+        &self.m_inv
+    }
+
+    /// The rigid-body inertia matrix `M_RB` about the body origin (Fossen 2021, eq 3.44).
+    pub fn rigid_body_mass_matrix(&self) -> &Matrix6<f64> {
+        &self.m_rb
+    }
+
+    /// The added-mass matrix `M_A` (Fossen 2021, eq 6.50).
+    pub fn added_mass_matrix(&self) -> &Matrix6<f64> {
+        &self.m_a
+    }
+
+    /// Weight `W = m g` [N].
+    pub fn weight(&self) -> f64 {
+        self.weight
+    }
+
+    /// Buoyancy `B` [N].
+    pub fn buoyancy(&self) -> f64 {
+        self.buoyancy
+    }
+
+    /// Rigid-body Coriolis-centripetal matrix `C_RB(nu)` in the skew-symmetric parametrisation
+    /// (Fossen 2021, eq 3.63 / eq 6.43 applied to `M_RB`). For tests and analysis; the per-step path uses
+    /// [`Plant::c_rb_times`].
+    pub fn c_rb(&self, nu: &Vector6<f64>) -> Matrix6<f64> {
+        kirchhoff_matrix(&self.m_rb, nu)
+    }
+
+    /// Added-mass Coriolis-centripetal matrix `C_A(nu_r)` in the skew-symmetric form from `M_A`
+    /// (Fossen 2021, eq 6.51 / eq 6.43 applied to `M_A`). For tests; the per-step path uses
+    /// [`Plant::c_a_times`].
+    pub fn c_a(&self, nu_r: &Vector6<f64>) -> Matrix6<f64> {
+        kirchhoff_matrix(&self.m_a, nu_r)
+    }
+
+    /// `C_RB(nu) nu` in vector form (Fossen 2021, eq 3.63 / 6.43 written with cross products): with the
+    /// momenta `p = m (v + omega x r_g)` and `h = m r_g x v + I_b omega` (the rows of `M_RB nu`),
+    /// `C_RB(nu) nu = [omega x p; v x p + omega x h]`.
+    #[inline]
+    pub fn c_rb_times(&self, nu: &Vector6<f64>) -> Vector6<f64> {
+        let (v, w) = split(nu);
+        let p = (v + w.cross(&self.r_g)) * self.mass;
+        let h = self.r_g.cross(&v) * self.mass + self.i_b * w;
+        join(&w.cross(&p), &(v.cross(&p) + w.cross(&h)))
+    }
+
+    /// `C_A(nu_r) nu_r` in vector form (Fossen 2021, eq 6.51 / 6.43 with cross products): with
+    /// `a = A11 v_r + A12 omega` and `b = A21 v_r + A22 omega`, `C_A(nu_r) nu_r = [omega x a; v_r x a + omega x b]`.
+    /// Contains the Munk moments, e.g. `(m33 - m11) u w` in pitch once moved to the right-hand side.
+    #[inline]
+    pub fn c_a_times(&self, nu_r: &Vector6<f64>) -> Vector6<f64> {
+        let (v, w) = split(nu_r);
+        let a = self.a11 * v + self.a12 * w;
+        let b = self.a21 * v + self.a22 * w;
+        join(&w.cross(&a), &(v.cross(&a) + w.cross(&b)))
+    }
+
+    /// Damping matrix `D(nu_r) = diag(d_lin) + diag(d_quad) |nu_r|` (Fossen 2021, §6.4, diagonal linear
+    /// plus quadratic; DESIGN §4).
+    pub fn damping(&self, nu_r: &Vector6<f64>) -> Matrix6<f64> {
+        Matrix6::from_diagonal(&(self.d_lin + self.d_quad.component_mul(&nu_r.abs())))
+    }
+
+    /// `D(nu_r) nu_r` element-wise, without the 6 x 6 matrix.
+    #[inline]
+    pub fn damping_times(&self, nu_r: &Vector6<f64>) -> Vector6<f64> {
+        (self.d_lin + self.d_quad.component_mul(&nu_r.abs())).component_mul(nu_r)
+    }
+
+    /// Restoring forces and moments `g(eta)` (Fossen 2021, eq 4.6) from `W`, `B`, `r_g`, `r_b`.
+    pub fn restoring(&self, eta: &Vector6<f64>) -> Vector6<f64> {
+        self.restoring_trig(&EulerTrig::from_eta(eta))
+    }
+
+    /// `g(eta)` from precomputed trigonometric values. Fossen 2021, eq 4.5 in vector form:
+    /// with `k = R^T e_z` (NED down in body axes), `f_g = W k`, `f_b = -B k`,
+    /// `g = -[f_g + f_b; r_g x f_g + r_b x f_b] = -[(W - B) k; (W r_g - B r_b) x k]`, which expands to eq 4.6.
+    #[inline]
+    fn restoring_trig(&self, trig: &EulerTrig) -> Vector6<f64> {
+        let k = trig.down_in_body();
+        let f = k * (self.weight - self.buoyancy);
+        let mom = self.restoring_moment_arm.cross(&k);
+        -join(&f, &mom)
+    }
+
+    /// The current in body axes, `v_c^b = R(Theta)^T v_c` (Fossen 2021, §10.3).
+    pub fn current_in_body(&self, eta: &Vector6<f64>, v_c_ned: &Vector3<f64>) -> Vector3<f64> {
+        EulerTrig::from_eta(eta).rotation().transpose() * v_c_ned
+    }
+
+    /// Velocity relative to the water, `nu_r = nu - [R^T v_c; 0]` (Fossen 2021, §10.3; DESIGN §3.2).
+    pub fn relative_velocity(
+        &self,
+        eta: &Vector6<f64>,
+        nu: &Vector6<f64>,
+        v_c_ned: &Vector3<f64>,
+    ) -> Vector6<f64> {
+        let vc = self.current_in_body(eta, v_c_ned);
+        nu - join(&vc, &Vector3::zeros())
+    }
+
+    /// Body-frame accelerations `nu_dot` of the 6-DOF plant (DESIGN §3.2 form).
+    ///
+    /// Solves `M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r + g(eta) = tau` with
+    /// `nu_r_dot = nu_dot + [omega x v_c^b; 0]`, i.e.
+    /// `nu_dot = M^-1 (tau - C_RB(nu) nu - C_A(nu_r) nu_r - D(nu_r) nu_r - g(eta) - M_A [omega x v_c^b; 0])`.
+    #[inline]
+    pub fn accelerations(
+        &self,
+        eta: &Vector6<f64>,
+        nu: &Vector6<f64>,
+        tau: &Vector6<f64>,
+        v_c_ned: &Vector3<f64>,
+    ) -> Vector6<f64> {
+        self.accelerations_trig(&EulerTrig::from_eta(eta), nu, tau, v_c_ned)
+    }
+
+    #[inline]
+    fn accelerations_trig(
+        &self,
+        trig: &EulerTrig,
+        nu: &Vector6<f64>,
+        tau: &Vector6<f64>,
+        v_c_ned: &Vector3<f64>,
+    ) -> Vector6<f64> {
+        let (v, w) = split(nu);
+        // Current in body axes, v_c^b = R^T v_c (Fossen 2021, §10.3).
+        let vc_b = trig.rotation().transpose() * v_c_ned;
+        let nu_r = join(&(v - vc_b), &w);
+        // Sign of the current term. v_c is constant in NED, so d/dt (R^T v_c) = R_dot^T v_c. With
+        // R_dot = R S(omega) (Fossen 2021, §2.2.1), R_dot^T = S(omega)^T R^T = -S(omega) R^T, hence
+        // d/dt v_c^b = -omega x v_c^b, and nu_r = nu - [v_c^b; 0] gives
+        // nu_r_dot = nu_dot + [omega x v_c^b; 0] (DESIGN §3.2). Substituting into the M_A term:
+        // M_A nu_r_dot = M_A nu_dot + M_A [omega x v_c^b; 0], so the known part moves to the right-hand side
+        // with a minus sign.
+        let wxc = w.cross(&vc_b);
+        let current_term = join(&(self.a11 * wxc), &(self.a21 * wxc));
+        let rhs = tau
+            - self.c_rb_times(nu)
+            - self.c_a_times(&nu_r)
+            - self.damping_times(&nu_r)
+            - self.restoring_trig(trig)
+            - current_term;
+        self.m_inv * rhs
+    }
+
+    /// The state derivative `x_dot = [J(eta) nu; nu_dot]` for `x = [eta; nu]` (eq 3; Fossen 2021, eqs 2.40, 6.1-6.2).
+    #[inline]
+    pub fn state_derivative(
+        &self,
+        x: &SVector<f64, 12>,
+        tau: &Vector6<f64>,
+        v_c_ned: &Vector3<f64>,
+    ) -> SVector<f64, 12> {
+        let eta = x.fixed_rows::<6>(0).into_owned();
+        let nu = x.fixed_rows::<6>(6).into_owned();
+        let trig = EulerTrig::from_eta(&eta);
+        let e = eta_dot(&trig, &nu);
+        let a = self.accelerations_trig(&trig, &nu, tau, v_c_ned);
+        let mut out = SVector::<f64, 12>::zeros();
+        out.fixed_rows_mut::<6>(0).copy_from(&e);
+        out.fixed_rows_mut::<6>(6).copy_from(&a);
+        out
+    }
+
+    /// Kinetic energy `T = 1/2 nu^T M nu` with `M = M_RB + M_A` (Fossen 2021, §6.1; the rigid body's
+    /// plus the fluid's kinetic energy when the water is at rest). Conserved without current, damping,
+    /// restoring and input, because `C(nu)` is skew-symmetric.
+    pub fn kinetic_energy(&self, nu: &Vector6<f64>) -> f64 {
+        0.5 * nu.dot(&(self.m * nu))
+    }
+
+    /// Kinetic energy relative to the water, `1/2 nu_r^T M nu_r`: the energy in the frame moving with a
+    /// uniform constant current (an inertial frame). It is the conserved quantity when there is a current
+    /// but no damping, restoring or input (the dynamics in that frame are `M nu_r_dot + C(nu_r) nu_r = 0`).
+    pub fn relative_kinetic_energy(
+        &self,
+        eta: &Vector6<f64>,
+        nu: &Vector6<f64>,
+        v_c_ned: &Vector3<f64>,
+    ) -> f64 {
+        let nu_r = self.relative_velocity(eta, nu, v_c_ned);
+        0.5 * nu_r.dot(&(self.m * nu_r))
+    }
+}
+
+impl System<12> for Plant {
+    type Input = PlantInput;
+
+    #[inline]
+    fn derivative(&self, _t: f64, x: &SVector<f64, 12>, u: &PlantInput) -> SVector<f64, 12> {
+        self.state_derivative(x, &u.tau, &u.current)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::rk4_step;
+    use crate::model::kinematics::rotation;
+
+    fn plant() -> Plant {
+        Plant::new(&VehicleParams::blucy_default()).unwrap()
+    }
+
+    /// A few "random-ish" velocity vectors covering all components and both signs.
+    fn velocities() -> [Vector6<f64>; 5] {
+        [
+            Vector6::new(0.5, 0.0, 0.0, 0.0, 0.0, 0.0),
+            Vector6::new(0.3, -0.2, 0.1, 0.05, -0.04, 0.3),
+            Vector6::new(-1.1, 0.7, -0.4, 0.6, 0.9, -0.8),
+            Vector6::new(0.01, 2.0, 0.3, -1.3, 0.2, 0.05),
+            Vector6::new(-0.2, -0.3, 1.5, 0.1, -0.7, 1.2),
+        ]
+    }
+
+    /// Parameters with a richer coupling than the default (CG off every axis).
+    fn coupled_params() -> VehicleParams {
+        let mut p = VehicleParams::blucy_default();
+        p.r_g = [0.03, -0.02, 0.05];
+        p
+    }
+
+    fn state(eta: &Vector6<f64>, nu: &Vector6<f64>) -> SVector<f64, 12> {
+        let mut x = SVector::<f64, 12>::zeros();
+        x.fixed_rows_mut::<6>(0).copy_from(eta);
+        x.fixed_rows_mut::<6>(6).copy_from(nu);
+        x
+    }
+
+    fn eta_nu(x: &SVector<f64, 12>) -> (Vector6<f64>, Vector6<f64>) {
+        (
+            x.fixed_rows::<6>(0).into_owned(),
+            x.fixed_rows::<6>(6).into_owned(),
+        )
+    }
+
+    fn simulate(
+        plant: &Plant,
+        x0: SVector<f64, 12>,
+        u: &PlantInput,
+        dt: f64,
+        t_end: f64,
+    ) -> SVector<f64, 12> {
+        let n = (t_end / dt).round() as usize;
+        let mut x = x0;
+        for k in 0..n {
+            x = rk4_step(plant, k as f64 * dt, &x, u, dt);
+        }
+        x
+    }
+
+    #[test]
+    fn coriolis_matrices_are_skew_symmetric_and_match_the_vector_path() {
+        let plant = Plant::new(&coupled_params()).unwrap();
+        for nu in velocities() {
+            let c_rb = plant.c_rb(&nu);
+            let c_a = plant.c_a(&nu);
+            assert!(
+                (c_rb + c_rb.transpose()).norm() < 1e-12,
+                "C_RB not skew at {nu}"
+            );
+            assert!(
+                (c_a + c_a.transpose()).norm() < 1e-12,
+                "C_A not skew at {nu}"
+            );
+            // Skew symmetry means the Coriolis forces do no work: nu^T C(nu) nu = 0.
+            assert!(nu.dot(&(c_rb * nu)).abs() < 1e-12);
+            assert!((c_rb * nu - plant.c_rb_times(&nu)).norm() < 1e-12);
+            assert!((c_a * nu - plant.c_a_times(&nu)).norm() < 1e-12);
+            let d = plant.damping(&nu);
+            assert!((d * nu - plant.damping_times(&nu)).norm() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn rigid_body_terms_equal_newton_euler() {
+        // Newton-Euler about the body origin CO (Fossen 2021, eqs 3.27-3.28), written out independently:
+        //   m [v_dot + omega_dot x r_g + omega x v + omega x (omega x r_g)] = f
+        //   I_b omega_dot + omega x (I_b omega) + m r_g x (v_dot + omega x v) = m_o
+        // with I_b = I_g + m (|r_g|^2 I - r_g r_g^T) (parallel-axis theorem).
+        let p = coupled_params();
+        let plant = Plant::new(&p).unwrap();
+        let m = p.mass;
+        let r_g = Vector3::from(p.r_g);
+        let i_b = Matrix3::from_diagonal(&Vector3::from(p.inertia))
+            + (Matrix3::identity() * r_g.norm_squared() - r_g * r_g.transpose()) * m;
+        let nu_dot = Vector6::new(0.2, -0.5, 0.3, 0.7, -0.1, 0.4);
+        for nu in velocities() {
+            let (v, w) = split(&nu);
+            let (v_dot, w_dot) = split(&nu_dot);
+            let f = (v_dot + w_dot.cross(&r_g) + w.cross(&v) + w.cross(&w.cross(&r_g))) * m;
+            let mo = i_b * w_dot + w.cross(&(i_b * w)) + r_g.cross(&(v_dot + w.cross(&v))) * m;
+            let expected = join(&f, &mo);
+            let got = plant.rigid_body_mass_matrix() * nu_dot + plant.c_rb(&nu) * nu;
+            assert!(
+                (got - expected).norm() < 1e-12 * (1.0 + expected.norm()),
+                "{got} vs {expected}"
+            );
+            // The Coriolis part alone (nu_dot = 0).
+            let f0 = (w.cross(&v) + w.cross(&w.cross(&r_g))) * m;
+            let mo0 = w.cross(&(i_b * w)) + r_g.cross(&w.cross(&v)) * m;
+            assert!((plant.c_rb_times(&nu) - join(&f0, &mo0)).norm() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn rigid_body_terms_are_galilean_invariant() {
+        // For a current constant in NED, M_RB nu_dot + C_RB(nu) nu = M_RB nu_r_dot + C_RB(nu_r) nu_r with
+        // nu_r_dot = nu_dot + [omega x v_c^b; 0] (Fossen 2011, Property 8.1). The *vector* C_RB(nu) nu is the
+        // same for every parametrisation, so this holds for the skew form too; the plant still uses the
+        // DESIGN §3.2 form, which needs no such property.
+        let plant = Plant::new(&coupled_params()).unwrap();
+        let nu_dot = Vector6::new(-0.3, 0.1, 0.6, 0.2, 0.5, -0.4);
+        let vc_b = Vector3::new(0.4, -0.3, 0.1);
+        for nu in velocities() {
+            let (v, w) = split(&nu);
+            let nu_r = join(&(v - vc_b), &w);
+            let (vd, wd) = split(&nu_dot);
+            let nu_r_dot = join(&(vd + w.cross(&vc_b)), &wd);
+            let lhs = plant.rigid_body_mass_matrix() * nu_dot + plant.c_rb_times(&nu);
+            let rhs = plant.rigid_body_mass_matrix() * nu_r_dot + plant.c_rb_times(&nu_r);
+            assert!((lhs - rhs).norm() < 1e-12 * (1.0 + lhs.norm()));
+        }
+    }
+
+    #[test]
+    fn accelerations_satisfy_the_equation_of_motion_with_current() {
+        // Check the DESIGN §3.2 equation residual with nu_r_dot obtained by a central finite difference of
+        // nu_r(t) = nu(t) - [R(Theta(t))^T v_c; 0] along the trajectory: this tests the sign of the current term
+        // independently of its derivation.
+        let plant = Plant::new(&coupled_params()).unwrap();
+        let v_c = Vector3::new(0.3, -0.25, 0.05);
+        let tau = Vector6::new(20.0, -5.0, 10.0, 1.0, -2.0, 3.0);
+        for (k, nu) in velocities().iter().enumerate() {
+            let eta = Vector6::new(
+                1.0,
+                -2.0,
+                3.0,
+                0.2 - 0.1 * k as f64,
+                -0.15 + 0.05 * k as f64,
+                0.5 * k as f64,
+            );
+            let x = state(&eta, nu);
+            let xd = plant.state_derivative(&x, &tau, &v_c);
+            let h = 1e-6;
+            let (ep, np) = eta_nu(&(x + xd * h));
+            let (em, nm) = eta_nu(&(x - xd * h));
+            let nu_r_dot = (plant.relative_velocity(&ep, &np, &v_c)
+                - plant.relative_velocity(&em, &nm, &v_c))
+                / (2.0 * h);
+            let nu_dot = xd.fixed_rows::<6>(6).into_owned();
+            let nu_r = plant.relative_velocity(&eta, nu, &v_c);
+            let residual = plant.rigid_body_mass_matrix() * nu_dot
+                + plant.c_rb(nu) * nu
+                + plant.added_mass_matrix() * nu_r_dot
+                + plant.c_a(&nu_r) * nu_r
+                + plant.damping(&nu_r) * nu_r
+                + plant.restoring(&eta)
+                - tau;
+            assert!(residual.norm() < 1e-6, "residual {residual}");
+            assert!((plant.accelerations(&eta, nu, &tau, &v_c) - nu_dot).norm() == 0.0);
+        }
+    }
+
+    /// Damping off and restoring off (B = W, r_b = r_g so that W r_g - B r_b = 0), the CG kept off-centre so
+    /// that M_RB stays coupled.
+    fn conservative_params() -> VehicleParams {
+        let mut p = coupled_params();
+        p.linear_damping = [0.0; 6];
+        p.quadratic_damping = [0.0; 6];
+        p.buoyancy = p.weight();
+        p.r_b = p.r_g;
+        p
+    }
+
+    #[test]
+    fn rk4_conserves_kinetic_energy_without_damping_and_restoring() {
+        // With D = 0, g = 0 and tau = 0: M nu_dot = -C(nu) nu, so dT/dt = nu^T M nu_dot = -nu^T C nu = 0
+        // because C is skew-symmetric. RK4 is not symplectic: its energy error grows like dt^4 (global order).
+        // For these rates (|omega| up to ~0.9 rad/s, omega dt ~ 1e-2 at dt = 0.01) the drift over 20 s is about
+        // 1e-11 relative, two orders inside 1e-9 (measured once: 9e-13 at dt = 0.005, 1e-10 at 0.02, and 7e-9
+        // at 0.05, where the bound would fail).
+        let plant = Plant::new(&conservative_params()).unwrap();
+        assert!(
+            plant
+                .restoring(&Vector6::new(0.0, 0.0, 0.0, 0.4, -0.3, 1.0))
+                .norm()
+                < 1e-12
+        );
+        let nu0 = Vector6::new(0.5, 0.2, -0.1, 0.3, -0.2, 0.4);
+        let x0 = state(&Vector6::new(0.0, 0.0, 0.0, 0.1, 0.2, 0.3), &nu0);
+        let e0 = plant.kinetic_energy(&nu0);
+        let u = PlantInput::default();
+        let x = simulate(&plant, x0, &u, 0.01, 20.0);
+        let (_, nu) = eta_nu(&x);
+        let e = plant.kinetic_energy(&nu);
+        assert!(
+            ((e - e0) / e0).abs() < 1e-9,
+            "relative energy error {}",
+            (e - e0) / e0
+        );
+        // The motion must actually have exchanged energy between the degrees of freedom.
+        assert!((nu - nu0).norm() > 0.1, "{nu}");
+    }
+
+    #[test]
+    fn rk4_conserves_relative_kinetic_energy_with_a_current() {
+        // In the frame moving with a uniform constant current (inertial) the same argument applies to nu_r.
+        // The relative rates are higher here (|omega| up to ~1.1 rad/s) and the error is ~4e-10 at dt = 0.01,
+        // too close to the bound; at dt = 0.005 it is ~3e-11.
+        let plant = Plant::new(&conservative_params()).unwrap();
+        let v_c = Vector3::new(0.4, -0.3, 0.1);
+        let nu0 = Vector6::new(0.5, 0.2, -0.1, 0.3, -0.2, 0.4);
+        let eta0 = Vector6::new(0.0, 0.0, 0.0, 0.1, 0.2, 0.3);
+        let e0 = plant.relative_kinetic_energy(&eta0, &nu0, &v_c);
+        let u = PlantInput {
+            tau: Vector6::zeros(),
+            current: v_c,
+        };
+        let x = simulate(&plant, state(&eta0, &nu0), &u, 0.005, 20.0);
+        let (eta, nu) = eta_nu(&x);
+        let e = plant.relative_kinetic_energy(&eta, &nu, &v_c);
+        assert!(
+            ((e - e0) / e0).abs() < 1e-9,
+            "relative energy error {}",
+            (e - e0) / e0
+        );
+        // The absolute kinetic energy is not conserved here (the current does work in the NED frame).
+        assert!(((plant.kinetic_energy(&nu) - plant.kinetic_energy(&nu0)) / e0).abs() > 1e-4);
+    }
+
+    fn neutral_params() -> VehicleParams {
+        let mut p = VehicleParams::blucy_default();
+        p.buoyancy = p.weight();
+        p
+    }
+
+    #[test]
+    fn moving_with_the_current_is_an_equilibrium() {
+        let plant = Plant::new(&neutral_params()).unwrap();
+        let v_c = Vector3::new(0.3, -0.2, 0.05);
+        for psi in [0.0, 0.8, -2.5] {
+            let eta = Vector6::new(5.0, -3.0, 10.0, 0.0, 0.0, psi);
+            let vc_b = rotation(0.0, 0.0, psi).transpose() * v_c;
+            let nu = join(&vc_b, &Vector3::zeros());
+            let xd = plant.state_derivative(&state(&eta, &nu), &Vector6::zeros(), &v_c);
+            assert!(
+                xd.fixed_rows::<6>(6).norm() < 1e-12,
+                "nu_dot {}",
+                xd.fixed_rows::<6>(6)
+            );
+            // ... and it drifts with the current in NED.
+            assert!((xd.fixed_rows::<3>(0) - v_c).norm() < 1e-12);
+            assert!(xd.fixed_rows::<3>(3).norm() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn without_thrust_the_vehicle_drifts_with_the_current() {
+        let plant = Plant::new(&neutral_params()).unwrap();
+        let v_c = Vector3::new(0.3, -0.2, 0.0);
+        let u = PlantInput {
+            tau: Vector6::zeros(),
+            current: v_c,
+        };
+        // Start at rest in NED, i.e. with the full current as relative velocity.
+        let eta0 = Vector6::new(0.0, 0.0, 5.0, 0.0, 0.0, 0.5);
+        let nu0 = Vector6::zeros();
+        let x = simulate(&plant, state(&eta0, &nu0), &u, 0.05, 200.0);
+        let (eta, nu) = eta_nu(&x);
+        let nu_r = plant.relative_velocity(&eta, &nu, &v_c);
+        assert!(plant.relative_velocity(&eta0, &nu0, &v_c).norm() > 0.3);
+        assert!(nu_r.norm() < 1e-3, "nu_r {nu_r}");
+        // Ground velocity equals the current.
+        let p_dot = plant
+            .state_derivative(&x, &Vector6::zeros(), &v_c)
+            .fixed_rows::<3>(0)
+            .into_owned();
+        assert!((p_dot - v_c).norm() < 1e-3, "{p_dot}");
+    }
+
+    #[test]
+    fn horizontal_plane_reduces_to_the_4dof_model_of_eq_7() {
+        // Eq 7 with r_g = 0 (and no disturbance):
+        //   m11 u_dot = m22 v r - d11 u + tau_u
+        //   m22 v_dot = -m11 u r - d22 v
+        //   m66 r_dot = (m11 - m22) u v - d66 r + tau_r
+        // m11 = m - X_udot, m22 = m - Y_vdot, m66 = I_z - N_rdot, d_ii = d_lin + d_quad |.|.
+        let mut p = VehicleParams::blucy_default();
+        p.r_g = [0.0; 3];
+        let plant = Plant::new(&p).unwrap();
+        let m11 = p.mass - p.added_mass[0];
+        let m22 = p.mass - p.added_mass[1];
+        let m66 = p.inertia[2] - p.added_mass[5];
+        let d = |i: usize, x: f64| p.linear_damping[i] + p.quadratic_damping[i] * x.abs();
+        for (u, v, r) in [(0.6, 0.1, 0.2), (-0.3, 0.4, -0.5), (1.2, -0.2, 0.05)] {
+            let eta = Vector6::new(1.0, 2.0, 3.0, 0.0, 0.0, 0.7);
+            let nu = Vector6::new(u, v, 0.0, 0.0, 0.0, r);
+            let (tau_u, tau_r) = (15.0, 3.0);
+            let tau = Vector6::new(tau_u, 0.0, 5.0, 0.0, 0.0, tau_r);
+            let a = plant.accelerations(&eta, &nu, &tau, &Vector3::zeros());
+            let u_dot = (m22 * v * r - d(0, u) * u + tau_u) / m11;
+            let v_dot = (-m11 * u * r - d(1, v) * v) / m22;
+            let r_dot = ((m11 - m22) * u * v - d(5, r) * r + tau_r) / m66;
+            assert!((a[0] - u_dot).abs() < 1e-12, "{} vs {u_dot}", a[0]);
+            assert!((a[1] - v_dot).abs() < 1e-12, "{} vs {v_dot}", a[1]);
+            assert!((a[5] - r_dot).abs() < 1e-12, "{} vs {r_dot}", a[5]);
+            // With diagonal M, r_g = 0 and w = p = q = 0 no roll or pitch moment arises (the Munk pitch moment
+            // needs w, omega x I omega vanishes for omega along z): the horizontal plane is invariant.
+            assert!(a[3].abs() < 1e-12 && a[4].abs() < 1e-12, "{a}");
+        }
+    }
+
+    #[test]
+    fn roll_and_pitch_return_to_level() {
+        // CG 5 cm below CB: W BG = 49 N m/rad of stiffness; damped by d_lin,p and d_lin,q.
+        let plant = Plant::new(&neutral_params()).unwrap();
+        let a0 = 20f64.to_radians();
+        let x0 = state(&Vector6::new(0.0, 0.0, 5.0, a0, a0, 0.3), &Vector6::zeros());
+        let x = simulate(&plant, x0, &PlantInput::default(), 0.05, 60.0);
+        let lim = 0.5f64.to_radians();
+        assert!(
+            x[3].abs() < lim && x[4].abs() < lim,
+            "phi {} theta {}",
+            x[3].to_degrees(),
+            x[4].to_degrees()
+        );
+        // The restoring moment opposes a tilt: positive roll gives positive g_K (on the left-hand side).
+        let g = plant.restoring(&Vector6::new(0.0, 0.0, 0.0, 0.1, 0.0, 0.0));
+        assert!(g[3] > 0.0 && (g[3] - plant.weight() * 0.05 * crate::math::sin(0.1)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn terminal_ascent_speed_balances_net_buoyancy() {
+        // Level, no thrust, B - W = 4.9 N: the steady heave speed w < 0 (upwards) satisfies
+        // B - W = d_lin,w |w| + d_quad,w w^2, i.e. |w| = (-d_l + sqrt(d_l^2 + 4 d_q (B - W))) / (2 d_q).
+        let p = VehicleParams::blucy_default();
+        let plant = Plant::new(&p).unwrap();
+        let net = p.buoyancy - p.weight();
+        assert!(net > 4.0);
+        let (dl, dq) = (p.linear_damping[2], p.quadratic_damping[2]);
+        let w_t = (-dl + crate::math::sqrt(dl * dl + 4.0 * dq * net)) / (2.0 * dq);
+        let x0 = state(
+            &Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0),
+            &Vector6::zeros(),
+        );
+        let x = simulate(&plant, x0, &PlantInput::default(), 0.05, 60.0);
+        let w = x[8];
+        assert!(w < 0.0, "must rise, w = {w}");
+        assert!(
+            ((-w) - w_t).abs() / w_t < 0.01,
+            "w = {w}, expected {}",
+            -w_t
+        );
+        assert!(x[2] < 20.0 - 3.0, "depth {}", x[2]);
+    }
+
+    #[test]
+    fn kinetic_energy_is_positive_definite() {
+        let plant = plant();
+        assert_eq!(plant.kinetic_energy(&Vector6::zeros()), 0.0);
+        for nu in velocities() {
+            assert!(plant.kinetic_energy(&nu) > 0.0);
+            let m = plant.mass_matrix();
+            assert!((m * plant.mass_matrix_inverse() - Matrix6::identity()).norm() < 1e-12);
+        }
+        // Without current the relative kinetic energy is the kinetic energy.
+        let nu = velocities()[2];
+        let eta = Vector6::new(0.0, 0.0, 0.0, 0.3, 0.2, 0.1);
+        assert!(
+            (plant.relative_kinetic_energy(&eta, &nu, &Vector3::zeros())
+                - plant.kinetic_energy(&nu))
+            .abs()
+                < 1e-12
+        );
+    }
+
+    #[test]
+    fn invalid_parameters_are_rejected() {
+        let mut p = VehicleParams::blucy_default();
+        p.mass = 0.0;
+        assert_eq!(Plant::new(&p).unwrap_err().field(), Some("mass"));
+        let mut p = VehicleParams::blucy_default();
+        p.added_mass[5] = 100.0;
+        assert_eq!(Plant::new(&p).unwrap_err().field(), Some("added_mass"));
+        assert_eq!(plant().params(), &VehicleParams::blucy_default());
+    }
+}
