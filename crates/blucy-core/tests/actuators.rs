@@ -1,0 +1,51 @@
+//! Allocator and thruster model together: the rpm the allocator commands, fed to the thruster model at
+//! bollard (no inflow), give back the commanded `[X, Z, N]` with no sway force and no pitch moment.
+
+use blucy_core::actuators::allocation::Allocator;
+use blucy_core::actuators::thruster::ThrusterSet;
+use blucy_core::model::params::VehicleParams;
+use nalgebra::{Vector3, Vector6};
+
+#[test]
+fn allocated_rpm_reproduce_the_command_through_the_thruster_model() {
+    let p = VehicleParams::blucy_default();
+    let alloc = Allocator::new(&p).unwrap();
+    let set = ThrusterSet::new(&p);
+    for cmd in [
+        Vector3::new(20.0, 0.0, 0.0),
+        Vector3::new(12.0, -6.0, 1.0),
+        Vector3::new(-8.0, 10.0, -2.0),
+    ] {
+        let out = alloc.allocate(&cmd);
+        assert_eq!(out.channel_saturated, [false; 3]);
+        let w = set.wrench(&out.rpm, &Vector6::zeros());
+        for (a, b) in w.thrust.iter().zip(&out.thrust) {
+            assert!((a - b).abs() < 1e-9 * (1.0 + b.abs()), "{a} vs {b}");
+        }
+        // X and Z exactly; N too, because the vertical pair gets equal thrust (counter-rotating: their
+        // shaft-torque reactions about z cancel) and surge shaft torques act about x only.
+        assert!(
+            (w.tau[0] - cmd.x).abs() < 1e-9
+                && (w.tau[2] - cmd.y).abs() < 1e-9
+                && (w.tau[5] - cmd.z).abs() < 1e-9,
+            "{w:?}"
+        );
+        assert!(w.tau[1].abs() < 1e-12 && w.tau[4].abs() < 1e-9);
+        // Roll: only the surge pair's shaft-torque reactions, which cancel unless they differ in rpm.
+        let roll_expected = -(w.torque[0] - w.torque[1]);
+        assert!((w.tau[3] - roll_expected).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn saturated_allocation_is_what_the_thrusters_deliver() {
+    let p = VehicleParams::blucy_default();
+    let alloc = Allocator::new(&p).unwrap();
+    let set = ThrusterSet::new(&p);
+    let out = alloc.allocate(&Vector3::new(500.0, -300.0, 50.0));
+    let w = set.wrench(&out.rpm, &Vector6::zeros());
+    assert!((w.tau[0] - out.tau.x).abs() < 1e-9 && (w.tau[2] - out.tau.y).abs() < 1e-9);
+    for (th, t) in set.thrusters().iter().zip(&w.thrust) {
+        assert!(t.abs() <= th.max_thrust() + 1e-9);
+    }
+}
