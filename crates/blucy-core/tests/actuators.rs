@@ -11,11 +11,7 @@ fn allocated_rpm_reproduce_the_command_through_the_thruster_model() {
     let p = VehicleParams::blucy_default();
     let alloc = Allocator::new(&p).unwrap();
     let set = ThrusterSet::new(&p);
-    for cmd in [
-        Vector3::new(20.0, 0.0, 0.0),
-        Vector3::new(12.0, -6.0, 1.0),
-        Vector3::new(-8.0, 10.0, -2.0),
-    ] {
+    for cmd in [Vector3::new(20.0, 0.0, 0.0), Vector3::new(12.0, -6.0, 1.0), Vector3::new(-8.0, 10.0, -2.0)] {
         let out = alloc.allocate(&cmd);
         assert_eq!(out.channel_saturated, [false; 3]);
         let w = set.wrench(&out.rpm, &Vector6::zeros());
@@ -25,9 +21,7 @@ fn allocated_rpm_reproduce_the_command_through_the_thruster_model() {
         // X and Z exactly; N too, because the vertical pair gets equal thrust (counter-rotating: their
         // shaft-torque reactions about z cancel) and surge shaft torques act about x only.
         assert!(
-            (w.tau[0] - cmd.x).abs() < 1e-9
-                && (w.tau[2] - cmd.y).abs() < 1e-9
-                && (w.tau[5] - cmd.z).abs() < 1e-9,
+            (w.tau[0] - cmd.x).abs() < 1e-9 && (w.tau[2] - cmd.y).abs() < 1e-9 && (w.tau[5] - cmd.z).abs() < 1e-9,
             "{w:?}"
         );
         assert!(w.tau[1].abs() < 1e-12 && w.tau[4].abs() < 1e-9);

@@ -170,12 +170,7 @@ impl Allocator {
 
         let scale = b.norm().max(f64::MIN_POSITIVE);
         let eps = 1e-12 * scale;
-        let fail = |_| {
-            Error::param(
-                "thrusters",
-                "the thrust configuration matrix has no pseudo-inverse",
-            )
-        };
+        let fail = |_| Error::param("thrusters", "the thrust configuration matrix has no pseudo-inverse");
         // P = I - B_0^+ B_0, projector onto null(B_0) (Moore-Penrose identities).
         let b0_pinv = b_0.pseudo_inverse(eps).map_err(fail)?;
         let p = Matrix6::identity() - b0_pinv * b_0;
@@ -184,42 +179,21 @@ impl Allocator {
         let (smin, smax) = (sv.min(), sv.max());
         let decoupled = smax > 0.0 && smin / smax > 1e-9;
         // Fallback (documented): plain pseudo-inverse of the commanded rows, parasitic Y, K, M allowed.
-        let mut a = if decoupled {
-            bcp.pseudo_inverse(eps)
-        } else {
-            b_c.pseudo_inverse(eps)
-        }
-        .map_err(fail)?;
+        let mut a = if decoupled { bcp.pseudo_inverse(eps) } else { b_c.pseudo_inverse(eps) }.map_err(fail)?;
         // Clean SVD roundoff so that a channel's part has exact zeros on thrusters it does not use.
         for mut col in a.column_iter_mut() {
             let big = col.amax();
-            col.iter_mut()
-                .filter(|v| v.abs() <= 1e-13 * big)
-                .for_each(|v| *v = 0.0);
+            col.iter_mut().filter(|v| v.abs() <= 1e-13 * big).for_each(|v| *v = 0.0);
         }
 
         let mut lo = [0.0; N_THRUSTERS];
         let mut hi = [0.0; N_THRUSTERS];
-        for (((l, h), th), &on) in lo
-            .iter_mut()
-            .zip(hi.iter_mut())
-            .zip(&thrusters)
-            .zip(&allocated)
-        {
+        for (((l, h), th), &on) in lo.iter_mut().zip(hi.iter_mut()).zip(&thrusters).zip(&allocated) {
             if on {
                 (*l, *h) = th.thrust_limits();
             }
         }
-        Ok(Self {
-            thrusters,
-            allocated,
-            b,
-            b_c,
-            a,
-            lo,
-            hi,
-            decoupled,
-        })
+        Ok(Self { thrusters, allocated, b, b_c, a, lo, hi, decoupled })
     }
 
     /// The thrusters the allocator inverts (with density and thrust factor).
@@ -294,12 +268,8 @@ impl Allocator {
         add_scaled(&mut t, &t_x, alpha);
 
         let mut out = Allocation::idle();
-        for (i, (((ti, th), &on), (&l, &h))) in t
-            .iter()
-            .zip(&self.thrusters)
-            .zip(&self.allocated)
-            .zip(lo.iter().zip(hi))
-            .enumerate()
+        for (i, (((ti, th), &on), (&l, &h))) in
+            t.iter().zip(&self.thrusters).zip(&self.allocated).zip(lo.iter().zip(hi)).enumerate()
         {
             if !on {
                 continue;
@@ -307,26 +277,17 @@ impl Allocator {
             // Guard against the last-ulp overshoot of the step computation.
             let ti = sat(*ti, l, h);
             let rpm = th.rpm_for_thrust(ti);
-            if let (Some(to), Some(ro), Some(so)) = (
-                out.thrust.get_mut(i),
-                out.rpm.get_mut(i),
-                out.saturated.get_mut(i),
-            ) {
+            if let (Some(to), Some(ro), Some(so)) =
+                (out.thrust.get_mut(i), out.rpm.get_mut(i), out.saturated.get_mut(i))
+            {
                 *to = ti;
                 *ro = rpm;
-                *so = ti >= h * (1.0 - TOL)
-                    || ti <= l * (1.0 - TOL)
-                    || rpm.abs() >= th.max_rpm() * (1.0 - TOL);
+                *so = ti >= h * (1.0 - TOL) || ti <= l * (1.0 - TOL) || rpm.abs() >= th.max_rpm() * (1.0 - TOL);
             }
         }
         out.tau = self.b_c * nalgebra::SVector::<f64, N_THRUSTERS>::from(out.thrust);
         let cmd_scale = tau_cmd.amax();
-        for ((flag, &c), &a) in out
-            .channel_saturated
-            .iter_mut()
-            .zip(tau_cmd.iter())
-            .zip(out.tau.iter())
-        {
+        for ((flag, &c), &a) in out.channel_saturated.iter_mut().zip(tau_cmd.iter()).zip(out.tau.iter()) {
             *flag = (a - c).abs() > TOL * c.abs() + 1e-12 * cmd_scale;
         }
         out
@@ -350,11 +311,7 @@ mod tests {
                 out.thrust[i]
             );
             assert!(out.thrust[i].abs() <= th.max_thrust() + 1e-12);
-            assert!(
-                out.rpm[i].abs() <= th.max_rpm() + 1e-9,
-                "thruster {i}: {} rpm",
-                out.rpm[i]
-            );
+            assert!(out.rpm[i].abs() <= th.max_rpm() + 1e-9, "thruster {i}: {} rpm", out.rpm[i]);
             if !al.allocated()[i] {
                 assert_eq!(out.rpm[i], 0.0);
                 assert_eq!(out.thrust[i], 0.0);
@@ -385,19 +342,12 @@ mod tests {
             Vector3::zeros(),
         ] {
             let out = al.allocate(&cmd);
-            assert!(
-                (out.tau - cmd).norm() < 1e-9 * (1.0 + cmd.norm()),
-                "{cmd:?} -> {:?}",
-                out.tau
-            );
+            assert!((out.tau - cmd).norm() < 1e-9 * (1.0 + cmd.norm()), "{cmd:?} -> {:?}", out.tau);
             assert_eq!(out.channel_saturated, [false; 3], "{cmd:?}");
             assert!(!out.any_saturated());
             let w = al.wrench_of(&out.thrust);
             assert!((Vector3::new(w[0], w[2], w[5]) - cmd).norm() < 1e-9 * (1.0 + cmd.norm()));
-            assert!(
-                w[1].abs() < 1e-12 && w[3].abs() < 1e-12 && w[4].abs() < 1e-12,
-                "{w:?}"
-            );
+            assert!(w[1].abs() < 1e-12 && w[3].abs() < 1e-12 && w[4].abs() < 1e-12, "{w:?}");
             // The rpm deliver the allocated thrust at bollard.
             for (th, (&rpm, &t)) in al.thrusters().iter().zip(out.rpm.iter().zip(&out.thrust)) {
                 assert!((th.thrust_torque(rpm, 0.0).0 - t).abs() < 1e-9 * (1.0 + t.abs()));
@@ -449,10 +399,7 @@ mod tests {
         assert_eq!(out.channel_saturated, [false, false, true]);
         // Heave beyond reach: surge and yaw still delivered.
         let out = al.allocate(&Vector3::new(20.0, 500.0, 1.0));
-        assert!(
-            (out.tau[0] - 20.0).abs() < 1e-9 && (out.tau[2] - 1.0).abs() < 1e-9,
-            "{out:?}"
-        );
+        assert!((out.tau[0] - 20.0).abs() < 1e-9 && (out.tau[2] - 1.0).abs() < 1e-9, "{out:?}");
         assert_eq!(out.channel_saturated, [false, true, false]);
         assert!(out.saturated[2] && out.saturated[3]);
         assert_within_limits(&al, &out);
@@ -461,10 +408,7 @@ mod tests {
     #[test]
     fn non_finite_command_idles_without_panic() {
         let al = alloc();
-        for cmd in [
-            Vector3::new(f64::NAN, 0.0, 0.0),
-            Vector3::new(0.0, f64::INFINITY, 1.0),
-        ] {
+        for cmd in [Vector3::new(f64::NAN, 0.0, 0.0), Vector3::new(0.0, f64::INFINITY, 1.0)] {
             let out = al.allocate(&cmd);
             assert_eq!(out.rpm, [0.0; 6]);
             assert_eq!(out.thrust, [0.0; 6]);

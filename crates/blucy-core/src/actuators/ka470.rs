@@ -75,10 +75,7 @@ pub const PD_MAX: f64 = 1.4;
 /// Evaluates `Σ c (P/D)^x J^y` over `terms`.
 #[inline]
 pub fn polynomial(terms: &[Term], j: f64, pd: f64) -> f64 {
-    terms
-        .iter()
-        .map(|&(c, x, y)| c * powi(pd, x) * powi(j, y))
-        .sum()
+    terms.iter().map(|&(c, x, y)| c * powi(pd, x) * powi(j, y)).sum()
 }
 
 /// Total thrust coefficient `K_T(J, P/D)` (propeller plus duct).
@@ -163,11 +160,7 @@ mod tests {
     fn bollard_coefficients_at_unit_pitch() {
         // DESIGN §3.6 sanity figures (P/D = 1): K_T(0) = 0.526, 10 K_Q(0) = 0.442.
         assert!((k_t(0.0, 1.0) - 0.526).abs() < 0.002, "{}", k_t(0.0, 1.0));
-        assert!(
-            (10.0 * k_q(0.0, 1.0) - 0.442).abs() < 0.002,
-            "{}",
-            k_q(0.0, 1.0)
-        );
+        assert!((10.0 * k_q(0.0, 1.0) - 0.442).abs() < 0.002, "{}", k_q(0.0, 1.0));
         // The duct carries a substantial, but not the whole, share of the bollard thrust.
         let share = k_tn(0.0, 1.0) / k_t(0.0, 1.0);
         assert!(share > 0.2 && share < 0.8, "{share}");

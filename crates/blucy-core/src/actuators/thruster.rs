@@ -193,13 +193,7 @@ impl Thruster {
 
     /// Bollard thrust per `n|n|`: `rho D^4 K_T(0) * thrust_factor` [N s^2].
     fn bollard_gain(&self) -> f64 {
-        self.rho
-            * self.diameter
-            * self.diameter
-            * self.diameter
-            * self.diameter
-            * self.kt0
-            * self.thrust_factor
+        self.rho * self.diameter * self.diameter * self.diameter * self.diameter * self.kt0 * self.thrust_factor
     }
 
     /// Largest forward and astern bollard thrust magnitudes reachable within `max_rpm`
@@ -245,11 +239,7 @@ impl Thruster {
         let nn = n * n.abs();
         let kt = ka470::k_t(j, self.pitch_ratio) * self.thrust_factor;
         let kq = ka470::k_q(j, self.pitch_ratio);
-        let eff = if n < 0.0 {
-            self.reverse_efficiency
-        } else {
-            1.0
-        };
+        let eff = if n < 0.0 { self.reverse_efficiency } else { 1.0 };
         let thrust = eff * self.rho * nn * d2 * d2 * kt;
         let torque = self.rho * nn * d2 * d2 * self.diameter * kq;
         (thrust, torque)
@@ -266,11 +256,7 @@ impl Thruster {
     /// NaN gives NaN.
     pub fn rpm_for_thrust(&self, thrust: f64) -> f64 {
         let g = self.bollard_gain();
-        let n = if thrust < 0.0 {
-            -sqrt(-thrust / (self.reverse_efficiency * g))
-        } else {
-            sqrt(thrust / g)
-        };
+        let n = if thrust < 0.0 { -sqrt(-thrust / (self.reverse_efficiency * g)) } else { sqrt(thrust / g) };
         sat(60.0 * n, -self.max_rpm, self.max_rpm)
     }
 }
@@ -329,13 +315,7 @@ impl ThrusterSet {
         let mut moment = Vector3::zeros();
         let mut thrust = [0.0; N_THRUSTERS];
         let mut torque = [0.0; N_THRUSTERS];
-        for (((th, &n), t_out), q_out) in self
-            .thrusters
-            .iter()
-            .zip(rpm)
-            .zip(&mut thrust)
-            .zip(&mut torque)
-        {
+        for (((th, &n), t_out), q_out) in self.thrusters.iter().zip(rpm).zip(&mut thrust).zip(&mut torque) {
             let (t, q) = th.thrust_torque(n, th.inflow(nu_r));
             let f = th.direction * t;
             force += f;
@@ -344,19 +324,11 @@ impl ThrusterSet {
             *q_out = q;
         }
         let tau = Vector6::new(force.x, force.y, force.z, moment.x, moment.y, moment.z);
-        ThrusterWrench {
-            tau,
-            thrust,
-            torque,
-        }
+        ThrusterWrench { tau, thrust, torque }
     }
 
     /// First-order rpm dynamics of every thruster (see [`Thruster::rpm_rate`]) [rpm/s].
-    pub fn rpm_rates(
-        &self,
-        rpm: &[f64; N_THRUSTERS],
-        rpm_cmd: &[f64; N_THRUSTERS],
-    ) -> [f64; N_THRUSTERS] {
+    pub fn rpm_rates(&self, rpm: &[f64; N_THRUSTERS], rpm_cmd: &[f64; N_THRUSTERS]) -> [f64; N_THRUSTERS] {
         let mut out = [0.0; N_THRUSTERS];
         for (((o, th), &n), &c) in out.iter_mut().zip(&self.thrusters).zip(rpm).zip(rpm_cmd) {
             *o = th.rpm_rate(n, c);
@@ -373,10 +345,7 @@ impl ThrusterSet {
 /// Total shaft power `P = Σ 2 pi |n_i Q_i|` [W] (`n_i = rpm_i / 60` in rev/s; power delivered to the
 /// propellers, not the electrical power).
 pub fn shaft_power(rpm: &[f64; N_THRUSTERS], torque: &[f64; N_THRUSTERS]) -> f64 {
-    rpm.iter()
-        .zip(torque)
-        .map(|(&n, &q)| 2.0 * PI * (n / 60.0 * q).abs())
-        .sum()
+    rpm.iter().zip(torque).map(|(&n, &q)| 2.0 * PI * (n / 60.0 * q).abs()).sum()
 }
 
 #[cfg(test)]
@@ -459,18 +428,11 @@ mod tests {
             let (lo, hi) = th.thrust_limits();
             assert!(lo < 0.0 && hi > 0.0);
             for k in -10..=10 {
-                let t = if k < 0 {
-                    -lo * f64::from(k) / 10.0
-                } else {
-                    hi * f64::from(k) / 10.0
-                };
+                let t = if k < 0 { -lo * f64::from(k) / 10.0 } else { hi * f64::from(k) / 10.0 };
                 let rpm = th.rpm_for_thrust(t);
                 assert!(rpm.abs() <= th.max_rpm() + 1e-9);
                 let (t_back, _) = th.thrust_torque(rpm, 0.0);
-                assert!(
-                    (t_back - t).abs() < 1e-9 * (1.0 + t.abs()),
-                    "T {t} -> rpm {rpm} -> T {t_back}"
-                );
+                assert!((t_back - t).abs() < 1e-9 * (1.0 + t.abs()), "T {t} -> rpm {rpm} -> T {t_back}");
             }
             // Beyond reach the rpm saturates.
             assert_eq!(th.rpm_for_thrust(1e6), th.max_rpm());
@@ -561,11 +523,7 @@ mod tests {
         let rpm = [1200.0, -900.0, 700.0, -1600.0, 0.0, 0.0];
         let w = s.wrench(&rpm, &Vector6::new(0.3, 0.0, 0.0, 0.0, 0.0, 0.0));
         let p = s.shaft_power(&rpm, &w.torque);
-        let expect: f64 = rpm
-            .iter()
-            .zip(&w.torque)
-            .map(|(n, q)| 2.0 * PI * n / 60.0 * q)
-            .sum();
+        let expect: f64 = rpm.iter().zip(&w.torque).map(|(n, q)| 2.0 * PI * n / 60.0 * q).sum();
         // n Q >= 0 for every thruster (torque signed like rpm), so |.| changes nothing.
         assert!((p - expect).abs() < 1e-9 * p);
         assert!(p > 0.0);
