@@ -40,7 +40,10 @@ impl Segment {
     /// `(dx, dy) / length_xy`.
     #[inline]
     pub fn tangent(&self) -> (f64, f64) {
-        ((self.end.x - self.start.x) / self.length_xy, (self.end.y - self.start.y) / self.length_xy)
+        (
+            (self.end.x - self.start.x) / self.length_xy,
+            (self.end.y - self.start.y) / self.length_xy,
+        )
     }
 
     /// Slope `dz / length_xy` of the vertical profile (depth per metre of horizontal arclength).
@@ -54,7 +57,11 @@ impl Segment {
     #[inline]
     pub fn point_at(&self, sigma: f64) -> Vector3<f64> {
         let (c, s) = self.tangent();
-        Vector3::new(self.start.x + sigma * c, self.start.y + sigma * s, self.start.z + sigma * self.slope())
+        Vector3::new(
+            self.start.x + sigma * c,
+            self.start.y + sigma * s,
+            self.start.z + sigma * self.slope(),
+        )
     }
 }
 
@@ -81,10 +88,16 @@ impl Path {
     pub fn new(waypoints: &[[f64; 3]]) -> Result<Self> {
         let n = waypoints.len();
         if n < 2 {
-            return Err(Error::InvalidPath { index: n, reason: "a path needs at least two waypoints" });
+            return Err(Error::InvalidPath {
+                index: n,
+                reason: "a path needs at least two waypoints",
+            });
         }
         if n > MAX_WAYPOINTS {
-            return Err(Error::InvalidPath { index: MAX_WAYPOINTS, reason: "too many waypoints (at most 256)" });
+            return Err(Error::InvalidPath {
+                index: MAX_WAYPOINTS,
+                reason: "too many waypoints (at most 256)",
+            });
         }
         let mut path = Self {
             waypoints: [[0.0; 3]; MAX_WAYPOINTS],
@@ -95,7 +108,10 @@ impl Path {
         };
         for (k, (wp, slot)) in waypoints.iter().zip(path.waypoints.iter_mut()).enumerate() {
             if !wp.iter().all(|c| c.is_finite()) {
-                return Err(Error::InvalidPath { index: k, reason: "waypoint coordinates must be finite numbers" });
+                return Err(Error::InvalidPath {
+                    index: k,
+                    reason: "waypoint coordinates must be finite numbers",
+                });
             }
             *slot = *wp;
         }
@@ -155,7 +171,9 @@ impl Path {
     /// Waypoint `k`, or `None` past the end.
     #[inline]
     pub fn waypoint(&self, k: usize) -> Option<Vector3<f64>> {
-        self.waypoints().get(k).map(|w| Vector3::new(w[0], w[1], w[2]))
+        self.waypoints()
+            .get(k)
+            .map(|w| Vector3::new(w[0], w[1], w[2]))
     }
 
     /// Segment `k` (`WP_k -> WP_k+1`), or `None` if `k >= num_segments()`.
@@ -219,18 +237,34 @@ mod tests {
 
     #[test]
     fn rejects_non_finite_coordinates() {
-        let (i, _) = err_index(Path::new(&[[0.0, 0.0, 0.0], [1.0, f64::NAN, 0.0], [2.0, 0.0, 0.0]]));
+        let (i, _) = err_index(Path::new(&[
+            [0.0, 0.0, 0.0],
+            [1.0, f64::NAN, 0.0],
+            [2.0, 0.0, 0.0],
+        ]));
         assert_eq!(i, 1);
-        let (i, _) = err_index(Path::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, f64::INFINITY]]));
+        let (i, _) = err_index(Path::new(&[
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [2.0, 0.0, f64::INFINITY],
+        ]));
         assert_eq!(i, 2);
     }
 
     #[test]
     fn rejects_repeated_waypoint_and_vertical_segment() {
-        let (i, reason) = err_index(Path::new(&[[0.0, 0.0, 0.0], [5.0, 1.0, 2.0], [5.0, 1.0, 2.0]]));
+        let (i, reason) = err_index(Path::new(&[
+            [0.0, 0.0, 0.0],
+            [5.0, 1.0, 2.0],
+            [5.0, 1.0, 2.0],
+        ]));
         assert_eq!(i, 1);
         assert!(reason.contains("zero-length"));
-        let (i, reason) = err_index(Path::new(&[[0.0, 0.0, 0.0], [0.0, 0.0, 5.0], [10.0, 0.0, 5.0]]));
+        let (i, reason) = err_index(Path::new(&[
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 5.0],
+            [10.0, 0.0, 5.0],
+        ]));
         assert_eq!(i, 0);
         assert!(reason.contains("vertical"));
         // A steep but not vertical segment is fine.
@@ -239,7 +273,13 @@ mod tests {
 
     #[test]
     fn geometry_of_segments() {
-        let p = Path::new(&[[0.0, 0.0, 0.0], [3.0, 4.0, 1.0], [3.0, -6.0, 1.0], [-7.0, -6.0, 0.0]]).unwrap();
+        let p = Path::new(&[
+            [0.0, 0.0, 0.0],
+            [3.0, 4.0, 1.0],
+            [3.0, -6.0, 1.0],
+            [-7.0, -6.0, 0.0],
+        ])
+        .unwrap();
         assert_eq!(p.len(), 4);
         assert_eq!(p.num_segments(), 3);
         assert!(!p.is_empty());
@@ -256,7 +296,7 @@ mod tests {
         assert!((s0.point_at(s0.length_xy) - s0.end).norm() < 1e-12);
         assert!((p.segment(1).unwrap().psi_p + FRAC_PI_2).abs() < 1e-12); // heading west (-y)
         assert!((p.segment(2).unwrap().psi_p - PI).abs() < 1e-12); // heading south (-x)
-        // Cumulative horizontal arclength: 5, 10, 10.
+                                                                   // Cumulative horizontal arclength: 5, 10, 10.
         assert_eq!(p.arclength(0), 0.0);
         assert!((p.arclength(1) - 5.0).abs() < 1e-12);
         assert!((p.arclength(2) - 15.0).abs() < 1e-12);
