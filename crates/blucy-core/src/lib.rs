@@ -21,7 +21,9 @@
 #![warn(missing_docs)]
 
 #[cfg(not(any(feature = "std", feature = "libm")))]
-compile_error!("blucy-core needs either the `std` feature or the `libm` feature for floating-point maths");
+compile_error!(
+    "blucy-core needs either the `std` feature or the `libm` feature for floating-point maths"
+);
 
 pub mod actuators;
 pub mod control;

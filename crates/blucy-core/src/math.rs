@@ -115,7 +115,10 @@ mod tests {
             let w = ssa(a);
             assert!(w > -PI && w <= PI, "{a} -> {w}");
             assert_eq!(ssa(w), w);
-            assert!(((a - w) / core::f64::consts::TAU).fract().abs() < 1e-9 || ((a - w) / core::f64::consts::TAU).fract().abs() > 1.0 - 1e-9);
+            assert!(
+                ((a - w) / core::f64::consts::TAU).fract().abs() < 1e-9
+                    || ((a - w) / core::f64::consts::TAU).fract().abs() > 1.0 - 1e-9
+            );
         }
     }
 
