@@ -39,13 +39,7 @@ pub struct IsmcConfig {
 impl Default for IsmcConfig {
     /// The NAISMC's `lambda1`, `K1`, `epsilon` (DESIGN §4) and `k_s` equal to the NAISMC's `d_max`.
     fn default() -> Self {
-        Self {
-            lambda1: [1.0; 3],
-            k1: [3.0; 3],
-            k_s: [0.05; 3],
-            epsilon: [0.02; 3],
-            freeze_on_saturation: true,
-        }
+        Self { lambda1: [1.0; 3], k1: [3.0; 3], k_s: [0.05; 3], epsilon: [0.02; 3], freeze_on_saturation: true }
     }
 }
 
@@ -111,21 +105,10 @@ impl Controller for Ismc {
         self.int_e += (e * input.dt).component_mul(&active);
         let s = e + self.lambda1.component_mul(&self.int_e);
         let fx = self.model.f(nu.x, nu.y, nu.z, nu.b);
-        let switching = self
-            .k_s
-            .component_mul(&s.component_mul(&self.inv_eps).map(tanh));
+        let switching = self.k_s.component_mul(&s.component_mul(&self.inv_eps).map(tanh));
         // Eq 27 without network and observer, fixed switching gain.
-        let accel = input.x_r_dot
-            - self.lambda1.component_mul(&e)
-            - fx
-            - self.k1.component_mul(&s)
-            - switching;
-        ControlOutput {
-            tau: self.g_inv.component_mul(&accel),
-            s,
-            e_x: s,
-            ..ControlOutput::default()
-        }
+        let accel = input.x_r_dot - self.lambda1.component_mul(&e) - fx - self.k1.component_mul(&s) - switching;
+        ControlOutput { tau: self.g_inv.component_mul(&accel), s, e_x: s, ..ControlOutput::default() }
     }
 
     fn reset(&mut self) {
@@ -184,11 +167,7 @@ mod tests {
                     - f[i]
                     - cfg.k1[i] * s
                     - cfg.k_s[i] * (s / cfg.epsilon[i]).tanh());
-            assert!(
-                (out.tau[i] - tau).abs() <= 1e-12 * tau.abs().max(1.0),
-                "{i}: {} vs {tau}",
-                out.tau[i]
-            );
+            assert!((out.tau[i] - tau).abs() <= 1e-12 * tau.abs().max(1.0), "{i}: {} vs {tau}", out.tau[i]);
         }
         assert_eq!(out.w_norm, 0.0);
         assert_eq!(out.d_hat, Vector3::zeros());
@@ -206,11 +185,7 @@ mod tests {
             ..ControlInput::default()
         });
         let expect = (m.d_lin[0] + m.d_quad[0] * 0.5) * 0.5;
-        assert!(
-            (out.tau.x - expect).abs() < 1e-12 && out.tau.y == 0.0 && out.tau.z == 0.0,
-            "{}",
-            out.tau
-        );
+        assert!((out.tau.x - expect).abs() < 1e-12 && out.tau.y == 0.0 && out.tau.z == 0.0, "{}", out.tau);
     }
 
     #[test]
@@ -227,21 +202,9 @@ mod tests {
         c.update(&inp);
         assert_eq!(c.integral().x, 0.0);
         assert!((c.integral().y - 0.01).abs() < 1e-15);
-        let bad = IsmcConfig {
-            epsilon: [0.02, 0.0, 0.02],
-            ..IsmcConfig::default()
-        };
-        assert_eq!(
-            bad.validate().unwrap_err().field(),
-            Some("controller.ismc.epsilon")
-        );
-        let bad = IsmcConfig {
-            k_s: [-1.0, 0.0, 0.0],
-            ..IsmcConfig::default()
-        };
-        assert_eq!(
-            bad.validate().unwrap_err().field(),
-            Some("controller.ismc.k_s")
-        );
+        let bad = IsmcConfig { epsilon: [0.02, 0.0, 0.02], ..IsmcConfig::default() };
+        assert_eq!(bad.validate().unwrap_err().field(), Some("controller.ismc.epsilon"));
+        let bad = IsmcConfig { k_s: [-1.0, 0.0, 0.0], ..IsmcConfig::default() };
+        assert_eq!(bad.validate().unwrap_err().field(), Some("controller.ismc.k_s"));
     }
 }

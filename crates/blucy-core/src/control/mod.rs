@@ -148,10 +148,7 @@ impl AnyController {
         Ok(match config.kind {
             ControllerKind::Naismc => Self::Naismc(Naismc::new(config.naismc.clone(), model)?),
             ControllerKind::Fel => {
-                let cfg = NaismcConfig {
-                    use_composite: false,
-                    ..config.naismc.clone()
-                };
+                let cfg = NaismcConfig { use_composite: false, ..config.naismc.clone() };
                 Self::Naismc(Naismc::new(cfg, model)?)
             }
             ControllerKind::Ismc => Self::Ismc(Ismc::new(config.ismc.clone(), model)?),
@@ -201,10 +198,7 @@ mod tests {
             (ControllerKind::Ismc, "ismc"),
             (ControllerKind::Pid, "pid"),
         ] {
-            let cfg = ControllerConfig {
-                kind,
-                ..ControllerConfig::default()
-            };
+            let cfg = ControllerConfig { kind, ..ControllerConfig::default() };
             let mut c = AnyController::new(&cfg, model).unwrap();
             assert_eq!(c.name(), name);
             let input = ControlInput {
@@ -217,26 +211,16 @@ mod tests {
             // Too slow in surge: every controller pushes forward.
             assert!(out.tau.x > 0.0, "{name}: {}", out.tau);
             c.reset();
-            assert_eq!(
-                c.update(&input),
-                out,
-                "{name}: reset must restore the initial state"
-            );
+            assert_eq!(c.update(&input), out, "{name}: reset must restore the initial state");
         }
     }
 
     #[test]
     fn invalid_table_is_rejected_whatever_the_kind() {
         let model = DesignModel::from_params(&VehicleParams::blucy_default());
-        let mut cfg = ControllerConfig {
-            kind: ControllerKind::Pid,
-            ..ControllerConfig::default()
-        };
+        let mut cfg = ControllerConfig { kind: ControllerKind::Pid, ..ControllerConfig::default() };
         cfg.naismc.k1[2] = -1.0;
-        assert_eq!(
-            AnyController::new(&cfg, model).unwrap_err().field(),
-            Some("controller.naismc.k1")
-        );
+        assert_eq!(AnyController::new(&cfg, model).unwrap_err().field(), Some("controller.naismc.k1"));
     }
 
     #[cfg(feature = "std")]
@@ -247,15 +231,11 @@ mod tests {
         struct T {
             kind: ControllerKind,
         }
-        let text = toml::to_string(&T {
-            kind: ControllerKind::Fel,
-        })
-        .unwrap();
+        let text = toml::to_string(&T { kind: ControllerKind::Fel }).unwrap();
         assert_eq!(text.trim(), "kind = \"fel\"");
         let t: T = toml::from_str("kind = \"ismc\"").unwrap();
         assert_eq!(t.kind, ControllerKind::Ismc);
-        let c: ControllerConfig =
-            toml::from_str("kind = \"pid\"\n[naismc]\ngamma = 3.0\n").unwrap();
+        let c: ControllerConfig = toml::from_str("kind = \"pid\"\n[naismc]\ngamma = 3.0\n").unwrap();
         assert_eq!(c.kind, ControllerKind::Pid);
         assert_eq!(c.naismc.gamma, 3.0);
         assert!(toml::from_str::<ControllerConfig>("kynd = \"pid\"").is_err());

@@ -148,13 +148,7 @@ impl Default for NaismcConfig {
 impl NaismcConfig {
     /// The paper's exact laws: no projection, no leakage, no freezing (DESIGN §3.5 measures off).
     pub fn paper_exact() -> Self {
-        Self {
-            d_max: [0.0; 3],
-            sigma: 0.0,
-            w_max: 0.0,
-            freeze_on_saturation: false,
-            ..Self::default()
-        }
+        Self { d_max: [0.0; 3], sigma: 0.0, w_max: 0.0, freeze_on_saturation: false, ..Self::default() }
     }
 
     /// Checks every gain the law needs positive, the boundary layer and the boundedness parameters.
@@ -226,16 +220,13 @@ pub struct Naismc {
 
 impl Naismc {
     /// Builds the controller on the design model; validates both.
+    #[allow(clippy::large_stack_arrays)] // Fixed-capacity weights (17 kB) by design: no heap, no_std.
     pub fn new(cfg: NaismcConfig, model: DesignModel) -> Result<Self> {
         cfg.validate()?;
         model.validate()?;
         let basis = RbfBasis::new(&cfg.rbf)?;
         let v = Vector3::from;
-        let k_e = if cfg.use_composite {
-            v(cfg.k_e)
-        } else {
-            Vector3::zeros()
-        };
+        let k_e = if cfg.use_composite { v(cfg.k_e) } else { Vector3::zeros() };
         Ok(Self {
             n: basis.len(),
             basis,
@@ -319,18 +310,10 @@ impl Naismc {
             // scaled onto the sphere of radius sqrt(w_max^2 - |W_frozen|^2).
             let [a0, a1, a2] = [active.x, active.y, active.z];
             let act = [a0, a1, a2];
-            let frozen: f64 = sq
-                .iter()
-                .zip(act)
-                .map(|(s, a)| if a > 0.0 { 0.0 } else { *s })
-                .sum();
+            let frozen: f64 = sq.iter().zip(act).map(|(s, a)| if a > 0.0 { 0.0 } else { *s }).sum();
             let moving = total - frozen;
             let room = (w_max * w_max - frozen).max(0.0);
-            let scale = if moving > 0.0 {
-                sqrt(room / moving)
-            } else {
-                1.0
-            };
+            let scale = if moving > 0.0 { sqrt(room / moving) } else { 1.0 };
             let factor = act.map(|a| if a > 0.0 { scale } else { 1.0 });
             for wj in self.w.iter_mut().take(self.n) {
                 for (wjc, f) in wj.iter_mut().zip(factor) {
@@ -389,60 +372,37 @@ impl Controller for Naismc {
             delta_hat = Vector3::from(acc);
         }
         // Smoothed switching term D_hat ⊙ tanh(E_x / epsilon) (paper §4.2 replaces sgn).
-        let switching = self
-            .d_hat
-            .component_mul(&e_x.component_mul(&self.inv_eps).map(tanh));
+        let switching = self.d_hat.component_mul(&e_x.component_mul(&self.inv_eps).map(tanh));
         let fx = self.model.f(u, v, w, r);
         let estimate = delta_hat + switching;
 
         // Control law (eq 27), with X_r_dot where the paper prints X_d_dot.
-        let accel = input.x_r_dot
-            - self.lambda1.component_mul(&e)
-            - fx
-            - estimate
-            - self.k1.component_mul(&s);
+        let accel = input.x_r_dot - self.lambda1.component_mul(&e) - fx - estimate - self.k1.component_mul(&s);
         let tau = self.g_inv.component_mul(&accel);
 
         // 4. Estimator rate without g tau (eq 30), used at the next update with the applied force.
         if composite {
-            self.pending =
-                fx + estimate - self.k0.component_mul(&s0) - self.lambda2.component_mul(&e0);
+            self.pending = fx + estimate - self.k0.component_mul(&s0) - self.lambda2.component_mul(&e0);
         }
 
         // Learning (eqs 33, 34 with the DESIGN §3.5 boundedness measures), explicit Euler.
-        let w_norm = if self.cfg.use_network {
-            self.learn_weights(&e_x, &active, dt)
-        } else {
-            0.0
-        };
+        let w_norm = if self.cfg.use_network { self.learn_weights(&e_x, &active, dt) } else { 0.0 };
         if self.cfg.use_observer {
             let step = self.k_d.component_mul(&e_x.abs()).component_mul(&active) * dt;
             let d_hat = self.d_hat + step;
             let [m0, m1, m2] = self.cfg.d_max;
             let cap = |d: f64, m: f64| if m > 0.0 { d.min(m) } else { d };
             // Projection onto [0, d_max] (eq 34 alone never decreases D_hat; the lower clamp is inert).
-            self.d_hat = Vector3::new(
-                cap(d_hat.x, m0).max(0.0),
-                cap(d_hat.y, m1).max(0.0),
-                cap(d_hat.z, m2).max(0.0),
-            );
+            self.d_hat = Vector3::new(cap(d_hat.x, m0).max(0.0), cap(d_hat.y, m1).max(0.0), cap(d_hat.z, m2).max(0.0));
         }
         self.started = true;
 
-        ControlOutput {
-            tau,
-            w_norm,
-            d_hat: self.d_hat,
-            estimate,
-            x_hat: self.x_hat,
-            s,
-            e_x,
-        }
+        ControlOutput { tau, w_norm, d_hat: self.d_hat, estimate, x_hat: self.x_hat, s, e_x }
     }
 
     fn reset(&mut self) {
-        self.w = [[0.0; 3]; MAX_NODES];
-        self.mu = [0.0; MAX_NODES];
+        self.w.iter_mut().for_each(|wj| *wj = [0.0; 3]);
+        self.mu.iter_mut().for_each(|m| *m = 0.0);
         self.d_hat = Vector3::zeros();
         self.int_e = Vector3::zeros();
         self.x_hat = Vector3::zeros();
@@ -472,12 +432,7 @@ mod tests {
     }
 
     fn input(nu: [f64; 6], x_r: [f64; 3]) -> ControlInput {
-        ControlInput {
-            nu: Vector6::from(nu),
-            x_r: Vector3::from(x_r),
-            dt: 0.05,
-            ..ControlInput::default()
-        }
+        ControlInput { nu: Vector6::from(nu), x_r: Vector3::from(x_r), dt: 0.05, ..ControlInput::default() }
     }
 
     #[test]
@@ -496,57 +451,21 @@ mod tests {
             f(&mut c);
             c.validate().unwrap_err()
         };
-        assert_eq!(
-            bad(|c| c.lambda1[1] = 0.0),
-            Error::param_at("controller.naismc.lambda1", 1, "must be positive")
-        );
-        assert_eq!(
-            bad(|c| c.k1[0] = -3.0).field(),
-            Some("controller.naismc.k1")
-        );
+        assert_eq!(bad(|c| c.lambda1[1] = 0.0), Error::param_at("controller.naismc.lambda1", 1, "must be positive"));
+        assert_eq!(bad(|c| c.k1[0] = -3.0).field(), Some("controller.naismc.k1"));
         assert_eq!(bad(|c| c.k0[2] = 0.0).field(), Some("controller.naismc.k0"));
-        assert_eq!(
-            bad(|c| c.lambda2[2] = f64::NAN).field(),
-            Some("controller.naismc.lambda2")
-        );
-        assert_eq!(
-            bad(|c| c.k_e[0] = 0.0).field(),
-            Some("controller.naismc.k_e")
-        );
-        assert_eq!(
-            bad(|c| c.gamma = 0.0).field(),
-            Some("controller.naismc.gamma")
-        );
-        assert_eq!(
-            bad(|c| c.k_d[0] = 0.0).field(),
-            Some("controller.naismc.k_d")
-        );
-        assert_eq!(
-            bad(|c| c.epsilon[1] = 0.0).field(),
-            Some("controller.naismc.epsilon")
-        );
-        assert_eq!(
-            bad(|c| c.sigma = -0.1).field(),
-            Some("controller.naismc.sigma")
-        );
-        assert_eq!(
-            bad(|c| c.w_max = f64::INFINITY).field(),
-            Some("controller.naismc.w_max")
-        );
-        assert_eq!(
-            bad(|c| c.d_max[1] = -0.1).field(),
-            Some("controller.naismc.d_max")
-        );
-        assert_eq!(
-            bad(|c| c.rbf.nodes[2] = 0).field(),
-            Some("controller.naismc.rbf.nodes")
-        );
+        assert_eq!(bad(|c| c.lambda2[2] = f64::NAN).field(), Some("controller.naismc.lambda2"));
+        assert_eq!(bad(|c| c.k_e[0] = 0.0).field(), Some("controller.naismc.k_e"));
+        assert_eq!(bad(|c| c.gamma = 0.0).field(), Some("controller.naismc.gamma"));
+        assert_eq!(bad(|c| c.k_d[0] = 0.0).field(), Some("controller.naismc.k_d"));
+        assert_eq!(bad(|c| c.epsilon[1] = 0.0).field(), Some("controller.naismc.epsilon"));
+        assert_eq!(bad(|c| c.sigma = -0.1).field(), Some("controller.naismc.sigma"));
+        assert_eq!(bad(|c| c.w_max = f64::INFINITY).field(), Some("controller.naismc.w_max"));
+        assert_eq!(bad(|c| c.d_max[1] = -0.1).field(), Some("controller.naismc.d_max"));
+        assert_eq!(bad(|c| c.rbf.nodes[2] = 0).field(), Some("controller.naismc.rbf.nodes"));
         let mut m = model();
         m.m66 = -1.0;
-        assert_eq!(
-            Naismc::new(NaismcConfig::default(), m).unwrap_err().field(),
-            Some("m66")
-        );
+        assert_eq!(Naismc::new(NaismcConfig::default(), m).unwrap_err().field(), Some("m66"));
     }
 
     /// Eq 27 (and eqs 28-30) computed independently of the implementation, from a hand-set state.
@@ -565,11 +484,7 @@ mod tests {
         let mut c = Naismc::new(cfg.clone(), m).unwrap();
         // Hand-set internal state.
         for (j, wj) in c.w.iter_mut().enumerate().take(c.n) {
-            *wj = [
-                0.01 * (j as f64).sin(),
-                -0.02 * (j as f64 * 0.3).cos(),
-                0.005 * (j % 7) as f64,
-            ];
+            *wj = [0.01 * (j as f64).sin(), -0.02 * (j as f64 * 0.3).cos(), 0.005 * (j % 7) as f64];
         }
         c.d_hat = Vector3::new(0.03, 0.01, 0.04);
         c.int_e = Vector3::new(0.1, -0.05, 0.02);
@@ -599,22 +514,16 @@ mod tests {
             m.d_lin[2] + m.d_quad[2] * w.abs(),
             m.d_lin[3] + m.d_quad[3] * r.abs(),
         ];
-        let f = [
-            (m.m22 * v * r - dam[0] * u) / m.m11,
-            -dam[1] * w / m.m33,
-            ((m.m11 - m.m22) * u * v - dam[2] * r) / m.m66,
-        ];
+        let f =
+            [(m.m22 * v * r - dam[0] * u) / m.m11, -dam[1] * w / m.m33, ((m.m11 - m.m22) * u * v - dam[2] * r) / m.m66];
         let basis = RbfBasis::new(&cfg.rbf).unwrap();
         let inv = basis.inv_width2();
         let mut delta = [0.0; 3];
-        for j in 0..basis.len() {
+        for (j, wj) in w_before.iter().enumerate() {
             let cj = basis.centre(j).unwrap();
-            let mu: f64 = (-(0..3)
-                .map(|a| (xs[a] - cj[a]).powi(2) * inv[a])
-                .sum::<f64>())
-            .exp();
+            let mu: f64 = (-(0..3).map(|a| (xs[a] - cj[a]).powi(2) * inv[a]).sum::<f64>()).exp();
             for ch in 0..3 {
-                delta[ch] += w_before[j][ch] * mu;
+                delta[ch] += wj[ch] * mu;
             }
         }
         let x_hat0 = [0.55, 0.04, 0.08];
@@ -637,17 +546,11 @@ mod tests {
                     - delta[i]
                     - dh[i] * (ex / cfg.epsilon[i]).tanh()
                     - cfg.k1[i] * s);
-            assert!(
-                (out.tau[i] - tau).abs() <= 1e-12 * tau.abs().max(1.0),
-                "channel {i}: {} vs {tau}",
-                out.tau[i]
-            );
+            assert!((out.tau[i] - tau).abs() <= 1e-12 * tau.abs().max(1.0), "channel {i}: {} vs {tau}", out.tau[i]);
             assert!((out.x_hat[i] - x_hat).abs() < 1e-15);
             assert!((out.s[i] - s).abs() < 1e-15);
             assert!((out.e_x[i] - ex).abs() < 1e-15);
-            assert!(
-                (out.estimate[i] - delta[i] - dh[i] * (ex / cfg.epsilon[i]).tanh()).abs() < 1e-14
-            );
+            assert!((out.estimate[i] - delta[i] - dh[i] * (ex / cfg.epsilon[i]).tanh()).abs() < 1e-14);
         }
     }
 
@@ -656,23 +559,13 @@ mod tests {
         // Too slow in surge (E_x,u < 0): eq 33 moves the active weights along mu E_x (negative: the
         // network learns a negative uncertainty, which eq 27 then compensates with more thrust), and eq 34
         // raises D_hat by K_D |E_x| dt.
-        let mut c = Naismc::new(
-            NaismcConfig {
-                sigma: 0.0,
-                ..NaismcConfig::default()
-            },
-            model(),
-        )
-        .unwrap();
+        let mut c = Naismc::new(NaismcConfig { sigma: 0.0, ..NaismcConfig::default() }, model()).unwrap();
         let out = c.update(&input([0.3, 0.0, 0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0]));
         assert!(out.e_x.x < 0.0);
         let sum_u: f64 = c.weights().iter().map(|w| w[0]).sum();
         let mu_sum: f64 = c.mu.iter().take(c.n).sum();
         let expect = 0.05 * 2.0 * out.e_x.x * mu_sum;
-        assert!(
-            sum_u < 0.0 && (sum_u - expect).abs() < 1e-12 * expect.abs(),
-            "{sum_u} vs {expect}"
-        );
+        assert!(sum_u < 0.0 && (sum_u - expect).abs() < 1e-12 * expect.abs(), "{sum_u} vs {expect}");
         assert!((c.d_hat().x - 0.05 * 0.5 * out.e_x.x.abs()).abs() < 1e-15);
         // Channels without error do not learn.
         assert!(c.weights().iter().all(|w| w[1] == 0.0 && w[2] == 0.0));
@@ -680,14 +573,7 @@ mod tests {
 
     #[test]
     fn fel_has_no_estimator() {
-        let mut c = Naismc::new(
-            NaismcConfig {
-                use_composite: false,
-                ..NaismcConfig::default()
-            },
-            model(),
-        )
-        .unwrap();
+        let mut c = Naismc::new(NaismcConfig { use_composite: false, ..NaismcConfig::default() }, model()).unwrap();
         assert_eq!(c.name(), "fel");
         let mut inp = input([0.3, 0.05, 0.1, 0.0, 0.0, 0.05], [0.5, 0.0, 0.1]);
         for k in 0..50 {
@@ -714,24 +600,15 @@ mod tests {
         }
         assert_eq!(c.integral().y, int0.y, "heave integral must be held");
         assert_eq!(c.d_hat().y, d0.y);
-        assert!(
-            c.weights().iter().zip(&w0).all(|(a, b)| a[1] == b[1]),
-            "heave weights must be held"
-        );
+        assert!(c.weights().iter().zip(&w0).all(|(a, b)| a[1] == b[1]), "heave weights must be held");
         // The others keep adapting.
         assert_ne!(c.integral().x, int0.x);
         assert_ne!(c.integral().z, int0.z);
         assert!(c.weights().iter().zip(&w0).any(|(a, b)| a[0] != b[0]));
 
         // With freezing off, the saturated channel adapts.
-        let mut c = Naismc::new(
-            NaismcConfig {
-                freeze_on_saturation: false,
-                ..NaismcConfig::default()
-            },
-            model(),
-        )
-        .unwrap();
+        let mut c =
+            Naismc::new(NaismcConfig { freeze_on_saturation: false, ..NaismcConfig::default() }, model()).unwrap();
         inp.saturated = [true; 3];
         c.update(&inp);
         let i1 = c.integral();
@@ -741,12 +618,7 @@ mod tests {
 
     #[test]
     fn ball_projection_holds_frozen_columns() {
-        let cfg = NaismcConfig {
-            w_max: 0.02,
-            sigma: 0.0,
-            gamma: 50.0,
-            ..NaismcConfig::default()
-        };
+        let cfg = NaismcConfig { w_max: 0.02, sigma: 0.0, gamma: 50.0, ..NaismcConfig::default() };
         let mut c = Naismc::new(cfg, model()).unwrap();
         let mut inp = input([0.2, 0.0, 0.1, 0.0, 0.0, 0.1], [0.5, 0.0, 0.0]);
         for k in 0..100 {
@@ -770,15 +642,9 @@ mod tests {
         let mut c = Naismc::new(NaismcConfig::default(), model()).unwrap();
         let good = input([0.3, 0.0, 0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0]);
         let first = c.update(&good);
-        let out = c.update(&input(
-            [f64::NAN, 0.0, f64::INFINITY, 0.0, 0.0, 0.0],
-            [0.5, f64::NAN, 0.0],
-        ));
+        let out = c.update(&input([f64::NAN, 0.0, f64::INFINITY, 0.0, 0.0, 0.0], [0.5, f64::NAN, 0.0]));
         assert!(!out.tau.x.is_finite());
-        let nan_dt = ControlInput {
-            dt: f64::NAN,
-            ..good
-        };
+        let nan_dt = ControlInput { dt: f64::NAN, ..good };
         let _ = c.update(&nan_dt);
         c.reset();
         assert_eq!(c.update(&good), first);

@@ -90,11 +90,7 @@ impl PidConfig {
         non_negative("controller.pid.heading_kp", self.heading_kp)?;
         non_negative("controller.pid.heading_ki", self.heading_ki)?;
         positive("controller.pid.heading_kd", self.heading_kd)?;
-        each(
-            "controller.pid.integral_limit",
-            &self.integral_limit,
-            non_negative,
-        )
+        each("controller.pid.integral_limit", &self.integral_limit, non_negative)
     }
 }
 
@@ -116,17 +112,8 @@ impl Pid {
         model.validate()?;
         let [l0, l1, l2] = cfg.integral_limit;
         let lim = |l: f64, ki: f64| if ki > 0.0 { l / ki } else { f64::INFINITY };
-        let int_max = Vector3::new(
-            lim(l0, cfg.surge_ki),
-            lim(l1, cfg.depth_ki),
-            lim(l2, cfg.heading_ki),
-        );
-        Ok(Self {
-            cfg,
-            model,
-            int: Vector3::zeros(),
-            int_max,
-        })
+        let int_max = Vector3::new(lim(l0, cfg.surge_ki), lim(l1, cfg.depth_ki), lim(l2, cfg.heading_ki));
+        Ok(Self { cfg, model, int: Vector3::zeros(), int_max })
     }
 
     /// The configuration.
@@ -161,16 +148,10 @@ impl Controller for Pid {
             }
         };
         let x_force = m.m11 * (-c.surge_kp * err.x - c.surge_ki * self.int.x) + ff(0, u_r);
-        let z_force = m.m33
-            * (-c.depth_kp * err.y - c.depth_ki * self.int.y - c.depth_kd * (w - w_r))
-            + ff(2, w_r);
-        let n_moment = m.m66
-            * (-c.heading_kp * err.z - c.heading_ki * self.int.z - c.heading_kd * (r - r_r))
-            + ff(3, r_r);
-        ControlOutput {
-            tau: Vector3::new(x_force, z_force, n_moment),
-            ..ControlOutput::default()
-        }
+        let z_force = m.m33 * (-c.depth_kp * err.y - c.depth_ki * self.int.y - c.depth_kd * (w - w_r)) + ff(2, w_r);
+        let n_moment =
+            m.m66 * (-c.heading_kp * err.z - c.heading_ki * self.int.z - c.heading_kd * (r - r_r)) + ff(3, r_r);
+        ControlOutput { tau: Vector3::new(x_force, z_force, n_moment), ..ControlOutput::default() }
     }
 
     fn reset(&mut self) {
@@ -204,14 +185,7 @@ mod tests {
         type Input = Vector3<f64>;
         fn derivative(&self, t: f64, x: &SVector<f64, 6>, tau: &Vector3<f64>) -> SVector<f64, 6> {
             let nu4 = x.fixed_rows::<4>(0).into_owned();
-            let d4 = self.m.derivative(
-                t,
-                &nu4,
-                &DesignInput {
-                    tau: *tau,
-                    d: self.d,
-                },
-            );
+            let d4 = self.m.derivative(t, &nu4, &DesignInput { tau: *tau, d: self.d });
             SVector::<f64, 6>::from([d4.x, d4.y, d4.z, d4.w, x.z, x.w])
         }
     }
@@ -223,10 +197,7 @@ mod tests {
         // only the integrators can remove the steady error.
         let mut plant_m = m;
         plant_m.d_lin = m.d_lin.map(|d| d * 1.2);
-        let plant = WithKinematics {
-            m: plant_m,
-            d: [0.02, 0.0, -0.0245, 0.01],
-        };
+        let plant = WithKinematics { m: plant_m, d: [0.02, 0.0, -0.0245, 0.01] };
         let mut pid = Pid::new(PidConfig::default(), m).unwrap();
         let (u_d, z_d, psi_d) = (0.5, 2.0, 0.5);
         let (gamma2, gamma3) = (0.5, 0.8);
@@ -272,11 +243,7 @@ mod tests {
         }
         let c = PidConfig::default();
         // Clamped at integral_limit / ki; the saturated heading channel never integrated.
-        assert!(
-            (pid.integral().x * c.surge_ki + 0.3).abs() < 1e-12,
-            "{}",
-            pid.integral()
-        );
+        assert!((pid.integral().x * c.surge_ki + 0.3).abs() < 1e-12, "{}", pid.integral());
         assert!((pid.integral().y * c.depth_ki - 0.1).abs() < 1e-12);
         assert_eq!(pid.integral().z, 0.0);
         input.saturated = [false; 3];
@@ -299,13 +266,7 @@ mod tests {
         });
         assert!((out.tau.x - (m.d_lin[0] + m.d_quad[0] * 0.5) * 0.5).abs() < 1e-12);
         assert_eq!((out.tau.y, out.tau.z), (0.0, 0.0));
-        let bad = PidConfig {
-            depth_kd: 0.0,
-            ..PidConfig::default()
-        };
-        assert_eq!(
-            bad.validate().unwrap_err().field(),
-            Some("controller.pid.depth_kd")
-        );
+        let bad = PidConfig { depth_kd: 0.0, ..PidConfig::default() };
+        assert_eq!(bad.validate().unwrap_err().field(), Some("controller.pid.depth_kd"));
     }
 }

@@ -40,12 +40,7 @@ impl Default for RbfConfig {
     /// DESIGN §4: 5x5x5 nodes over `u in [-0.2, 1.4]`, `w in [-0.4, 0.4]`, `r in [-0.4, 0.4]`, widths equal
     /// to the spacing.
     fn default() -> Self {
-        Self {
-            nodes: [5, 5, 5],
-            lower: [-0.2, -0.4, -0.4],
-            upper: [1.4, 0.4, 0.4],
-            width_scale: 1.0,
-        }
+        Self { nodes: [5, 5, 5], lower: [-0.2, -0.4, -0.4], upper: [1.4, 0.4, 0.4], width_scale: 1.0 }
     }
 }
 
@@ -54,11 +49,7 @@ impl RbfConfig {
     pub fn validate(&self) -> Result<()> {
         for (i, &n) in self.nodes.iter().enumerate() {
             if n == 0 {
-                return Err(Error::param_at(
-                    "controller.naismc.rbf.nodes",
-                    i,
-                    "RBF grid has no nodes",
-                ));
+                return Err(Error::param_at("controller.naismc.rbf.nodes", i, "RBF grid has no nodes"));
             }
             if n > MAX_NODES_PER_AXIS {
                 return Err(Error::param_at(
@@ -94,24 +85,12 @@ struct Axis {
 impl Axis {
     fn new(n: usize, lo: f64, hi: f64, scale: f64) -> Self {
         let mut centres = [0.0; MAX_NODES_PER_AXIS];
-        let spacing = if n > 1 {
-            (hi - lo) / (n - 1) as f64
-        } else {
-            hi - lo
-        };
+        let spacing = if n > 1 { (hi - lo) / (n - 1) as f64 } else { hi - lo };
         for (k, c) in centres.iter_mut().enumerate().take(n) {
-            *c = if n > 1 {
-                lo + spacing * k as f64
-            } else {
-                0.5 * (lo + hi)
-            };
+            *c = if n > 1 { lo + spacing * k as f64 } else { 0.5 * (lo + hi) };
         }
         let b = spacing * scale;
-        Self {
-            n,
-            centres,
-            inv_b2: 1.0 / (b * b),
-        }
+        Self { n, centres, inv_b2: 1.0 / (b * b) }
     }
 
     /// The 1-D Gaussians `exp(-(x - c_k)^2 / b^2)` of this axis into `out[..n]`.
@@ -135,9 +114,7 @@ impl RbfBasis {
     pub fn new(cfg: &RbfConfig) -> Result<Self> {
         cfg.validate()?;
         let ax = |a: usize| Axis::new(cfg.nodes[a], cfg.lower[a], cfg.upper[a], cfg.width_scale);
-        Ok(Self {
-            axes: [ax(0), ax(1), ax(2)],
-        })
+        Ok(Self { axes: [ax(0), ax(1), ax(2)] })
     }
 
     /// Number of nodes `L = n_u n_w n_r`.
@@ -159,11 +136,7 @@ impl RbfBasis {
         let k = j % ar.n;
         let i2 = (j / ar.n) % aw.n;
         let i1 = j / (ar.n * aw.n);
-        Some([
-            *au.centres.get(i1)?,
-            *aw.centres.get(i2)?,
-            *ar.centres.get(k)?,
-        ])
+        Some([*au.centres.get(i1)?, *aw.centres.get(i2)?, *ar.centres.get(k)?])
     }
 
     /// Inverse squared widths `1 / b_a^2` of the three axes.
@@ -208,29 +181,18 @@ mod tests {
 
     #[test]
     fn factorised_equals_direct_gaussian() {
-        let cfg = RbfConfig {
-            nodes: [5, 4, 3],
-            ..RbfConfig::default()
-        };
+        let cfg = RbfConfig { nodes: [5, 4, 3], ..RbfConfig::default() };
         let b = basis(&cfg);
         assert_eq!(b.len(), 60);
         let inv = b.inv_width2();
         let mut mu = [0.0; MAX_NODES];
-        for x in [
-            [0.5, 0.1, -0.2],
-            [-0.3, 0.5, 0.45],
-            [1.0, -0.05, 0.0],
-            [2.0, 0.0, 1.0],
-        ] {
+        for x in [[0.5, 0.1, -0.2], [-0.3, 0.5, 0.45], [1.0, -0.05, 0.0], [2.0, 0.0, 1.0]] {
             let n = b.eval(&x, &mut mu);
             for (j, &m) in mu.iter().enumerate().take(n) {
                 let c = b.centre(j).unwrap();
                 let d2: f64 = (0..3).map(|a| (x[a] - c[a]).powi(2) * inv[a]).sum();
                 let direct = (-d2).exp();
-                assert!(
-                    (m - direct).abs() <= 1e-14 * direct.max(1e-300) + 1e-300,
-                    "node {j}: {m} vs {direct}"
-                );
+                assert!((m - direct).abs() <= 1e-14 * direct.max(1e-300) + 1e-300, "node {j}: {m} vs {direct}");
             }
         }
     }
@@ -243,18 +205,12 @@ mod tests {
         // Spacings 0.4, 0.2, 0.2 -> 1/b^2 = 6.25, 25, 25.
         let inv = b.inv_width2();
         assert!(
-            (inv[0] - 6.25).abs() < 1e-12
-                && (inv[1] - 25.0).abs() < 1e-9
-                && (inv[2] - 25.0).abs() < 1e-9,
+            (inv[0] - 6.25).abs() < 1e-12 && (inv[1] - 25.0).abs() < 1e-9 && (inv[2] - 25.0).abs() < 1e-9,
             "{inv:?}"
         );
         assert_eq!(b.centre(0).unwrap(), [-0.2, -0.4, -0.4]);
         let last = b.centre(124).unwrap();
-        assert!(
-            (last[0] - 1.4).abs() < 1e-12
-                && (last[1] - 0.4).abs() < 1e-12
-                && (last[2] - 0.4).abs() < 1e-12
-        );
+        assert!((last[0] - 1.4).abs() < 1e-12 && (last[1] - 0.4).abs() < 1e-12 && (last[2] - 0.4).abs() < 1e-12);
         assert!(b.centre(125).is_none());
     }
 
@@ -271,11 +227,7 @@ mod tests {
         let c = b.centre(j).unwrap();
         let n = b.eval(&c, &mut mu);
         assert!((mu[j] - 1.0).abs() < 1e-15);
-        let argmax = mu
-            .iter()
-            .take(n)
-            .enumerate()
-            .fold(0, |best, (k, &m)| if m > mu[best] { k } else { best });
+        let argmax = mu.iter().take(n).enumerate().fold(0, |best, (k, &m)| if m > mu[best] { k } else { best });
         assert_eq!(argmax, j);
         // Moving away from the centre decreases the node's activation.
         b.eval(&[c[0] + 0.05, c[1], c[2]], &mut mu);
@@ -284,66 +236,30 @@ mod tests {
 
     #[test]
     fn single_node_axis_and_invalid_grids() {
-        let cfg = RbfConfig {
-            nodes: [1, 1, 1],
-            ..RbfConfig::default()
-        };
+        let cfg = RbfConfig { nodes: [1, 1, 1], ..RbfConfig::default() };
         let b = basis(&cfg);
         assert_eq!(b.len(), 1);
         let c = b.centre(0).unwrap();
-        assert!(
-            (c[0] - 0.6).abs() < 1e-12 && c[1] == 0.0 && c[2] == 0.0,
-            "{c:?}"
-        );
+        assert!((c[0] - 0.6).abs() < 1e-12 && c[1] == 0.0 && c[2] == 0.0, "{c:?}");
 
-        let cfg = RbfConfig {
-            nodes: [5, 0, 5],
-            ..RbfConfig::default()
-        };
+        let cfg = RbfConfig { nodes: [5, 0, 5], ..RbfConfig::default() };
         assert_eq!(
             cfg.validate().unwrap_err(),
             Error::param_at("controller.naismc.rbf.nodes", 1, "RBF grid has no nodes")
         );
-        let cfg = RbfConfig {
-            nodes: [10, 5, 5],
-            ..RbfConfig::default()
-        };
-        assert_eq!(
-            cfg.validate().unwrap_err().field(),
-            Some("controller.naismc.rbf.nodes")
-        );
-        let cfg = RbfConfig {
-            lower: [0.0, 0.5, 0.0],
-            ..RbfConfig::default()
-        };
-        assert_eq!(
-            cfg.validate().unwrap_err().field(),
-            Some("controller.naismc.rbf.upper")
-        );
-        let cfg = RbfConfig {
-            width_scale: 0.0,
-            ..RbfConfig::default()
-        };
-        assert_eq!(
-            cfg.validate().unwrap_err().field(),
-            Some("controller.naismc.rbf.width_scale")
-        );
-        let cfg = RbfConfig {
-            lower: [f64::NAN, 0.0, 0.0],
-            ..RbfConfig::default()
-        };
-        assert_eq!(
-            cfg.validate().unwrap_err().field(),
-            Some("controller.naismc.rbf.lower")
-        );
+        let cfg = RbfConfig { nodes: [10, 5, 5], ..RbfConfig::default() };
+        assert_eq!(cfg.validate().unwrap_err().field(), Some("controller.naismc.rbf.nodes"));
+        let cfg = RbfConfig { lower: [0.0, 0.5, 0.0], ..RbfConfig::default() };
+        assert_eq!(cfg.validate().unwrap_err().field(), Some("controller.naismc.rbf.upper"));
+        let cfg = RbfConfig { width_scale: 0.0, ..RbfConfig::default() };
+        assert_eq!(cfg.validate().unwrap_err().field(), Some("controller.naismc.rbf.width_scale"));
+        let cfg = RbfConfig { lower: [f64::NAN, 0.0, 0.0], ..RbfConfig::default() };
+        assert_eq!(cfg.validate().unwrap_err().field(), Some("controller.naismc.rbf.lower"));
     }
 
     #[test]
     fn max_grid_fits_capacity() {
-        let cfg = RbfConfig {
-            nodes: [9, 9, 9],
-            ..RbfConfig::default()
-        };
+        let cfg = RbfConfig { nodes: [9, 9, 9], ..RbfConfig::default() };
         let b = basis(&cfg);
         let mut mu = [-1.0; MAX_NODES];
         assert_eq!(b.eval(&[0.3, 0.0, 0.1], &mut mu), MAX_NODES);

@@ -95,8 +95,8 @@ impl DesignModel {
         let d33 = dlw + dqw * w.abs();
         let d66 = dlr + dqr * r.abs();
         Vector3::new(
-            (self.m22 * v * r - d11 * u) / self.m11, // eq 22, f_u
-            -d33 * w / self.m33,                     // eq 22 corrected, f_w
+            (self.m22 * v * r - d11 * u) / self.m11,              // eq 22, f_u
+            -d33 * w / self.m33,                                  // eq 22 corrected, f_w
             ((self.m11 - self.m22) * u * v - d66 * r) / self.m66, // eq 22, f_r
         )
     }
@@ -118,10 +118,7 @@ impl DesignModel {
     /// Kinetic energy `(m11 u^2 + m22 v^2 + m33 w^2 + m66 r^2) / 2` of the design model for `[u, v, w, r]`
     /// (it decreases along unforced, undisturbed motion: the Coriolis terms of eq 7 do no work).
     pub fn kinetic_energy(&self, x: &Vector4<f64>) -> f64 {
-        0.5 * (self.m11 * x.x * x.x
-            + self.m22 * x.y * x.y
-            + self.m33 * x.z * x.z
-            + self.m66 * x.w * x.w)
+        0.5 * (self.m11 * x.x * x.x + self.m22 * x.y * x.y + self.m33 * x.z * x.z + self.m66 * x.w * x.w)
     }
 }
 
@@ -135,12 +132,7 @@ impl System<4> for DesignModel {
         let g = self.g();
         let tau = input.tau.component_mul(&g);
         let [d1, d2, d3, d4] = input.d;
-        Vector4::new(
-            fx.x + tau.x + d1,
-            self.f_v(u, v, r) + d2,
-            fx.y + tau.y + d3,
-            fx.z + tau.z + d4,
-        )
+        Vector4::new(fx.x + tau.x + d1, self.f_v(u, v, r) + d2, fx.y + tau.y + d3, fx.z + tau.z + d4)
     }
 }
 
@@ -172,10 +164,7 @@ mod tests {
         assert_eq!(m.validate().unwrap_err().field(), Some("m33"));
         let mut m = model();
         m.d_quad[3] = -1.0;
-        assert_eq!(
-            m.validate().unwrap_err(),
-            Error::param_at("d_quad", 3, "must not be negative")
-        );
+        assert_eq!(m.validate().unwrap_err(), Error::param_at("d_quad", 3, "must not be negative"));
     }
 
     #[test]
@@ -187,10 +176,7 @@ mod tests {
         let dx = m.derivative(
             0.0,
             &Vector4::new(u, 0.0, 0.0, 0.0),
-            &DesignInput {
-                tau: Vector3::new(x_force, 0.0, 0.0),
-                d: [0.0; 4],
-            },
+            &DesignInput { tau: Vector3::new(x_force, 0.0, 0.0), d: [0.0; 4] },
         );
         assert!(dx.norm() < 1e-14, "{dx}");
     }
@@ -222,10 +208,7 @@ mod tests {
         // Without damping, unforced motion conserves the kinetic energy (the Coriolis terms of eq 7 are
         // work-free); with damping it strictly decreases.
         let mut m = model();
-        let input = DesignInput {
-            tau: Vector3::zeros(),
-            d: [0.0; 4],
-        };
+        let input = DesignInput { tau: Vector3::zeros(), d: [0.0; 4] };
         let x0 = Vector4::new(0.8, 0.3, 0.2, 0.4);
         m.d_lin = [0.0; 4];
         m.d_quad = [0.0; 4];

@@ -1,0 +1,219 @@
+//! Closed-loop tests of the controllers on the 4-DOF design model (eq 21): the plant integrates with RK4 at
+//! 0.01 s, the controller runs at 0.05 s with zero-order hold, no thruster saturation.
+
+use blucy_core::control::{
+    AnyController, ControlInput, ControlOutput, Controller, ControllerConfig, ControllerKind, Ismc, IsmcConfig, Naismc,
+    NaismcConfig,
+};
+use blucy_core::integrate::rk4_step;
+use blucy_core::model::design::{DesignInput, DesignModel};
+use blucy_core::model::params::VehicleParams;
+use nalgebra::{Vector3, Vector4, Vector6};
+
+const DT_PLANT: f64 = 0.01;
+const SUBSTEPS: usize = 5;
+const DT_CTRL: f64 = DT_PLANT * SUBSTEPS as f64;
+
+fn nominal() -> DesignModel {
+    DesignModel::from_params(&VehicleParams::blucy_default())
+}
+
+/// The plant with every mass and damping coefficient off by up to 20 % (in both directions).
+fn mismatched() -> DesignModel {
+    let m = nominal();
+    DesignModel {
+        m11: m.m11 * 1.2,
+        m22: m.m22 * 0.8,
+        m33: m.m33 * 0.8,
+        m66: m.m66 * 1.2,
+        d_lin: [m.d_lin[0] * 0.8, m.d_lin[1] * 1.2, m.d_lin[2] * 1.2, m.d_lin[3] * 0.8],
+        d_quad: [m.d_quad[0] * 1.2, m.d_quad[1] * 0.8, m.d_quad[2] * 0.8, m.d_quad[3] * 1.2],
+    }
+}
+
+/// The paper's Case 2 disturbance read as accelerations (DESIGN §5): 0.05 sin(0.1 t) m/s^2 on the
+/// translational DOFs and 1 sin(0.1 t) N m on yaw (divided by m66).
+fn case2_disturbance(t: f64, m66: f64) -> [f64; 4] {
+    let s = (0.1 * t).sin();
+    [0.05 * s, 0.05 * s, 0.05 * s, s / m66]
+}
+
+/// A slowly varying reference inside the network's grid, with its exact derivative.
+fn varying_reference(t: f64) -> (Vector3<f64>, Vector3<f64>) {
+    let x_r = Vector3::new(0.5 + 0.2 * (0.05 * t).sin(), 0.1 * (0.08 * t).sin(), 0.15 * (0.06 * t).sin());
+    let x_r_dot = Vector3::new(0.01 * (0.05 * t).cos(), 0.008 * (0.08 * t).cos(), 0.009 * (0.06 * t).cos());
+    (x_r, x_r_dot)
+}
+
+/// Runs the loop for `t_end` seconds; calls `each(t, x, x_r, out)` after every control update.
+fn closed_loop<C: Controller>(
+    ctrl: &mut C,
+    plant: &DesignModel,
+    t_end: f64,
+    reference: impl Fn(f64) -> (Vector3<f64>, Vector3<f64>),
+    disturbance: impl Fn(f64) -> [f64; 4],
+    mut each: impl FnMut(f64, &Vector4<f64>, &Vector3<f64>, &ControlOutput),
+) -> Vector4<f64> {
+    let mut x = Vector4::zeros();
+    let mut tau = Vector3::zeros();
+    let steps = (t_end / DT_CTRL).round() as usize;
+    for k in 0..steps {
+        let t = k as f64 * DT_CTRL;
+        let (x_r, x_r_dot) = reference(t);
+        let input = ControlInput {
+            nu: Vector6::new(x.x, x.y, x.z, 0.0, 0.0, x.w),
+            x_r,
+            x_r_dot,
+            tau_applied: tau,
+            dt: DT_CTRL,
+            ..ControlInput::default()
+        };
+        let out = ctrl.update(&input);
+        each(t, &x, &x_r, &out);
+        tau = out.tau;
+        for i in 0..SUBSTEPS {
+            let ti = t + i as f64 * DT_PLANT;
+            x = rk4_step(plant, ti, &x, &DesignInput { tau, d: disturbance(ti) }, DT_PLANT);
+        }
+    }
+    x
+}
+
+fn tracking_error(x: &Vector4<f64>, x_r: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(x.x, x.z, x.w) - x_r
+}
+
+/// RMS of the tracking error over `[t_from, t_end)`.
+fn rms_error<C: Controller>(ctrl: &mut C, plant: &DesignModel, t_end: f64, t_from: f64) -> f64 {
+    let m66 = plant.m66;
+    let (mut sum, mut n) = (0.0, 0usize);
+    closed_loop(
+        ctrl,
+        plant,
+        t_end,
+        varying_reference,
+        |t| case2_disturbance(t, m66),
+        |t, x, x_r, _| {
+            if t >= t_from {
+                sum += tracking_error(x, x_r).norm_squared();
+                n += 1;
+            }
+        },
+    );
+    (sum / n as f64).sqrt()
+}
+
+#[test]
+fn naismc_drives_error_to_zero_on_nominal_model() {
+    let plant = nominal();
+    let mut c = Naismc::new(NaismcConfig::default(), plant).unwrap();
+    let x_r = Vector3::new(0.5, 0.1, 0.1);
+    let mut e_early = 0.0_f64;
+    let mut e_late = 0.0_f64;
+    let x = closed_loop(
+        &mut c,
+        &plant,
+        120.0,
+        |_| (x_r, Vector3::zeros()),
+        |_| [0.0; 4],
+        |t, x, x_r, out| {
+            let e = tracking_error(x, x_r).norm();
+            assert!(out.tau.iter().all(|v| v.is_finite()));
+            if (5.0..10.0).contains(&t) {
+                e_early = e_early.max(e);
+            }
+            if t >= 100.0 {
+                e_late = e_late.max(e);
+            }
+        },
+    );
+    // From rest the initial error is |X_r| = 0.52; it decays (the reference is an equilibrium of the
+    // closed loop: f and g are exact, so only the smoothed switching term and the integral remain).
+    assert!(e_late < 1e-4, "late error {e_late}");
+    assert!(e_late < 0.01 * e_early.max(1e-3), "early {e_early}, late {e_late}");
+    assert!(x.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn naismc_beats_ismc_under_mismatch_and_disturbance() {
+    let plant = mismatched();
+    let model = nominal();
+    let mut naismc = Naismc::new(NaismcConfig::default(), model).unwrap();
+    let mut ismc = Ismc::new(IsmcConfig::default(), model).unwrap();
+    let e_naismc = rms_error(&mut naismc, &plant, 400.0, 200.0);
+    let e_ismc = rms_error(&mut ismc, &plant, 400.0, 200.0);
+    eprintln!("RMS tracking error: NAISMC {e_naismc}, ISMC {e_ismc}");
+    assert!(e_naismc < e_ismc, "NAISMC {e_naismc} vs ISMC {e_ismc}");
+    // Order of the paper's Case 2 velocity errors (1e-2), DESIGN §6.
+    assert!(e_naismc < 1e-2, "NAISMC {e_naismc}");
+}
+
+#[test]
+fn estimates_stay_within_projection_bounds_over_long_mission() {
+    let plant = mismatched();
+    let m66 = plant.m66;
+    for cfg in [NaismcConfig::default(), NaismcConfig { w_max: 0.05, sigma: 0.0, ..NaismcConfig::default() }] {
+        let mut c = Naismc::new(cfg.clone(), nominal()).unwrap();
+        let (mut w_peak, mut d_peak) = (0.0_f64, [0.0_f64; 3]);
+        closed_loop(
+            &mut c,
+            &plant,
+            2000.0,
+            varying_reference,
+            |t| case2_disturbance(t, m66),
+            |_, _, _, out| {
+                assert!(out.w_norm <= cfg.w_max * (1.0 + 1e-12), "||W|| = {}", out.w_norm);
+                for (i, d) in out.d_hat.iter().enumerate() {
+                    assert!(*d >= 0.0 && *d <= cfg.d_max[i], "D_hat[{i}] = {d}");
+                    d_peak[i] = d_peak[i].max(*d);
+                }
+                w_peak = w_peak.max(out.w_norm);
+            },
+        );
+        // The bounds are what holds D_hat: it reaches its cap under a persistent disturbance.
+        assert!(d_peak.iter().zip(cfg.d_max).any(|(d, m)| *d == m), "{d_peak:?}");
+        if cfg.sigma == 0.0 {
+            // Without leakage, only the ball projection holds the weights: it becomes active.
+            assert!(w_peak > 0.99 * cfg.w_max, "{w_peak}");
+        }
+        assert!(c.weight_norm() > 0.0);
+    }
+}
+
+#[test]
+fn paper_exact_laws_make_d_hat_non_decreasing() {
+    let plant = mismatched();
+    let m66 = plant.m66;
+    let mut c = Naismc::new(NaismcConfig::paper_exact(), nominal()).unwrap();
+    let mut prev = Vector3::zeros();
+    closed_loop(
+        &mut c,
+        &plant,
+        1000.0,
+        varying_reference,
+        |t| case2_disturbance(t, m66),
+        |_, _, _, out| {
+            for (now, before) in out.d_hat.iter().zip(prev.iter()) {
+                assert!(now >= before, "eq 34 can only increase D_hat: {before} -> {now}");
+            }
+            prev = out.d_hat;
+        },
+    );
+    // Eq 34 integrates |E_x| > 0: the bounds drift past the default projection limit (DESIGN §7).
+    assert!(prev.iter().any(|d| *d > NaismcConfig::default().d_max[0]), "{prev}");
+}
+
+#[test]
+fn fel_through_any_controller_tracks_under_mismatch() {
+    let plant = mismatched();
+    let model = nominal();
+    let cfg = ControllerConfig { kind: ControllerKind::Fel, ..ControllerConfig::default() };
+    let mut fel = AnyController::new(&cfg, model).unwrap();
+    assert_eq!(fel.name(), "fel");
+    let e_fel = rms_error(&mut fel, &plant, 400.0, 200.0);
+    assert!(e_fel < 2e-2, "FEL {e_fel}");
+    let mut naismc = AnyController::new(&ControllerConfig::default(), model).unwrap();
+    let e_naismc = rms_error(&mut naismc, &plant, 400.0, 200.0);
+    eprintln!("RMS tracking error: FEL {e_fel}, NAISMC {e_naismc}");
+    assert!(e_naismc.is_finite() && e_fel.is_finite());
+}
