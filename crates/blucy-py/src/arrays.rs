@@ -1,0 +1,121 @@
+//! Validation of array arguments coming from Python: shape, dtype `float64`, finite values, each error
+//! naming the argument.
+
+use nalgebra::SVector;
+use numpy::{PyReadonlyArrayDyn, PyUntypedArray, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use crate::errors::parameter_error;
+
+/// Reads a length-`N` vector of finite `float64` from a 1-D numpy array or a Python sequence of numbers.
+///
+/// A numpy array of another dtype is rejected (no silent casts of e.g. `float32` or `int` state vectors);
+/// a list or tuple of Python numbers is accepted.
+pub(crate) fn vector_arg<const N: usize>(
+    py: Python<'_>,
+    name: &str,
+    obj: &Bound<'_, PyAny>,
+) -> PyResult<SVector<f64, N>> {
+    let mut out = SVector::<f64, N>::zeros();
+    if let Ok(arr) = obj.extract::<PyReadonlyArrayDyn<'_, f64>>() {
+        let view = arr.as_array();
+        if view.ndim() != 1 || view.len() != N {
+            return Err(parameter_error(
+                py,
+                name,
+                &format!("expected shape ({N},), got {:?}", view.shape()),
+            ));
+        }
+        for (o, x) in out.iter_mut().zip(view.iter()) {
+            *o = *x;
+        }
+    } else if let Ok(arr) = obj.cast::<PyUntypedArray>() {
+        let dtype = arr.dtype();
+        return Err(parameter_error(
+            py,
+            name,
+            &format!("expected a float64 array, got dtype {dtype}"),
+        ));
+    } else if let Ok(values) = obj.extract::<Vec<f64>>() {
+        if values.len() != N {
+            return Err(parameter_error(
+                py,
+                name,
+                &format!("expected {N} values, got {}", values.len()),
+            ));
+        }
+        for (o, x) in out.iter_mut().zip(values) {
+            *o = x;
+        }
+    } else {
+        return Err(parameter_error(
+            py,
+            name,
+            &format!("expected a sequence of {N} numbers or a float64 array of shape ({N},)"),
+        ));
+    }
+    if let Some(i) = out.iter().position(|x| !x.is_finite()) {
+        return Err(parameter_error(
+            py,
+            name,
+            &format!("element {i} is not finite"),
+        ));
+    }
+    Ok(out)
+}
+
+#[allow(dead_code)] // Used by the `simulate` binding, which waits for `blucy_core::sim`.
+/// Reads an `(n, 3)` array of finite waypoints (local NED metres) from a numpy array or nested sequence.
+pub(crate) fn waypoints_arg(
+    py: Python<'_>,
+    name: &str,
+    obj: &Bound<'_, PyAny>,
+) -> PyResult<Vec<[f64; 3]>> {
+    let rows: Vec<[f64; 3]> = if let Ok(arr) = obj.extract::<PyReadonlyArrayDyn<'_, f64>>() {
+        let view = arr.as_array();
+        if view.ndim() != 2 || view.shape().get(1) != Some(&3) {
+            return Err(parameter_error(
+                py,
+                name,
+                &format!("expected shape (n, 3), got {:?}", view.shape()),
+            ));
+        }
+        view.rows()
+            .into_iter()
+            .map(|r| {
+                let mut w = [0.0; 3];
+                for (o, x) in w.iter_mut().zip(r.iter()) {
+                    *o = *x;
+                }
+                w
+            })
+            .collect()
+    } else if let Ok(arr) = obj.cast::<PyUntypedArray>() {
+        let dtype = arr.dtype();
+        return Err(parameter_error(
+            py,
+            name,
+            &format!("expected a float64 array, got dtype {dtype}"),
+        ));
+    } else if let Ok(rows) = obj.extract::<Vec<[f64; 3]>>() {
+        rows
+    } else {
+        return Err(parameter_error(
+            py,
+            name,
+            "expected an (n, 3) array of waypoints [north, east, down]",
+        ));
+    };
+    for (i, w) in rows.iter().enumerate() {
+        if w.iter().any(|x| !x.is_finite()) {
+            return Err(crate::errors::blucy_error(
+                py,
+                "MissionError",
+                "waypoint has a non-finite coordinate",
+                Some(name),
+                Some(i),
+            ));
+        }
+    }
+    Ok(rows)
+}

@@ -1,0 +1,20 @@
+//! # blucy-py
+//!
+//! The Python extension module `blucy._core`: a thin PyO3 + rust-numpy layer over `blucy-core`.
+//! It holds no control logic: it validates Python arguments, converts them to core types, calls the core
+//! (releasing the GIL for whole simulations) and returns numpy arrays. Errors of the core are mapped onto
+//! the `blucy.BlucyError` tree in one place, [`errors`].
+
+mod arrays;
+mod errors;
+mod vehicle;
+
+use pyo3::prelude::*;
+
+/// The extension module `blucy._core`.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<vehicle::Vehicle>()?;
+    Ok(())
+}

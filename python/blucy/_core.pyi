@@ -1,0 +1,49 @@
+"""Type stubs of the extension module ``blucy._core`` (Rust, PyO3 + rust-numpy)."""
+
+from collections.abc import Sequence
+from typing import Final
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: Final[str]
+
+_Vec = npt.NDArray[np.float64] | Sequence[float]
+
+class Vehicle:
+    """A validated vehicle parameter set with its 6-DOF plant."""
+
+    @staticmethod
+    def default() -> Vehicle:
+        """The Blucy-class default vehicle (DESIGN §4)."""
+    @staticmethod
+    def from_toml(text: str) -> Vehicle:
+        """Parse and validate a vehicle from TOML text (raises ConfigError / ParameterError)."""
+    @staticmethod
+    def default_toml() -> str:
+        """The default vehicle as the commented TOML file users copy and edit."""
+    def to_toml(self) -> str:
+        """Serialise the vehicle as TOML (without comments)."""
+    @property
+    def mass(self) -> float:
+        """Mass m [kg]."""
+    @property
+    def weight(self) -> float:
+        """Weight W = m g [N]."""
+    @property
+    def buoyancy(self) -> float:
+        """Buoyancy B [N]."""
+    @property
+    def added_mass(self) -> list[float]:
+        """Added-mass derivatives [X_udot, Y_vdot, Z_wdot, K_pdot, M_qdot, N_rdot]."""
+    def m_rb(self) -> npt.NDArray[np.float64]:
+        """Rigid-body inertia matrix M_RB, shape (6, 6)."""
+    def m_a(self) -> npt.NDArray[np.float64]:
+        """Added-mass matrix M_A, shape (6, 6)."""
+    def derivative(self, x: _Vec, tau: _Vec, current: _Vec | None = None) -> npt.NDArray[np.float64]:
+        """State derivative x_dot (12) at x = [eta; nu] for the body wrench tau (6) and NED current (3)."""
+    def rk4_step(
+        self, x: _Vec, tau: _Vec, current: _Vec | None = None, dt: float = 0.05
+    ) -> npt.NDArray[np.float64]:
+        """One RK4 step of length dt from x with tau and current held."""
+    def __eq__(self, other: object) -> bool: ...

@@ -1,0 +1,77 @@
+"""Atomic file output: write to a temporary file in the target directory, then rename over the target.
+
+A reader never sees a half-written file, and an interrupted run never leaves a truncated one.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import IO
+
+__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text"]
+
+
+@contextmanager
+def atomic_path(target: Path, suffix: str = "") -> Iterator[Path]:
+    """Yield a temporary path beside ``target``; on success rename it onto ``target``.
+
+    Parameters
+    ----------
+    target : pathlib.Path
+        The final file.
+    suffix : str, optional
+        Suffix of the temporary file (some writers, e.g. ``numpy.savez``, look at it).
+
+    Yields
+    ------
+    pathlib.Path
+        Where to write. It is removed if the block raises.
+    """
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix or ".tmp", dir=target.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, target)
+    except BaseException:
+        tmp_path.unlink(missing_ok=True)
+        raise
+
+
+def _write(target: Path, mode: str, writer: Callable[[IO[str]], None] | Callable[[IO[bytes]], None]) -> None:
+    with atomic_path(target) as tmp, open(tmp, mode, encoding=None if "b" in mode else "utf-8") as fh:
+        writer(fh)  # type: ignore[arg-type]
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def atomic_write_text(target: Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``target`` atomically.
+
+    Parameters
+    ----------
+    target : pathlib.Path
+        The file.
+    text : str
+        Its content.
+    """
+    _write(Path(target), "w", lambda fh: fh.write(text))
+
+
+def atomic_write_bytes(target: Path, data: bytes) -> None:
+    """Write ``data`` to ``target`` atomically.
+
+    Parameters
+    ----------
+    target : pathlib.Path
+        The file.
+    data : bytes
+        Its content.
+    """
+    _write(Path(target), "wb", lambda fh: fh.write(data))

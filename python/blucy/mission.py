@@ -1,0 +1,602 @@
+"""Missions: waypoint paths in local NED metres or geodetic coordinates, loaded from and saved to TOML.
+
+A mission is a list of waypoints ``[north, east, down]`` in metres in a local NED frame whose origin lies
+at the sea surface, so that ``down`` is the depth (positive down, never negative). It may also carry a
+geodetic origin (latitude, longitude of that surface point), which lets it be written and read in geodetic
+form (latitude, longitude, depth). The horizontal conversion uses :func:`pymap3d.geodetic2ned` and
+:func:`pymap3d.ned2geodetic` on the WGS-84 ellipsoid with altitude ``h = -depth`` and the origin at
+``h0 = 0``; the local ``down`` is the depth itself (the tangent plane's ``down`` differs from it by the
+Earth's curvature, under a millimetre over a survey of a few hundred metres).
+
+Mission file (TOML)::
+
+    name = "paper_survey"
+    description = "..."
+    frame = "local"            # or "geodetic"
+    # waypoints: [north, east, down] in metres (local) or [latitude, longitude, depth] (geodetic)
+    waypoints = [
+        [0.0, 0.0, 0.0],
+        [30.0, 0.0, 5.0],
+    ]
+
+    [origin]                   # required for frame = "geodetic", optional for "local"
+    latitude = 45.70
+    longitude = 13.71
+
+Errors are :class:`blucy.MissionError` (semantic) or :class:`blucy.ConfigError` (syntax, unknown key,
+wrong type, file too large) and name the file, the field and, where it can be found, the line.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tomllib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pymap3d
+import tomli_w
+
+from blucy._io import atomic_write_text
+from blucy.errors import ConfigError, MissionError
+
+__all__ = [
+    "MAX_FILE_BYTES",
+    "MAX_WAYPOINTS",
+    "Leg",
+    "Mission",
+    "Origin",
+    "bundled_mission",
+]
+
+#: Largest mission file read (bytes); a mission of 256 waypoints takes a few kilobytes.
+MAX_FILE_BYTES = 1 << 20
+#: Most waypoints a path may have (``blucy_core::guidance::path::MAX_WAYPOINTS``).
+MAX_WAYPOINTS = 256
+#: A segment shorter than this horizontally is purely vertical (``path::MIN_HORIZONTAL_LENGTH``) [m].
+MIN_HORIZONTAL_LENGTH = 1e-6
+
+_TOP_KEYS = {"name", "description", "frame", "waypoints", "origin"}
+_ORIGIN_KEYS = {"latitude", "longitude"}
+_FRAMES = ("local", "geodetic")
+_DATA = Path(__file__).parent / "data"
+
+
+@dataclass(frozen=True)
+class Origin:
+    """Geodetic position of the local NED origin, at the sea surface (WGS-84).
+
+    Parameters
+    ----------
+    latitude : float
+        Latitude in degrees, in [-90, 90].
+    longitude : float
+        Longitude in degrees, in [-180, 180].
+    """
+
+    latitude: float
+    longitude: float
+
+    def __post_init__(self) -> None:
+        _check_lat_lon(self.latitude, self.longitude, "origin")
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One straight segment of a mission, from waypoint ``index`` to ``index + 1``.
+
+    Attributes
+    ----------
+    index : int
+        Index of the first waypoint.
+    start, end : numpy.ndarray
+        The waypoints ``[north, east, down]`` [m].
+    length_xy : float
+        Horizontal length [m].
+    dz : float
+        Depth change [m] (positive: diving).
+    course_deg : float
+        Path tangent angle ``psi_p = atan2(dy, dx)`` (paper eq 9) in degrees.
+    """
+
+    index: int
+    start: npt.NDArray[np.float64]
+    end: npt.NDArray[np.float64]
+    length_xy: float
+    dz: float
+    course_deg: float
+
+
+class Mission:
+    """A validated waypoint path in local NED metres, with an optional geodetic origin.
+
+    Parameters
+    ----------
+    waypoints : array_like, shape (n, 3)
+        ``[north, east, down]`` in metres; ``down`` is the depth (>= 0).
+    name : str, optional
+        Short name (used in file names and titles).
+    description : str, optional
+        Free text.
+    origin : Origin, optional
+        Geodetic position of the local origin; needed to express the mission geodetically.
+    source : str, optional
+        The file the mission came from (used in error messages).
+
+    Raises
+    ------
+    MissionError
+        If the path is unusable: fewer than 2 or more than 256 waypoints, a non-finite value, a waypoint
+        above the surface, a repeated waypoint or a purely vertical segment.
+    """
+
+    def __init__(
+        self,
+        waypoints: npt.ArrayLike,
+        *,
+        name: str = "mission",
+        description: str = "",
+        origin: Origin | None = None,
+        source: str | None = None,
+    ) -> None:
+        self.name = name
+        self.description = description
+        self.origin = origin
+        self.source = source
+        wp = _as_waypoint_array(waypoints, source)
+        _validate_local(wp, source)
+        wp.setflags(write=False)
+        self._waypoints = wp
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_geodetic(
+        cls,
+        points: npt.ArrayLike,
+        origin: Origin | tuple[float, float] | None = None,
+        *,
+        name: str = "mission",
+        description: str = "",
+        source: str | None = None,
+    ) -> Mission:
+        """Build a mission from geodetic waypoints ``[latitude, longitude, depth]``.
+
+        Parameters
+        ----------
+        points : array_like, shape (n, 3)
+            Latitude and longitude in degrees (WGS-84), depth in metres (positive down).
+        origin : Origin or (float, float), optional
+            The local origin at the surface; by default the first waypoint's latitude and longitude.
+        name, description, source : str, optional
+            As for :class:`Mission`.
+
+        Returns
+        -------
+        Mission
+            The mission in local NED metres about ``origin``.
+        """
+        geo = _as_waypoint_array(points, source)
+        for i, (lat, lon, depth) in enumerate(geo):
+            _check_lat_lon(lat, lon, "waypoints", i, source)
+            if not math.isfinite(depth):
+                raise MissionError("depth is not finite", file=source, field="waypoints", index=i)
+            if depth < 0.0:
+                raise MissionError(
+                    "waypoint above the surface (depth < 0)", file=source, field="waypoints", index=i
+                )
+        if origin is None:
+            origin = Origin(float(geo[0, 0]), float(geo[0, 1]))
+        elif not isinstance(origin, Origin):
+            origin = Origin(float(origin[0]), float(origin[1]))
+        n, e, _d = pymap3d.geodetic2ned(
+            geo[:, 0], geo[:, 1], -geo[:, 2], origin.latitude, origin.longitude, 0.0, deg=True
+        )
+        # The local "down" is kept equal to the depth (what the vehicle's depth sensor measures) rather
+        # than the tangent-plane down `_d`, which differs from it by the Earth's curvature (about 0.5 mm
+        # at 80 m from the origin). North and east are pymap3d's.
+        local = np.column_stack([n, e, geo[:, 2]]).astype(np.float64)
+        return cls(local, name=name, description=description, origin=origin, source=source)
+
+    @classmethod
+    def from_toml(cls, text: str, *, source: str | None = None) -> Mission:
+        """Parse and validate a mission document.
+
+        Parameters
+        ----------
+        text : str
+            The TOML text.
+        source : str, optional
+            File name for error messages.
+
+        Returns
+        -------
+        Mission
+            The validated mission.
+
+        Raises
+        ------
+        ConfigError
+            On a TOML syntax error, an unknown key or a value of the wrong type.
+        MissionError
+            On an unusable path (see :class:`Mission`).
+        """
+        try:
+            doc = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            line = getattr(exc, "lineno", None)
+            msg = getattr(exc, "msg", str(exc))
+            raise ConfigError(f"TOML syntax error: {msg}", file=source, line=line) from None
+        try:
+            return cls._from_doc(doc, text, source)
+        except (MissionError, ConfigError) as exc:
+            if exc.line is None and exc.field is not None:
+                raise exc.with_location(source, _find_line(text, exc.field, exc.index)) from None
+            raise
+
+    @classmethod
+    def _from_doc(cls, doc: dict[str, Any], text: str, source: str | None) -> Mission:
+        unknown = sorted(set(doc) - _TOP_KEYS)
+        if unknown:
+            raise ConfigError(
+                f"unknown key (allowed: {', '.join(sorted(_TOP_KEYS))})", file=source, field=unknown[0]
+            )
+        name = _typed(doc, "name", str, "mission", source)
+        description = _typed(doc, "description", str, "", source)
+        frame = _typed(doc, "frame", str, "local", source)
+        if frame not in _FRAMES:
+            raise MissionError(f"must be 'local' or 'geodetic', got {frame!r}", file=source, field="frame")
+        if "waypoints" not in doc:
+            raise MissionError("missing (an array of [x, y, z] triples)", file=source, field="waypoints")
+        raw = doc["waypoints"]
+        if not isinstance(raw, list):
+            raise ConfigError("must be an array of [x, y, z] triples", file=source, field="waypoints")
+        for i, row in enumerate(raw):
+            if (
+                not isinstance(row, list)
+                or len(row) != 3
+                or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in row)
+            ):
+                raise ConfigError(
+                    "each waypoint must be an array of three numbers", file=source, field="waypoints", index=i
+                )
+        origin = None
+        if "origin" in doc:
+            tab = doc["origin"]
+            if not isinstance(tab, dict):
+                raise ConfigError("must be a table with latitude and longitude", file=source, field="origin")
+            unknown = sorted(set(tab) - _ORIGIN_KEYS)
+            if unknown:
+                raise ConfigError(
+                    "unknown key (allowed: latitude, longitude)", file=source, field=f"origin.{unknown[0]}"
+                )
+            for key in ("latitude", "longitude"):
+                if key not in tab:
+                    raise MissionError("missing", file=source, field=f"origin.{key}")
+                if not isinstance(tab[key], int | float) or isinstance(tab[key], bool):
+                    raise ConfigError("must be a number", file=source, field=f"origin.{key}")
+            origin = Origin(float(tab["latitude"]), float(tab["longitude"]))
+        wp = np.array(raw, dtype=np.float64).reshape(-1, 3)
+        if frame == "geodetic":
+            if origin is None:
+                raise MissionError(
+                    "frame = 'geodetic' needs an [origin] table (latitude, longitude)",
+                    file=source,
+                    field="origin",
+                )
+            return cls.from_geodetic(wp, origin, name=name, description=description, source=source)
+        return cls(wp, name=name, description=description, origin=origin, source=source)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Mission:
+        """Read a mission file.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The TOML file; a bare name such as ``"paper_survey"`` also finds the missions bundled with
+            blucy (see :func:`bundled_mission`).
+
+        Returns
+        -------
+        Mission
+            The validated mission.
+
+        Raises
+        ------
+        ConfigError
+            If the file cannot be read, is larger than :data:`MAX_FILE_BYTES`, or is not valid TOML.
+        MissionError
+            On an unusable path.
+        """
+        p = Path(path)
+        if not p.exists() and p.parent == Path() and (_DATA / f"{p.stem}.toml").exists():
+            p = _DATA / f"{p.stem}.toml"
+        text = _read_limited(p)
+        return cls.from_toml(text, source=str(path))
+
+    # ------------------------------------------------------------------ access
+    @property
+    def waypoints(self) -> npt.NDArray[np.float64]:
+        """Waypoints ``[north, east, down]`` [m], shape (n, 3), read-only."""
+        return self._waypoints
+
+    def __len__(self) -> int:
+        return int(self._waypoints.shape[0])
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Mission):
+            return NotImplemented
+        return (
+            self.name == other.name
+            and self.origin == other.origin
+            and np.array_equal(self._waypoints, other._waypoints)
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return (
+            f"Mission(name={self.name!r}, waypoints={len(self)}, length={self.total_length():.1f} m"
+            + (f", origin=({self.origin.latitude}, {self.origin.longitude})" if self.origin else "")
+            + ")"
+        )
+
+    def legs(self) -> list[Leg]:
+        """The straight segments of the path.
+
+        Returns
+        -------
+        list of Leg
+            ``len(self) - 1`` legs.
+        """
+        out = []
+        for k in range(len(self) - 1):
+            a, b = self._waypoints[k], self._waypoints[k + 1]
+            dx, dy = float(b[0] - a[0]), float(b[1] - a[1])
+            out.append(
+                Leg(
+                    index=k,
+                    start=a,
+                    end=b,
+                    length_xy=math.hypot(dx, dy),
+                    dz=float(b[2] - a[2]),
+                    course_deg=math.degrees(math.atan2(dy, dx)),
+                )
+            )
+        return out
+
+    def total_length(self) -> float:
+        """Horizontal length of the path [m] (the guidance's arclength, DESIGN §5)."""
+        return float(sum(leg.length_xy for leg in self.legs()))
+
+    def geodetic(self, origin: Origin | None = None) -> npt.NDArray[np.float64]:
+        """The waypoints as ``[latitude, longitude, depth]``.
+
+        Parameters
+        ----------
+        origin : Origin, optional
+            The local origin; by default the mission's own.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, 3)
+            Degrees, degrees, metres.
+
+        Raises
+        ------
+        MissionError
+            If neither ``origin`` nor the mission's origin is set.
+        """
+        origin = origin or self.origin
+        if origin is None:
+            raise MissionError("a geodetic origin is needed", file=self.source, field="origin")
+        wp = self._waypoints
+        lat, lon, _h = pymap3d.ned2geodetic(
+            wp[:, 0], wp[:, 1], wp[:, 2], origin.latitude, origin.longitude, 0.0, deg=True
+        )
+        # Depth is the local "down" (see from_geodetic), not -_h.
+        return np.column_stack([lat, lon, wp[:, 2]]).astype(np.float64)
+
+    # ------------------------------------------------------------------ output
+    def to_toml(self, frame: str = "local") -> str:
+        """Serialise as a mission document.
+
+        Parameters
+        ----------
+        frame : {"local", "geodetic"}
+            Write local metres, or latitude/longitude/depth (needs an origin).
+
+        Returns
+        -------
+        str
+            TOML text that :meth:`from_toml` reads back to an equal mission (geodetic: within 1 mm).
+        """
+        if frame not in _FRAMES:
+            raise MissionError(f"frame must be 'local' or 'geodetic', got {frame!r}", field="frame")
+        if frame == "geodetic":
+            pts = self.geodetic()
+            # 1e-9 degree is 0.1 mm of latitude: the round trip stays well below 1 mm.
+            rows = [[round(float(a), 10), round(float(b), 10), round(float(c), 6)] for a, b, c in pts]
+            comment = "# waypoints: [latitude (deg), longitude (deg), depth (m, positive down)], WGS-84"
+        else:
+            rows = [[float(v) for v in row] for row in self._waypoints]
+            comment = "# waypoints: [north, east, down] in metres, local NED about the origin (down = depth)"
+        head: dict[str, Any] = {"name": self.name}
+        if self.description:
+            head["description"] = self.description
+        head["frame"] = frame
+        body = tomli_w.dumps(head)
+        body += comment + "\nwaypoints = [\n" + "".join(f"    {_fmt_row(r)},\n" for r in rows) + "]\n"
+        if self.origin is not None:
+            body += "\n" + tomli_w.dumps(
+                {"origin": {"latitude": self.origin.latitude, "longitude": self.origin.longitude}}
+            )
+        return body
+
+    def save(self, path: str | os.PathLike[str], frame: str = "local") -> None:
+        """Write the mission to ``path`` atomically (temporary file + rename).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            Target file.
+        frame : {"local", "geodetic"}
+            As for :meth:`to_toml`.
+        """
+        atomic_write_text(Path(path), self.to_toml(frame))
+
+
+def bundled_mission(name: str = "paper_survey") -> Mission:
+    """Load a mission shipped with blucy.
+
+    Parameters
+    ----------
+    name : str
+        ``"paper_survey"`` (local metres) or ``"paper_survey_geodetic"`` (off Miramare, Trieste).
+
+    Returns
+    -------
+    Mission
+        The mission.
+    """
+    path = _DATA / f"{name}.toml"
+    if not path.exists():
+        avail = ", ".join(sorted(p.stem for p in _DATA.glob("*.toml")))
+        raise MissionError(f"no bundled mission {name!r} (available: {avail})")
+    return Mission.from_toml(_read_limited(path), source=str(path))
+
+
+# ---------------------------------------------------------------------- helpers
+def _read_limited(path: Path) -> str:
+    try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ConfigError(f"file too large ({size} bytes; limit {MAX_FILE_BYTES})", file=str(path))
+        with path.open("rb") as fh:
+            data = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError(f"cannot read file: {exc.strerror or exc}", file=str(path)) from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ConfigError(f"file too large (limit {MAX_FILE_BYTES} bytes)", file=str(path))
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError("file is not UTF-8 text", file=str(path)) from None
+
+
+def _fmt_row(row: Sequence[float]) -> str:
+    return "[" + ", ".join(repr(float(v)) for v in row) + "]"
+
+
+def _typed(doc: dict[str, Any], key: str, typ: type, default: Any, source: str | None) -> Any:
+    if key not in doc:
+        return default
+    value = doc[key]
+    if not isinstance(value, typ):
+        raise ConfigError(f"must be a {typ.__name__}, got {type(value).__name__}", file=source, field=key)
+    return value
+
+
+def _as_waypoint_array(waypoints: npt.ArrayLike, source: str | None) -> npt.NDArray[np.float64]:
+    try:
+        wp = np.array(waypoints, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise MissionError("must be an (n, 3) array of numbers", file=source, field="waypoints") from None
+    if wp.ndim != 2 or wp.shape[1] != 3:
+        raise MissionError(f"must have shape (n, 3), got {wp.shape}", file=source, field="waypoints")
+    return wp
+
+
+def _check_lat_lon(
+    lat: float, lon: float, field: str, index: int | None = None, source: str | None = None
+) -> None:
+    if not (math.isfinite(lat) and -90.0 <= lat <= 90.0):
+        raise MissionError(f"latitude {lat} outside [-90, 90]", file=source, field=field, index=index)
+    if not (math.isfinite(lon) and -180.0 <= lon <= 180.0):
+        raise MissionError(f"longitude {lon} outside [-180, 180]", file=source, field=field, index=index)
+
+
+def _validate_local(wp: npt.NDArray[np.float64], source: str | None) -> None:
+    """The checks of ``blucy_core::guidance::Path::new``, plus depth >= 0, with file-aware messages."""
+    n = wp.shape[0]
+    if n < 2:
+        raise MissionError(f"a path needs at least two waypoints, got {n}", file=source, field="waypoints")
+    if n > MAX_WAYPOINTS:
+        raise MissionError(
+            f"too many waypoints ({n}; at most {MAX_WAYPOINTS})", file=source, field="waypoints"
+        )
+    for i in range(n):
+        if not np.all(np.isfinite(wp[i])):
+            raise MissionError("coordinates must be finite numbers", file=source, field="waypoints", index=i)
+        if wp[i, 2] < 0.0:
+            raise MissionError(
+                f"waypoint above the surface (down = {wp[i, 2]} < 0)", file=source, field="waypoints", index=i
+            )
+    for i in range(n - 1):
+        d = wp[i + 1] - wp[i]
+        if not np.any(d):
+            raise MissionError(
+                "repeated waypoint: zero-length segment to the next one",
+                file=source,
+                field="waypoints",
+                index=i,
+            )
+        if math.hypot(float(d[0]), float(d[1])) < MIN_HORIZONTAL_LENGTH:
+            raise MissionError(
+                "purely vertical segment to the next waypoint: its path tangent is undefined",
+                file=source,
+                field="waypoints",
+                index=i,
+            )
+
+
+_KEY_RE = re.compile(r"^\s*([A-Za-z0-9_\-\.\"']+)\s*=")
+_TABLE_RE = re.compile(r"^\s*\[\s*([A-Za-z0-9_\-\.]+)\s*\]")
+
+
+def _find_line(text: str, field: str, index: int | None) -> int | None:
+    """Best-effort 1-based line of ``field`` (dotted; ``index``-th element of an array) in ``text``."""
+    parts = field.split(".")
+    table, key = (".".join(parts[:-1]), parts[-1])
+    current = ""
+    lines = text.splitlines()
+    for lineno, line in enumerate(lines, start=1):
+        m = _TABLE_RE.match(line)
+        if m:
+            current = m.group(1)
+            if not key or (current == field and index is None):
+                return lineno
+            continue
+        m = _KEY_RE.match(line)
+        if m and current == table and m.group(1).strip("\"'") == key:
+            if index is None:
+                return lineno
+            return _find_element_line(lines, lineno - 1, line.index("=") + 1, index) or lineno
+    return None
+
+
+def _find_element_line(lines: list[str], start: int, col: int, index: int) -> int | None:
+    """Line of the ``index``-th inner array of the array value that starts at ``lines[start][col:]``."""
+    depth = 0
+    count = -1
+    for lineno in range(start, len(lines)):
+        line = lines[lineno].split("#", 1)[0]
+        segment = line[col:] if lineno == start else line
+        for ch in segment:
+            if ch == "[":
+                depth += 1
+                if depth == 2:
+                    count += 1
+                    if count == index:
+                        return lineno + 1
+            elif ch == "]":
+                depth -= 1
+                if depth == 0:
+                    return None
+    return None

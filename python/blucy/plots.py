@@ -1,0 +1,356 @@
+"""Figures in the spirit of the paper's Figures 5-10, for one or several runs (e.g. Case 1 and Case 2).
+
+Figures are built with :class:`matplotlib.figure.Figure` and the Agg canvas, without pyplot, so they
+work headless and never touch the global pyplot state; save them with ``fig.savefig(path)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from blucy._io import atomic_path
+
+if TYPE_CHECKING:
+    from blucy.mission import Mission
+    from blucy.results import SimulationResult
+
+__all__ = [
+    "comparison",
+    "estimate",
+    "mission_plan",
+    "path",
+    "rpm",
+    "save",
+    "states",
+    "tracking",
+    "weights",
+]
+
+_STYLES = ("-", "--", "-.", ":")
+
+
+def _figure(width: float, height: float) -> Figure:
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _label(res: SimulationResult, i: int) -> str:
+    return res.label or f"run {i + 1}"
+
+
+def save(fig: Figure, file: str | Path, dpi: int = 120) -> Path:
+    """Save ``fig`` as PNG atomically (temporary file + rename).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    file : str or pathlib.Path
+        Target file.
+    dpi : int, optional
+        Resolution.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
+    target = Path(file)
+    with atomic_path(target, suffix=target.suffix or ".png") as tmp:
+        fig.savefig(tmp, dpi=dpi, format=target.suffix.lstrip(".") or "png")
+    return target
+
+
+def _waypoints(ax_plan, mission: Mission | None, ax_3d=None) -> None:
+    if mission is None:
+        return
+    wp = mission.waypoints
+    ax_plan.plot(wp[:, 1], wp[:, 0], "k:", lw=0.8, label="path")
+    ax_plan.plot(wp[:, 1], wp[:, 0], "ko", ms=3, label="waypoints")
+    for k, (n, e, _) in enumerate(wp):
+        ax_plan.annotate(f"WP{k}", (e, n), fontsize=6, xytext=(2, 2), textcoords="offset points")
+    if ax_3d is not None:
+        ax_3d.plot(wp[:, 1], wp[:, 0], wp[:, 2], "k:", lw=0.8)
+        ax_3d.scatter(wp[:, 1], wp[:, 0], wp[:, 2], c="k", s=6)
+
+
+def path(results: Sequence[SimulationResult], mission: Mission | None = None) -> Figure:
+    """3D view and plan view of the vehicle's path with the waypoints (paper Figs 5 and 6).
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        Runs to overlay (e.g. Case 1 and Case 2).
+    mission : Mission, optional
+        Waypoints to draw; by default the first result's mission.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (east on the horizontal axis, north up; depth increases downwards in 3D).
+    """
+    mission = mission or (results[0].mission if results else None)
+    fig = _figure(12, 5.5)
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    ax = fig.add_subplot(1, 2, 2)
+    _waypoints(ax, mission, ax3)
+    for i, res in enumerate(results):
+        eta = res.eta
+        ls = _STYLES[i % len(_STYLES)]
+        ax3.plot(eta[:, 1], eta[:, 0], eta[:, 2], ls, lw=1.2, label=_label(res, i))
+        ax.plot(eta[:, 1], eta[:, 0], ls, lw=1.2, label=_label(res, i))
+    ax3.set_xlabel("east [m]")
+    ax3.set_ylabel("north [m]")
+    ax3.set_zlabel("depth [m]")
+    ax3.invert_zaxis()
+    ax3.set_title("path (3D)")
+    ax3.legend(fontsize=7)
+    ax.set_xlabel("east [m]")
+    ax.set_ylabel("north [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, lw=0.3)
+    ax.set_title("path (plan view)")
+    ax.legend(fontsize=7)
+    return fig
+
+
+def mission_plan(mission: Mission) -> Figure:
+    """Plan view and depth profile of a mission's waypoints (``blucy mission show``).
+
+    Parameters
+    ----------
+    mission : Mission
+        The mission.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
+    fig = _figure(11, 4.5)
+    ax = fig.add_subplot(1, 2, 1)
+    _waypoints(ax, mission)
+    ax.set_xlabel("east [m]")
+    ax.set_ylabel("north [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, lw=0.3)
+    ax.set_title(f"{mission.name}: plan view")
+    ax2 = fig.add_subplot(1, 2, 2)
+    s = np.concatenate([[0.0], np.cumsum([leg.length_xy for leg in mission.legs()])])
+    ax2.plot(s, mission.waypoints[:, 2], "ko-", ms=3)
+    ax2.invert_yaxis()
+    ax2.set_xlabel("horizontal path length [m]")
+    ax2.set_ylabel("depth [m]")
+    ax2.grid(True, lw=0.3)
+    ax2.set_title("depth profile")
+    return fig
+
+
+def states(results: Sequence[SimulationResult]) -> Figure:
+    """Body velocities and attitude: u, v, w, p, q, r, phi, theta, psi (paper Fig 7).
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        Runs to overlay.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A 3 x 3 grid.
+    """
+    fig = _figure(12, 8)
+    axes = fig.subplots(3, 3, sharex=True)
+    specs = [
+        ("nu", 0, "u [m/s]", 1.0),
+        ("nu", 1, "v [m/s]", 1.0),
+        ("nu", 2, "w [m/s]", 1.0),
+        ("nu", 3, "p [deg/s]", 180 / math.pi),
+        ("nu", 4, "q [deg/s]", 180 / math.pi),
+        ("nu", 5, "r [deg/s]", 180 / math.pi),
+        ("eta", 3, "phi [deg]", 180 / math.pi),
+        ("eta", 4, "theta [deg]", 180 / math.pi),
+        ("eta", 5, "psi [deg]", 180 / math.pi),
+    ]
+    for ax, (col, j, name, scale) in zip(axes.flat, specs, strict=True):
+        for i, res in enumerate(results):
+            ax.plot(res.t, res[col][:, j] * scale, _STYLES[i % len(_STYLES)], lw=0.9, label=_label(res, i))
+        ax.set_ylabel(name)
+        ax.grid(True, lw=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=7)
+    return fig
+
+
+def rpm(results: Sequence[SimulationResult]) -> Figure:
+    """Thruster speeds, one panel per thruster (paper Fig 8).
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        Runs to overlay.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A 3 x 2 grid.
+    """
+    fig = _figure(12, 7)
+    axes = fig.subplots(3, 2, sharex=True)
+    names = ("surge stbd", "surge port", "vertical fore", "vertical aft", "lateral fore", "lateral aft")
+    for k, ax in enumerate(axes.flat):
+        for i, res in enumerate(results):
+            if res.rpm.shape[1] > k:
+                ax.plot(res.t, res.rpm[:, k], _STYLES[i % len(_STYLES)], lw=0.8, label=_label(res, i))
+        ax.set_ylabel(f"T{k + 1} {names[k]} [rpm]", fontsize=8)
+        ax.grid(True, lw=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=7)
+    return fig
+
+
+def tracking(results: Sequence[SimulationResult]) -> Figure:
+    """Controlled states against their references: u vs u_r, w vs w_r, r vs r_r, psi vs psi_d (Fig 9).
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        Runs to overlay.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Four panels.
+    """
+    fig = _figure(12, 8)
+    axes = fig.subplots(4, 1, sharex=True)
+    deg = 180 / math.pi
+    for i, res in enumerate(results):
+        ls = _STYLES[i % len(_STYLES)]
+        lab = _label(res, i)
+        axes[0].plot(res.t, res.nu[:, 0], ls, lw=1.0, label=f"u ({lab})")
+        axes[0].plot(res.t, res.x_r[:, 0], ls, lw=0.7, color="k", alpha=0.6, label=f"u_r ({lab})")
+        axes[1].plot(res.t, res.nu[:, 2], ls, lw=1.0, label=f"w ({lab})")
+        axes[1].plot(res.t, res.x_r[:, 1], ls, lw=0.7, color="k", alpha=0.6, label=f"w_r ({lab})")
+        axes[2].plot(res.t, res.nu[:, 5], ls, lw=1.0, label=f"r ({lab})")
+        axes[2].plot(res.t, res.x_r[:, 2], ls, lw=0.7, color="k", alpha=0.6, label=f"r_r ({lab})")
+        psi = np.unwrap(res.eta[:, 5])
+        psi_d = psi + np.asarray(
+            [
+                (a - b + math.pi) % (2 * math.pi) - math.pi
+                for a, b in zip(res.psi_d, res.eta[:, 5], strict=True)
+            ]
+        )
+        axes[3].plot(res.t, psi * deg, ls, lw=1.0, label=f"psi ({lab})")
+        axes[3].plot(res.t, psi_d * deg, ls, lw=0.7, color="k", alpha=0.6, label=f"psi_d ({lab})")
+    for ax, name in zip(axes, ("u [m/s]", "w [m/s]", "r [rad/s]", "psi [deg] (unwrapped)"), strict=True):
+        ax.set_ylabel(name)
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=6, ncol=4)
+    axes[-1].set_xlabel("t [s]")
+    return fig
+
+
+def weights(results: Sequence[SimulationResult]) -> Figure:
+    """Norm of the RBF network's weights ``||W_hat||`` over time (paper Fig 10).
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        Runs to overlay.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel.
+    """
+    fig = _figure(10, 4)
+    ax = fig.add_subplot(1, 1, 1)
+    for i, res in enumerate(results):
+        ax.plot(res.t, res.w_norm, _STYLES[i % len(_STYLES)], lw=1.0, label=_label(res, i))
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("||W_hat||")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title("RBF network weights")
+    return fig
+
+
+def estimate(results: Sequence[SimulationResult]) -> Figure:
+    """The estimated uncertainty ``Delta_hat + D_hat tanh(E_x / eps)`` and ``D_hat`` per channel.
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        Runs to overlay.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three rows (u, w, r), two columns (estimate, D_hat).
+    """
+    fig = _figure(12, 7)
+    axes = fig.subplots(3, 2, sharex=True)
+    for j, ch in enumerate(("u", "w", "r")):
+        for i, res in enumerate(results):
+            ls = _STYLES[i % len(_STYLES)]
+            axes[j, 0].plot(res.t, res.estimate[:, j], ls, lw=0.9, label=_label(res, i))
+            axes[j, 1].plot(res.t, res.d_hat[:, j], ls, lw=0.9, label=_label(res, i))
+        axes[j, 0].set_ylabel(f"estimate {ch} [{'rad/s^2' if ch == 'r' else 'm/s^2'}]", fontsize=8)
+        axes[j, 1].set_ylabel(f"D_hat {ch}", fontsize=8)
+        for ax in axes[j]:
+            ax.grid(True, lw=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=7)
+    axes[0, 0].set_title("network + observer estimate of the uncertainty")
+    axes[0, 1].set_title("observer bound D_hat")
+    return fig
+
+
+def comparison(results: Sequence[SimulationResult], mission: Mission | None = None) -> Figure:
+    """One comparison of several controllers on one scenario: plan view, cross-track error, u error.
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        One run per controller (their labels name the controllers).
+    mission : Mission, optional
+        Waypoints to draw.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three panels.
+    """
+    mission = mission or (results[0].mission if results else None)
+    fig = _figure(13, 5)
+    ax0, ax1, ax2 = fig.subplots(1, 3)
+    _waypoints(ax0, mission)
+    for i, res in enumerate(results):
+        ls = _STYLES[i % len(_STYLES)]
+        ax0.plot(res.eta[:, 1], res.eta[:, 0], ls, lw=1.0, label=_label(res, i))
+        ax1.plot(res.t, res.y_e, ls, lw=0.9, label=_label(res, i))
+        ax2.plot(res.t, res.nu[:, 0] - res.x_r[:, 0], ls, lw=0.9, label=_label(res, i))
+    ax0.set_xlabel("east [m]")
+    ax0.set_ylabel("north [m]")
+    ax0.set_aspect("equal", adjustable="datalim")
+    ax0.set_title("path")
+    ax1.set_xlabel("t [s]")
+    ax1.set_ylabel("cross-track error y_e [m]")
+    ax2.set_xlabel("t [s]")
+    ax2.set_ylabel("u - u_r [m/s]")
+    for ax in (ax0, ax1, ax2):
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=7)
+    return fig

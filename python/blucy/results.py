@@ -1,0 +1,334 @@
+"""Results of a closed-loop run: named numpy arrays, status, metrics, file output and plots.
+
+In the spirit of python-control's ``TimeResponseData``: one object holds the time base and every logged
+signal as a named array (the ``Log`` columns of the Rust core, ``docs/ARCHITECTURE.md``), with the run's
+status and its metrics (computed once, in Rust, from the log).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from blucy._io import atomic_path, atomic_write_text
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from blucy.mission import Mission
+
+__all__ = ["COLUMN_WIDTHS", "SimulationResult", "Status", "column_names"]
+
+#: The log columns of the core (name, width) in their order (``Log::columns()``).
+COLUMN_WIDTHS: dict[str, int] = {
+    "t": 1,
+    "eta": 6,
+    "nu": 6,
+    "x_r": 3,
+    "x_r_dot": 3,
+    "psi_d": 1,
+    "psi_p": 1,
+    "x_e": 1,
+    "y_e": 1,
+    "z_e": 1,
+    "psi_e": 1,
+    "s": 1,
+    "segment": 1,
+    "tau_cmd": 3,
+    "tau_achieved": 3,
+    "rpm": 6,
+    "rpm_cmd": 6,
+    "thrust": 6,
+    "w_norm": 1,
+    "d_hat": 3,
+    "estimate": 3,
+    "x_hat": 3,
+    "saturated": 1,
+    "power": 1,
+}
+
+_SUBNAMES: dict[str, tuple[str, ...]] = {
+    "eta": ("x", "y", "z", "phi", "theta", "psi"),
+    "nu": ("u", "v", "w", "p", "q", "r"),
+    "x_r": ("u_r", "w_r", "r_r"),
+    "x_r_dot": ("u_r_dot", "w_r_dot", "r_r_dot"),
+    "tau_cmd": ("X_cmd", "Z_cmd", "N_cmd"),
+    "tau_achieved": ("X", "Z", "N"),
+    "d_hat": ("d_hat_u", "d_hat_w", "d_hat_r"),
+    "estimate": ("estimate_u", "estimate_w", "estimate_r"),
+    "x_hat": ("u_hat", "w_hat", "r_hat"),
+}
+
+
+def column_names(name: str, width: int) -> list[str]:
+    """Flat (CSV) names of a logged column.
+
+    Parameters
+    ----------
+    name : str
+        Column name, e.g. ``"eta"``.
+    width : int
+        Its width.
+
+    Returns
+    -------
+    list of str
+        ``["x", "y", ...]`` for the known vectors, ``["rpm_1", ...]`` for the thrusters, ``[name]``
+        for a scalar column.
+    """
+    if width == 1:
+        return [name]
+    sub = _SUBNAMES.get(name)
+    if sub is not None and len(sub) == width:
+        return list(sub)
+    return [f"{name}_{i + 1}" for i in range(width)]
+
+
+@dataclass(frozen=True)
+class Status:
+    """How a run ended (``blucy_core::sim::Status``).
+
+    Attributes
+    ----------
+    kind : str
+        ``"completed"``, ``"time_limit"``, ``"diverged"`` or ``"interrupted"``.
+    step : int
+        The step at which it ended.
+    time : float
+        Simulated time at the end [s].
+    reason : str
+        Human-readable explanation.
+    """
+
+    kind: str
+    step: int
+    time: float
+    reason: str
+
+    @property
+    def completed(self) -> bool:
+        """Whether the path was completed."""
+        return self.kind == "completed"
+
+
+class SimulationResult:
+    """A closed-loop run: every log column as a named numpy array, the status and the metrics.
+
+    Parameters
+    ----------
+    columns : mapping of str to numpy.ndarray
+        The log columns (``t`` of shape (n,), ``eta`` of shape (n, 6), ...).
+    status : Status
+        How the run ended.
+    metrics : mapping of str to float
+        DESIGN §6 metrics computed by the core from the log.
+    label : str, optional
+        Name for tables and legends (e.g. ``"Case 1"``).
+    mission : Mission, optional
+        The mission flown.
+    config_toml : str, optional
+        The exact run configuration used, as TOML.
+    vehicle_toml : str, optional
+        The exact vehicle used, as TOML.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Time [s], shape (n,). Every other column is also an attribute (``result.eta``, ``result.w_norm``...).
+    """
+
+    def __init__(
+        self,
+        columns: Mapping[str, npt.NDArray[np.float64]],
+        status: Status,
+        metrics: Mapping[str, float],
+        *,
+        label: str = "",
+        mission: Mission | None = None,
+        config_toml: str = "",
+        vehicle_toml: str = "",
+    ) -> None:
+        self._columns = dict(columns)
+        self.status = status
+        self._metrics = {k: float(v) for k, v in metrics.items()}
+        self.label = label
+        self.mission = mission
+        self.config_toml = config_toml
+        self.vehicle_toml = vehicle_toml
+
+    # ------------------------------------------------------------------ access
+    def __getattr__(self, name: str) -> npt.NDArray[np.float64]:
+        cols = self.__dict__.get("_columns", {})
+        if name in cols:
+            return cols[name]
+        raise AttributeError(f"{type(self).__name__} has no attribute or log column {name!r}")
+
+    def __getitem__(self, name: str) -> npt.NDArray[np.float64]:
+        return self._columns[name]
+
+    def __dir__(self) -> list[str]:
+        return sorted(set(super().__dir__()) | set(self._columns))
+
+    def __len__(self) -> int:
+        return int(self._columns["t"].shape[0]) if "t" in self._columns else 0
+
+    def __repr__(self) -> str:
+        return (
+            f"SimulationResult(label={self.label!r}, status={self.status.kind!r}, "
+            f"steps={len(self)}, t_end={self.status.time:.1f} s)"
+        )
+
+    @property
+    def columns(self) -> dict[str, npt.NDArray[np.float64]]:
+        """All log columns by name (the arrays themselves, not copies)."""
+        return dict(self._columns)
+
+    def signal(self, flat_name: str) -> npt.NDArray[np.float64]:
+        """One scalar signal by its flat name (``"u"``, ``"psi"``, ``"rpm_3"``, ``"u_r"``...).
+
+        Parameters
+        ----------
+        flat_name : str
+            A name from :meth:`flat_names`.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            The signal.
+        """
+        for name, arr in self._columns.items():
+            width = 1 if arr.ndim == 1 else arr.shape[1]
+            names = column_names(name, width)
+            if flat_name in names:
+                return arr if width == 1 else arr[:, names.index(flat_name)]
+        raise KeyError(flat_name)
+
+    def flat_names(self) -> list[str]:
+        """The CSV header: every scalar signal's name, in log order."""
+        out: list[str] = []
+        for name, arr in self._columns.items():
+            out += column_names(name, 1 if arr.ndim == 1 else arr.shape[1])
+        return out
+
+    def metrics(self) -> dict[str, float]:
+        """The DESIGN §6 metrics of this run (computed in Rust from the log).
+
+        Returns
+        -------
+        dict of str to float
+            E.g. ``cross_track_rms_straight``, ``u_error_rms``, ``saturation_fraction``...
+        """
+        return dict(self._metrics)
+
+    # ------------------------------------------------------------------ output
+    def to_csv(self, path: str | os.PathLike[str]) -> None:
+        """Write the log as CSV (one header line of flat names, one row per logged step), atomically.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            Target file.
+        """
+        arrays = [a.reshape(len(self), -1) for a in self._columns.values()]
+        table = np.hstack(arrays) if arrays else np.zeros((0, 0))
+        buf = io.StringIO()
+        np.savetxt(buf, table, delimiter=",", header=",".join(self.flat_names()), comments="", fmt="%.10g")
+        atomic_write_text(Path(path), buf.getvalue())
+
+    def to_npz(self, path: str | os.PathLike[str]) -> None:
+        """Write the log columns, status and metrics to a compressed ``.npz``, atomically.
+
+        The arrays keep their shapes (``eta`` is (n, 6)); ``status`` and ``metrics`` are JSON strings,
+        ``config`` and ``vehicle`` the TOML used.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            Target file (``.npz``).
+        """
+        extra = {
+            "status": np.array(json.dumps(asdict(self.status))),
+            "metrics": np.array(json.dumps(self._metrics)),
+            "label": np.array(self.label),
+            "config": np.array(self.config_toml),
+            "vehicle": np.array(self.vehicle_toml),
+        }
+        with atomic_path(Path(path), suffix=".npz") as tmp:
+            np.savez_compressed(tmp, **self._columns, **extra)
+
+    @classmethod
+    def from_npz(cls, path: str | os.PathLike[str]) -> SimulationResult:
+        """Read a result written by :meth:`to_npz`.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The ``.npz`` file.
+
+        Returns
+        -------
+        SimulationResult
+            The result (without its mission).
+        """
+        with np.load(path, allow_pickle=False) as data:
+            special = {"status", "metrics", "label", "config", "vehicle"}
+            cols = {k: data[k] for k in data.files if k not in special}
+            status = Status(**json.loads(str(data["status"])))
+            metrics = json.loads(str(data["metrics"]))
+            return cls(
+                cols,
+                status,
+                metrics,
+                label=str(data["label"]),
+                config_toml=str(data["config"]),
+                vehicle_toml=str(data["vehicle"]),
+            )
+
+    def summary(self) -> dict[str, Any]:
+        """Status and metrics as one JSON-ready dict."""
+        return {"label": self.label, "status": asdict(self.status), "metrics": self.metrics()}
+
+    # ------------------------------------------------------------------ plots
+    def plot_path(self, **kwargs: Any) -> Figure:
+        """3D and plan view of the path with the waypoints (paper Figs 5-6); see :func:`blucy.plots.path`."""
+        from blucy import plots
+
+        return plots.path([self], mission=self.mission, **kwargs)
+
+    def plot_states(self, **kwargs: Any) -> Figure:
+        """Velocities and attitude (paper Fig 7); see :func:`blucy.plots.states`."""
+        from blucy import plots
+
+        return plots.states([self], **kwargs)
+
+    def plot_rpm(self, **kwargs: Any) -> Figure:
+        """Thruster rpm (paper Fig 8); see :func:`blucy.plots.rpm`."""
+        from blucy import plots
+
+        return plots.rpm([self], **kwargs)
+
+    def plot_tracking(self, **kwargs: Any) -> Figure:
+        """Controlled states u, w, r, psi against their references (paper Fig 9)."""
+        from blucy import plots
+
+        return plots.tracking([self], **kwargs)
+
+    def plot_weights(self, **kwargs: Any) -> Figure:
+        """Norm of the RBF weights ``||W_hat||`` (paper Fig 10)."""
+        from blucy import plots
+
+        return plots.weights([self], **kwargs)
+
+    def plot_estimate(self, **kwargs: Any) -> Figure:
+        """The estimated lumped uncertainty and ``D_hat`` per channel."""
+        from blucy import plots
+
+        return plots.estimate([self], **kwargs)
