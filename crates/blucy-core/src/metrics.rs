@@ -1,1 +1,236 @@
-//! Metrics (in progress).
+//! The metrics of DESIGN §6, computed in one place from a [`Log`](crate::sim::Log): the CLI table,
+//! the JSON file, the Monte Carlo study and the tests all read these numbers.
+//!
+//! Straight legs and turns: a row belongs to the *turn window* of waypoint `k` (every waypoint but the
+//! first) when the vehicle's path coordinate `s` is within `turn_window / 2` of the waypoint's
+//! arclength, i.e. `turn_window` metres of path centred on the waypoint ("10 m of path around each
+//! waypoint"); every other row is on a straight leg. Tracking errors are measured after `settle_time`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{non_negative, positive, Result};
+use crate::guidance::path::Path;
+use crate::sim::Log;
+
+/// How metrics are measured.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricsConfig {
+    /// Length of path centred on each waypoint that counts as a turn [m].
+    pub turn_window: f64,
+    /// Initial transient left out of the tracking-error RMS values [s].
+    pub settle_time: f64,
+}
+
+impl Default for MetricsConfig {
+    fn default() -> Self {
+        Self { turn_window: 10.0, settle_time: 20.0 }
+    }
+}
+
+impl MetricsConfig {
+    /// Validates the settings.
+    pub fn validate(&self) -> Result<()> {
+        positive("metrics.turn_window", self.turn_window)?;
+        non_negative("metrics.settle_time", self.settle_time)
+    }
+}
+
+macro_rules! metrics_struct {
+    ($( $(#[$doc:meta])* $name:ident ),* $(,)?) => {
+        /// Scalar results of one run (NaN where a quantity has no samples, e.g. no turns).
+        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+        pub struct Metrics {
+            $( $(#[$doc])* pub $name: f64, )*
+        }
+
+        impl Metrics {
+            /// Names of the metrics, in order.
+            pub const NAMES: &'static [&'static str] = &[$( stringify!($name) ),*];
+
+            /// `(name, value)` of every metric, in order.
+            pub fn pairs(&self) -> Vec<(&'static str, f64)> {
+                vec![$( (stringify!($name), self.$name) ),*]
+            }
+
+            fn nan() -> Self {
+                Self { $( $name: f64::NAN, )* }
+            }
+        }
+    };
+}
+
+metrics_struct! {
+    /// Simulated time at the end of the log [s].
+    duration,
+    /// Horizontal length of the path [m].
+    path_length,
+    /// Fraction of the path's length covered by the vehicle's projection (1 = all).
+    progress,
+    /// RMS cross-track error `|y_e|` on straight legs [m].
+    xte_rms_straight,
+    /// Max cross-track error on straight legs [m].
+    xte_max_straight,
+    /// RMS cross-track error in the turn windows [m].
+    xte_rms_turn,
+    /// Max cross-track error in the turn windows [m].
+    xte_max_turn,
+    /// RMS depth error `z_e` after the settle time [m].
+    depth_rms,
+    /// RMS surge-speed error `u - u_r` after the settle time, whole mission [m/s].
+    u_rms,
+    /// RMS heave-speed error `w - w_r` after the settle time, whole mission [m/s].
+    w_rms,
+    /// RMS yaw-rate error `r - r_r` after the settle time, whole mission [rad/s].
+    r_rms,
+    /// RMS surge-speed error on straight legs after the settle time [m/s].
+    u_rms_straight,
+    /// RMS heave-speed error on straight legs after the settle time [m/s].
+    w_rms_straight,
+    /// RMS yaw-rate error on straight legs after the settle time [rad/s].
+    r_rms_straight,
+    /// RMS heading error `psi_e` after the settle time [rad].
+    heading_rms,
+    /// Largest |rpm| of any thruster.
+    peak_rpm,
+    /// Largest |thrust| of any thruster [N].
+    peak_thrust,
+    /// Fraction of rows with a thruster at its limit.
+    saturated_fraction,
+    /// Energy used, the integral of total shaft power [J].
+    energy,
+    /// Control smoothness: mean |Δ rpm command| per logged row, averaged over thrusters [rpm].
+    rpm_smoothness,
+    /// Largest `||W_hat||`.
+    w_norm_max,
+    /// `||W_hat||` at the end.
+    w_norm_final,
+    /// Largest element of `D_hat`.
+    d_hat_max,
+    /// Largest |sway speed v| [m/s].
+    v_max,
+    /// Largest |roll| [deg].
+    roll_max_deg,
+    /// Largest |pitch| [deg].
+    pitch_max_deg,
+}
+
+#[derive(Default, Clone, Copy)]
+struct Acc {
+    sum2: f64,
+    max: f64,
+    n: usize,
+}
+
+impl Acc {
+    fn add(&mut self, x: f64) {
+        self.sum2 += x * x;
+        self.max = self.max.max(x.abs());
+        self.n += 1;
+    }
+    fn rms(&self) -> f64 {
+        if self.n == 0 {
+            f64::NAN
+        } else {
+            (self.sum2 / self.n as f64).sqrt()
+        }
+    }
+    fn max(&self) -> f64 {
+        if self.n == 0 {
+            f64::NAN
+        } else {
+            self.max
+        }
+    }
+}
+
+impl Metrics {
+    /// Computes the metrics of `log` on `path`.
+    pub fn from_log(log: &Log, path: &Path, config: &MetricsConfig) -> Self {
+        let n = log.n;
+        let mut m = Self::nan();
+        m.path_length = path.total_length();
+        if n == 0 {
+            return m;
+        }
+        let half = 0.5 * config.turn_window;
+        let corners: Vec<f64> = (1..path.len()).map(|k| path.arclength(k)).collect();
+        let in_turn = |s: f64| corners.iter().any(|&c| (s - c).abs() <= half);
+
+        let (mut xs, mut xt, mut depth, mut head) = (Acc::default(), Acc::default(), Acc::default(), Acc::default());
+        let mut err = [Acc::default(); 3];
+        let mut err_straight = [Acc::default(); 3];
+        let (mut peak_rpm, mut peak_thrust, mut sat, mut energy, mut drpm) = (0.0f64, 0.0f64, 0usize, 0.0, 0.0);
+        let (mut wmax, mut dmax, mut vmax, mut rollmax, mut pitchmax, mut smax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let nu_idx = [0usize, 2, 5];
+        for i in 0..n {
+            let t = log.t[i];
+            let s = log.s[i];
+            smax = smax.max(s);
+            let turn = in_turn(s);
+            let y = log.y_e[i];
+            if turn {
+                xt.add(y);
+            } else {
+                xs.add(y);
+            }
+            if t >= config.settle_time {
+                depth.add(log.z_e[i]);
+                head.add(log.psi_e[i]);
+                for (k, &j) in nu_idx.iter().enumerate() {
+                    let e = log.nu[6 * i + j] - log.x_r[3 * i + k];
+                    err[k].add(e);
+                    if !turn {
+                        err_straight[k].add(e);
+                    }
+                }
+            }
+            for j in 0..6 {
+                peak_rpm = peak_rpm.max(log.rpm[6 * i + j].abs());
+                peak_thrust = peak_thrust.max(log.thrust[6 * i + j].abs());
+                if i > 0 {
+                    drpm += (log.rpm_cmd[6 * i + j] - log.rpm_cmd[6 * (i - 1) + j]).abs() / 6.0;
+                }
+            }
+            if log.saturated[i] > 0.5 {
+                sat += 1;
+            }
+            if i > 0 {
+                energy += 0.5 * (log.power[i] + log.power[i - 1]) * (log.t[i] - log.t[i - 1]);
+            }
+            wmax = wmax.max(log.w_norm[i]);
+            for k in 0..3 {
+                dmax = dmax.max(log.d_hat[3 * i + k]);
+            }
+            vmax = vmax.max(log.nu[6 * i + 1].abs());
+            rollmax = rollmax.max(log.eta[6 * i + 3].abs().to_degrees());
+            pitchmax = pitchmax.max(log.eta[6 * i + 4].abs().to_degrees());
+        }
+        m.duration = log.t[n - 1];
+        m.progress = if m.path_length > 0.0 { (smax / m.path_length).min(1.0) } else { f64::NAN };
+        m.xte_rms_straight = xs.rms();
+        m.xte_max_straight = xs.max();
+        m.xte_rms_turn = xt.rms();
+        m.xte_max_turn = xt.max();
+        m.depth_rms = depth.rms();
+        m.u_rms = err[0].rms();
+        m.w_rms = err[1].rms();
+        m.r_rms = err[2].rms();
+        m.u_rms_straight = err_straight[0].rms();
+        m.w_rms_straight = err_straight[1].rms();
+        m.r_rms_straight = err_straight[2].rms();
+        m.heading_rms = head.rms();
+        m.peak_rpm = peak_rpm;
+        m.peak_thrust = peak_thrust;
+        m.saturated_fraction = sat as f64 / n as f64;
+        m.energy = energy;
+        m.rpm_smoothness = if n > 1 { drpm / (n - 1) as f64 } else { 0.0 };
+        m.w_norm_max = wmax;
+        m.w_norm_final = log.w_norm[n - 1];
+        m.d_hat_max = dmax;
+        m.v_max = vmax;
+        m.roll_max_deg = rollmax;
+        m.pitch_max_deg = pitchmax;
+        m
+    }
+}

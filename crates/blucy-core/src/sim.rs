@@ -1,1 +1,562 @@
-//! Simulation (in progress).
+//! The closed loop: 6-DOF plant with thruster rpm dynamics integrated by RK4 at `sim.dt`; guidance,
+//! controller and allocation at `sim.control_period` with zero-order hold in between; disturbances,
+//! seeded parameter uncertainty, a constant current and optional thruster failures; a struct-of-arrays
+//! log; and a status that says how and where the run ended.
+//!
+//! The per-step path (guidance update, controller update, allocation, RK4) allocates nothing; the log
+//! grows by amortised `Vec::push` only (reserved up front for the whole run).
+
+use nalgebra::{SVector, Vector3, Vector6};
+use rayon::prelude::*;
+
+use crate::actuators::allocation::{Allocation, Allocator};
+use crate::actuators::thruster::ThrusterSet;
+use crate::config::{FailureMode, RunConfig, ThrusterFailure};
+use crate::control::{AnyController, ControlInput, ControlOutput, Controller};
+use crate::error::Result;
+use crate::guidance::los::{GuidanceOutput, LosGuidance};
+use crate::guidance::path::Path;
+use crate::integrate::{rk4_step, System};
+use crate::metrics::Metrics;
+use crate::model::design::DesignModel;
+use crate::model::kinematics::{j_theta, rotation};
+use crate::model::plant::Plant;
+use crate::model::uncertainty::{perturbation, Disturbance};
+use crate::model::{VehicleParams, N_THRUSTERS};
+
+/// Size of the closed-loop state: `[eta (6); nu (6); rpm (6)]`.
+pub const STATE_DIM: usize = 12 + N_THRUSTERS;
+
+/// The plant with its thrusters, disturbances and current, as one [`System`] for RK4.
+#[derive(Clone, Debug)]
+pub struct ClosedLoopPlant {
+    /// The 6-DOF rigid-body and hydrodynamic model (possibly perturbed, Case 2).
+    pub plant: Plant,
+    /// The six thrusters (possibly with perturbed thrust coefficients).
+    pub thrusters: ThrusterSet,
+    /// External disturbance.
+    pub disturbance: Disturbance,
+    /// Constant ocean current in NED [m/s].
+    pub current: Vector3<f64>,
+    /// An injected thruster failure.
+    pub failure: Option<ThrusterFailure>,
+}
+
+/// The ZOH input of [`ClosedLoopPlant`]: the rpm commands.
+pub type RpmCommand = [f64; N_THRUSTERS];
+
+impl ClosedLoopPlant {
+    /// The body-frame current `nu_c = [R^T v_c; 0]` (Fossen 2021, eq 10.4, irrotational).
+    pub fn nu_current(&self, eta: &Vector6<f64>) -> Vector6<f64> {
+        let r = rotation(eta[3], eta[4], eta[5]);
+        let vc = r.transpose() * self.current;
+        Vector6::new(vc.x, vc.y, vc.z, 0.0, 0.0, 0.0)
+    }
+
+    /// Applies the failure (if active at time `t`) to the rpm commands.
+    fn effective_command(&self, t: f64, cmd: &RpmCommand) -> RpmCommand {
+        let mut c = *cmd;
+        if let Some(f) = &self.failure {
+            if t >= f.time {
+                if let Some(ci) = c.get_mut(f.thruster) {
+                    *ci = match f.mode {
+                        FailureMode::Dead => 0.0,
+                        FailureMode::Stuck => f.stuck_rpm,
+                    };
+                }
+            }
+        }
+        c
+    }
+
+    /// Thruster wrench (eqs 4-5) at the state `x`.
+    pub fn thruster_wrench(&self, x: &SVector<f64, STATE_DIM>) -> crate::actuators::thruster::ThrusterWrench {
+        let eta: Vector6<f64> = x.fixed_rows::<6>(0).into_owned();
+        let nu: Vector6<f64> = x.fixed_rows::<6>(6).into_owned();
+        let rpm = rpm_of(x);
+        let nu_r = nu - self.nu_current(&eta);
+        self.thrusters.wrench(&rpm, &nu_r)
+    }
+}
+
+fn rpm_of(x: &SVector<f64, STATE_DIM>) -> [f64; N_THRUSTERS] {
+    let mut rpm = [0.0; N_THRUSTERS];
+    for (i, r) in rpm.iter_mut().enumerate() {
+        *r = x[12 + i];
+    }
+    rpm
+}
+
+impl System<STATE_DIM> for ClosedLoopPlant {
+    type Input = RpmCommand;
+
+    fn derivative(&self, t: f64, x: &SVector<f64, STATE_DIM>, u: &RpmCommand) -> SVector<f64, STATE_DIM> {
+        let eta: Vector6<f64> = x.fixed_rows::<6>(0).into_owned();
+        let nu: Vector6<f64> = x.fixed_rows::<6>(6).into_owned();
+        let rpm = rpm_of(x);
+        let nu_r = nu - self.nu_current(&eta);
+        let wrench = self.thrusters.wrench(&rpm, &nu_r);
+        let tau = wrench.tau + self.disturbance.tau(t, &self.plant);
+        let nu_dot = self.plant.accelerations(&eta, &nu, &tau, &self.current);
+        // Fossen 2021, eq 2.40: eta_dot = J_Theta(eta) nu.
+        let eta_dot = j_theta(&eta) * nu;
+        let cmd = self.effective_command(t, u);
+        let mut dx = SVector::<f64, STATE_DIM>::zeros();
+        dx.fixed_rows_mut::<6>(0).copy_from(&eta_dot);
+        dx.fixed_rows_mut::<6>(6).copy_from(&nu_dot);
+        for (i, th) in self.thrusters.thrusters().iter().enumerate() {
+            dx[12 + i] = th.rpm_rate(rpm[i], cmd[i]);
+        }
+        dx
+    }
+}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StatusKind {
+    /// The guidance reported the path complete.
+    Completed,
+    /// The time limit `sim.duration` was reached first.
+    TimeLimit,
+    /// The state became non-finite or left the safe envelope.
+    Diverged,
+    /// The caller asked the run to stop (e.g. Ctrl-C).
+    Interrupted,
+}
+
+impl StatusKind {
+    /// Lower-case name, as written in files and shown to users.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Completed => "completed",
+            Self::TimeLimit => "time_limit",
+            Self::Diverged => "diverged",
+            Self::Interrupted => "interrupted",
+        }
+    }
+}
+
+/// Status of a finished run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Status {
+    /// How it ended.
+    pub kind: StatusKind,
+    /// The plant step at which it ended.
+    pub step: usize,
+    /// The simulated time at which it ended [s].
+    pub time: f64,
+    /// Human-readable reason.
+    pub reason: String,
+}
+
+macro_rules! log_struct {
+    ($( $(#[$doc:meta])* $name:ident : $width:expr ),* $(,)?) => {
+        /// Struct-of-arrays log of a run: each column is a flat, row-major `Vec<f64>` of `n * width`
+        /// values (see [`Log::columns`] for the names and widths).
+        #[derive(Clone, Debug, Default, PartialEq)]
+        pub struct Log {
+            /// Number of rows.
+            pub n: usize,
+            $( $(#[$doc])* pub $name: Vec<f64>, )*
+        }
+
+        impl Log {
+            /// `(name, width)` of every column, in order.
+            pub const COLUMNS: &'static [(&'static str, usize)] = &[$( (stringify!($name), $width) ),*];
+
+            /// `(name, width)` of every column, in order.
+            pub fn columns() -> &'static [(&'static str, usize)] {
+                Self::COLUMNS
+            }
+
+            /// An empty log with room for `rows` rows.
+            pub fn with_capacity(rows: usize) -> Self {
+                Self { n: 0, $( $name: Vec::with_capacity(rows * $width), )* }
+            }
+
+            /// The column `name` as a flat slice, if it exists.
+            pub fn column(&self, name: &str) -> Option<&[f64]> {
+                match name {
+                    $( stringify!($name) => Some(&self.$name), )*
+                    _ => None,
+                }
+            }
+
+            /// Moves every column out, as `(name, width, data)`.
+            pub fn into_columns(self) -> Vec<(&'static str, usize, Vec<f64>)> {
+                vec![$( (stringify!($name), $width, self.$name) ),*]
+            }
+        }
+    };
+}
+
+log_struct! {
+    /// Time [s].
+    t: 1,
+    /// Position and Euler angles `[x, y, z, phi, theta, psi]` (NED, m and rad).
+    eta: 6,
+    /// Body velocities `[u, v, w, p, q, r]`.
+    nu: 6,
+    /// References `[u_r, w_r, r_r]` from the guidance.
+    x_r: 3,
+    /// Their derivatives (filtered, reset at switches).
+    x_r_dot: 3,
+    /// Desired heading `psi_d` (eq 16).
+    psi_d: 1,
+    /// Path tangent `psi_p`.
+    psi_p: 1,
+    /// Along-track error `x_e` (eq 8).
+    x_e: 1,
+    /// Cross-track error `y_e` (eq 8).
+    y_e: 1,
+    /// Vertical error `z_e` (eq 8).
+    z_e: 1,
+    /// Heading error `psi_e = ssa(psi - psi_d)`.
+    psi_e: 1,
+    /// Horizontal path coordinate of the vehicle's projection [m].
+    s: 1,
+    /// Active segment index.
+    segment: 1,
+    /// Commanded `[X, Z, N]` from the controller.
+    tau_cmd: 3,
+    /// `[X, Z, N]` the thrusters actually deliver to the plant.
+    tau_achieved: 3,
+    /// Shaft speeds [rpm].
+    rpm: 6,
+    /// Commanded shaft speeds [rpm].
+    rpm_cmd: 6,
+    /// Thrusts [N].
+    thrust: 6,
+    /// Frobenius norm of the RBF weights `||W_hat||`.
+    w_norm: 1,
+    /// Disturbance-observer gains `D_hat` (eq 34).
+    d_hat: 3,
+    /// Network plus observer estimate `Delta_hat + D_hat ⊙ tanh(E_x / eps)`.
+    estimate: 3,
+    /// State-estimator output `X_hat` (eq 30).
+    x_hat: 3,
+    /// 1 when a thruster is at its limit (allocation), else 0.
+    saturated: 1,
+    /// Total shaft power [W].
+    power: 1,
+}
+
+/// Everything a run returns.
+#[derive(Clone, Debug)]
+pub struct SimResult {
+    /// The log up to the last step simulated.
+    pub log: Log,
+    /// How the run ended.
+    pub status: Status,
+    /// Metrics of DESIGN §6 computed from the log.
+    pub metrics: Metrics,
+}
+
+/// A ready-to-run closed loop: plant, guidance, controller and allocator built from a configuration.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    /// The plant side (truth).
+    pub world: ClosedLoopPlant,
+    /// LOS guidance.
+    pub guidance: LosGuidance,
+    /// The controller.
+    pub controller: AnyController,
+    /// The allocator (built on the nominal vehicle: the controller side never sees the truth).
+    pub allocator: Allocator,
+    /// The configuration.
+    pub config: RunConfig,
+    /// The state `[eta; nu; rpm]`.
+    pub x: SVector<f64, STATE_DIM>,
+    /// Simulated time [s].
+    pub t: f64,
+    /// Plant steps taken.
+    pub step: usize,
+    rpm_cmd: RpmCommand,
+    last_guidance: Option<GuidanceOutput>,
+    last_control: ControlOutput,
+    last_alloc: Allocation,
+}
+
+impl Simulation {
+    /// Builds the closed loop. The plant is the (Case 2: perturbed) vehicle; guidance, controller and
+    /// allocator use the nominal vehicle. The vehicle starts at rest at the first waypoint, heading
+    /// along the first segment.
+    pub fn new(waypoints: &[[f64; 3]], vehicle: &VehicleParams, config: &RunConfig) -> Result<Self> {
+        vehicle.validate()?;
+        config.validate()?;
+        let path = Path::new(waypoints)?;
+        let (truth, thrust_factor) = if config.scenario.uncertainty > 0.0 {
+            let p = perturbation(vehicle, config.scenario.uncertainty, config.sim.seed);
+            (p.params, p.thrust_factor)
+        } else {
+            (vehicle.clone(), [1.0; N_THRUSTERS])
+        };
+        let plant = Plant::new(&truth)?;
+        let thrusters = ThrusterSet::with_thrust_factor(&truth, thrust_factor);
+        let allocator = Allocator::new(vehicle)?;
+        let design = DesignModel::from_params(vehicle);
+        let controller = AnyController::new(&config.controller, design)?;
+        let psi0 = path.segment(0).map_or(0.0, |s| s.psi_p);
+        let start = path.waypoint(0).unwrap_or_else(Vector3::zeros);
+        let guidance = LosGuidance::new(config.guidance.clone(), path)?;
+        let mut x = SVector::<f64, STATE_DIM>::zeros();
+        x[0] = start.x;
+        x[1] = start.y;
+        x[2] = start.z;
+        x[5] = psi0;
+        let world = ClosedLoopPlant {
+            plant,
+            thrusters,
+            disturbance: config.scenario.disturbance.clone(),
+            current: Vector3::from(config.scenario.current),
+            failure: config.scenario.thruster_failure.clone(),
+        };
+        let last_alloc = allocator.allocate(&Vector3::zeros());
+        Ok(Self {
+            world,
+            guidance,
+            controller,
+            allocator,
+            config: config.clone(),
+            x,
+            t: 0.0,
+            step: 0,
+            rpm_cmd: [0.0; N_THRUSTERS],
+            last_guidance: None,
+            last_control: ControlOutput::default(),
+            last_alloc,
+        })
+    }
+
+    /// `eta` of the current state.
+    pub fn eta(&self) -> Vector6<f64> {
+        self.x.fixed_rows::<6>(0).into_owned()
+    }
+
+    /// `nu` of the current state.
+    pub fn nu(&self) -> Vector6<f64> {
+        self.x.fixed_rows::<6>(6).into_owned()
+    }
+
+    /// One control update: guidance, controller, allocation (no allocation on the heap).
+    pub fn control_update(&mut self) -> GuidanceOutput {
+        let eta = self.eta();
+        let nu = self.nu();
+        let tc = self.config.sim.control_period;
+        let g = self.guidance.update(self.t, tc, &eta, &nu);
+        let input = ControlInput {
+            nu,
+            x_r: Vector3::new(g.u_r, g.w_r, g.r_r),
+            x_r_dot: g.x_r_dot,
+            psi_e: g.psi_e,
+            z_e: g.z_e,
+            tau_applied: self.last_alloc.tau,
+            saturated: self.last_alloc.channel_saturated,
+            dt: tc,
+        };
+        let c = self.controller.update(&input);
+        let a = self.allocator.allocate(&c.tau);
+        self.rpm_cmd = a.rpm;
+        self.last_control = c;
+        self.last_alloc = a;
+        self.last_guidance = Some(g);
+        g
+    }
+
+    /// One RK4 plant step with the rpm commands held.
+    pub fn plant_step(&mut self) {
+        let dt = self.config.sim.dt;
+        self.x = rk4_step(&self.world, self.t, &self.x, &self.rpm_cmd, dt);
+        self.step += 1;
+        self.t = self.step as f64 * dt;
+    }
+
+    /// Checks the state against finiteness and the envelope; returns the reason if it left it.
+    pub fn divergence(&self) -> Option<String> {
+        if self.x.iter().any(|v| !v.is_finite()) {
+            return Some("the state became non-finite".into());
+        }
+        let env = &self.config.sim.envelope;
+        let eta = self.eta();
+        let nu = self.nu();
+        let (roll, pitch) = (eta[3].to_degrees(), eta[4].to_degrees());
+        if roll.abs() > env.max_roll_deg {
+            return Some(format!("roll {roll:.1} deg exceeds the envelope's {:.1} deg", env.max_roll_deg));
+        }
+        if pitch.abs() > env.max_pitch_deg {
+            return Some(format!("pitch {pitch:.1} deg exceeds the envelope's {:.1} deg", env.max_pitch_deg));
+        }
+        if eta[2] > env.max_depth {
+            return Some(format!("depth {:.1} m exceeds the envelope's {:.1} m", eta[2], env.max_depth));
+        }
+        let speed = nu.fixed_rows::<3>(0).norm();
+        if speed > env.max_speed {
+            return Some(format!("speed {speed:.2} m/s exceeds the envelope's {:.2} m/s", env.max_speed));
+        }
+        None
+    }
+
+    fn record(&self, log: &mut Log, g: &GuidanceOutput) {
+        let eta = self.eta();
+        let nu = self.nu();
+        let w = self.world.thruster_wrench(&self.x);
+        let c = &self.last_control;
+        let a = &self.last_alloc;
+        log.n += 1;
+        log.t.push(self.t);
+        log.eta.extend(eta.iter());
+        log.nu.extend(nu.iter());
+        log.x_r.extend([g.u_r, g.w_r, g.r_r]);
+        log.x_r_dot.extend(g.x_r_dot.iter());
+        log.psi_d.push(g.psi_d);
+        log.psi_p.push(g.psi_p);
+        log.x_e.push(g.x_e);
+        log.y_e.push(g.y_e);
+        log.z_e.push(g.z_e);
+        log.psi_e.push(g.psi_e);
+        log.s.push(g.s);
+        log.segment.push(g.segment as f64);
+        log.tau_cmd.extend(c.tau.iter());
+        log.tau_achieved.extend([w.tau[0], w.tau[2], w.tau[5]]);
+        log.rpm.extend((0..N_THRUSTERS).map(|i| self.x[12 + i]));
+        log.rpm_cmd.extend(self.rpm_cmd);
+        log.thrust.extend(w.thrust);
+        log.w_norm.push(c.w_norm);
+        log.d_hat.extend(c.d_hat.iter());
+        log.estimate.extend(c.estimate.iter());
+        log.x_hat.extend(c.x_hat.iter());
+        log.saturated.push(if a.saturated.iter().any(|&s| s) { 1.0 } else { 0.0 });
+        let rpm = rpm_of(&self.x);
+        log.power.push(self.world.thrusters.shaft_power(&rpm, &w.torque));
+    }
+
+    /// Runs to the end (path complete, time limit, divergence or interruption) and returns the log.
+    ///
+    /// `progress` is called with the fraction of the time limit done every `chunk` steps; when it
+    /// returns `false` the run stops with status `interrupted`.
+    pub fn run(mut self, progress: &mut dyn FnMut(f64) -> bool) -> SimResult {
+        const CHUNK: usize = 2000;
+        let sim = self.config.sim.clone();
+        let n_max = (sim.duration / sim.dt).ceil() as usize;
+        let ratio = sim.control_ratio();
+        let mut log = Log::with_capacity(n_max / sim.decimation + 2);
+        let mut g = self.control_update();
+        self.record(&mut log, &g);
+        let status = loop {
+            if sim.stop_at_end && g.finished {
+                break (StatusKind::Completed, "the path is complete".to_string());
+            }
+            if self.step >= n_max {
+                break (StatusKind::TimeLimit, format!("the time limit of {:.1} s was reached before the path was complete", sim.duration));
+            }
+            if self.step % CHUNK == 0 && self.step > 0 && !progress(self.step as f64 / n_max as f64) {
+                break (StatusKind::Interrupted, "interrupted by the caller".to_string());
+            }
+            self.plant_step();
+            if let Some(reason) = self.divergence() {
+                // Keep the diverged row: it shows where the state left the envelope.
+                self.record(&mut log, &g);
+                break (StatusKind::Diverged, reason);
+            }
+            if self.step % ratio == 0 {
+                g = self.control_update();
+            }
+            if self.step % sim.decimation == 0 {
+                self.record(&mut log, &g);
+            }
+        };
+        let path = self.guidance.path().clone();
+        let metrics = Metrics::from_log(&log, &path, &self.config.metrics);
+        SimResult { status: Status { kind: status.0, step: self.step, time: self.t, reason: status.1 }, log, metrics }
+    }
+}
+
+/// Runs one closed-loop simulation of `waypoints` with `vehicle` and `config` (see [`Simulation`]).
+pub fn simulate(waypoints: &[[f64; 3]], vehicle: &VehicleParams, config: &RunConfig, progress: &mut dyn FnMut(f64) -> bool) -> Result<SimResult> {
+    Ok(Simulation::new(waypoints, vehicle, config)?.run(progress))
+}
+
+/// One Monte Carlo run's outcome.
+#[derive(Clone, Debug)]
+pub struct MonteCarloRun {
+    /// The seed of the run's parameter uncertainty and disturbance phase.
+    pub seed: u64,
+    /// Its status.
+    pub status: StatusKind,
+    /// Its metrics.
+    pub metrics: Metrics,
+}
+
+/// Options of a Monte Carlo study.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MonteCarloOptions {
+    /// Number of runs.
+    pub runs: usize,
+    /// Seed of the first run; run `i` uses `seed0 + i`.
+    pub seed0: u64,
+    /// Worker threads (0 = all cores).
+    pub threads: usize,
+    /// Also draw a random disturbance phase per run.
+    pub random_phase: bool,
+    /// Also draw a random horizontal current up to this speed [m/s] per run (0 = off).
+    pub random_current: f64,
+}
+
+/// Runs `options.runs` seeded variants of `config` in parallel (rayon). Each run's result depends only
+/// on its seed, so the outcome is the same whatever the thread count. `progress(done)` is called from
+/// the workers as runs finish; returning `false` stops the remaining runs (they are left out).
+pub fn montecarlo(
+    waypoints: &[[f64; 3]],
+    vehicle: &VehicleParams,
+    config: &RunConfig,
+    options: &MonteCarloOptions,
+    progress: &(dyn Fn(usize) -> bool + Sync),
+) -> Result<Vec<MonteCarloRun>> {
+    use core::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    use rand::{RngExt, SeedableRng};
+    config.validate()?;
+    // Validate once up front so that every worker can build its run infallibly.
+    Simulation::new(waypoints, vehicle, config)?;
+    let done = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let run_one = |i: usize| -> Option<Result<MonteCarloRun>> {
+        if stop.load(Ordering::Relaxed) {
+            return None;
+        }
+        let seed = options.seed0.wrapping_add(i as u64);
+        let mut cfg = config.clone();
+        cfg.sim.seed = seed;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
+        if options.random_phase {
+            cfg.scenario.disturbance.phase = rng.random_range(0.0..core::f64::consts::TAU);
+        }
+        if options.random_current > 0.0 {
+            let speed: f64 = rng.random_range(0.0..options.random_current);
+            let dir: f64 = rng.random_range(0.0..core::f64::consts::TAU);
+            cfg.scenario.current = [speed * dir.cos(), speed * dir.sin(), 0.0];
+        }
+        let r = simulate(waypoints, vehicle, &cfg, &mut |_| !stop.load(Ordering::Relaxed));
+        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+        if !progress(n) {
+            stop.store(true, Ordering::Relaxed);
+        }
+        Some(r.map(|r| MonteCarloRun { seed, status: r.status.kind, metrics: r.metrics }))
+    };
+    let results: Vec<Option<Result<MonteCarloRun>>> = if options.threads == 0 {
+        (0..options.runs).into_par_iter().map(run_one).collect()
+    } else {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(options.threads)
+            .build()
+            .map_err(|_| crate::Error::param("threads", "could not start the worker threads"))?;
+        pool.install(|| (0..options.runs).into_par_iter().map(run_one).collect())
+    };
+    let mut out = Vec::with_capacity(results.len());
+    for r in results.into_iter().flatten() {
+        let run = r?;
+        if run.status != StatusKind::Interrupted {
+            out.push(run);
+        }
+    }
+    Ok(out)
+}
