@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -44,6 +43,9 @@ import pymap3d
 import tomli_w
 
 from blucy._io import atomic_write_text
+from blucy._toml import find_line as _find_line
+from blucy._toml import read_limited as _read_limited_text
+from blucy._toml import toml_error_location
 from blucy.errors import ConfigError, MissionError
 
 __all__ = [
@@ -229,8 +231,7 @@ class Mission:
         try:
             doc = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
-            line = getattr(exc, "lineno", None)
-            msg = getattr(exc, "msg", str(exc))
+            line, msg = toml_error_location(exc)
             raise ConfigError(f"TOML syntax error: {msg}", file=source, line=line) from None
         try:
             return cls._from_doc(doc, text, source)
@@ -474,20 +475,7 @@ def bundled_mission(name: str = "paper_survey") -> Mission:
 
 # ---------------------------------------------------------------------- helpers
 def _read_limited(path: Path) -> str:
-    try:
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise ConfigError(f"file too large ({size} bytes; limit {MAX_FILE_BYTES})", file=str(path))
-        with path.open("rb") as fh:
-            data = fh.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise ConfigError(f"cannot read file: {exc.strerror or exc}", file=str(path)) from None
-    if len(data) > MAX_FILE_BYTES:
-        raise ConfigError(f"file too large (limit {MAX_FILE_BYTES} bytes)", file=str(path))
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise ConfigError("file is not UTF-8 text", file=str(path)) from None
+    return _read_limited_text(path, MAX_FILE_BYTES)
 
 
 def _fmt_row(row: Sequence[float]) -> str:
@@ -554,49 +542,3 @@ def _validate_local(wp: npt.NDArray[np.float64], source: str | None) -> None:
                 field="waypoints",
                 index=i,
             )
-
-
-_KEY_RE = re.compile(r"^\s*([A-Za-z0-9_\-\.\"']+)\s*=")
-_TABLE_RE = re.compile(r"^\s*\[\s*([A-Za-z0-9_\-\.]+)\s*\]")
-
-
-def _find_line(text: str, field: str, index: int | None) -> int | None:
-    """Best-effort 1-based line of ``field`` (dotted; ``index``-th element of an array) in ``text``."""
-    parts = field.split(".")
-    table, key = (".".join(parts[:-1]), parts[-1])
-    current = ""
-    lines = text.splitlines()
-    for lineno, line in enumerate(lines, start=1):
-        m = _TABLE_RE.match(line)
-        if m:
-            current = m.group(1)
-            if not key or (current == field and index is None):
-                return lineno
-            continue
-        m = _KEY_RE.match(line)
-        if m and current == table and m.group(1).strip("\"'") == key:
-            if index is None:
-                return lineno
-            return _find_element_line(lines, lineno - 1, line.index("=") + 1, index) or lineno
-    return None
-
-
-def _find_element_line(lines: list[str], start: int, col: int, index: int) -> int | None:
-    """Line of the ``index``-th inner array of the array value that starts at ``lines[start][col:]``."""
-    depth = 0
-    count = -1
-    for lineno in range(start, len(lines)):
-        line = lines[lineno].split("#", 1)[0]
-        segment = line[col:] if lineno == start else line
-        for ch in segment:
-            if ch == "[":
-                depth += 1
-                if depth == 2:
-                    count += 1
-                    if count == index:
-                        return lineno + 1
-            elif ch == "]":
-                depth -= 1
-                if depth == 0:
-                    return None
-    return None

@@ -1,0 +1,154 @@
+//! `blucy._core.Config` (the core's `RunConfig`) and `blucy._core.simulate`: one call into Rust per run,
+//! with the GIL released while the closed loop runs.
+
+use blucy_core::config::RunConfig;
+use blucy_core::sim::{simulate as core_simulate, StatusKind};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::arrays::waypoints_arg;
+use crate::errors::{blucy_error, CoreResultExt};
+use crate::vehicle::Vehicle;
+
+/// A validated run configuration: `[sim]`, `[guidance]`, `[controller]`, `[scenario]`, `[metrics]`.
+#[pyclass(name = "Config", module = "blucy._core", frozen)]
+#[derive(Clone, Debug)]
+pub struct Config {
+    /// The validated core configuration.
+    pub(crate) inner: RunConfig,
+}
+
+#[pymethods]
+impl Config {
+    /// The paper's Case 1 (DESIGN §5): nominal plant, no disturbance, no current.
+    #[staticmethod]
+    fn case1() -> Self {
+        Self { inner: RunConfig::case1() }
+    }
+
+    /// The paper's Case 2 (DESIGN §5): seeded ±5 % parameter uncertainty and the sinusoidal disturbance.
+    #[staticmethod]
+    fn case2() -> Self {
+        Self { inner: RunConfig::case2() }
+    }
+
+    /// Parses and validates a configuration from TOML text (missing keys take the defaults).
+    #[staticmethod]
+    fn from_toml(py: Python<'_>, text: &str) -> PyResult<Self> {
+        let inner = RunConfig::from_toml_str(text).py_err(py)?;
+        Ok(Self { inner })
+    }
+
+    /// The configuration of Case `case` (1 or 2) as TOML, with a header comment, for users to edit.
+    #[staticmethod]
+    #[pyo3(signature = (case=1))]
+    fn default_toml(py: Python<'_>, case: u8) -> PyResult<String> {
+        let cfg = match case {
+            1 => RunConfig::case1(),
+            2 => RunConfig::case2(),
+            _ => return Err(blucy_error(py, "ConfigError", "must be 1 or 2", Some("case"), None)),
+        };
+        Ok(format!(
+            "# blucy run configuration, Case {case} of the paper (DESIGN §4-§5 defaults).\n\
+             # Edit and pass with `blucy simulate --config FILE`; keys left out take these defaults.\n\n{}",
+            cfg.to_toml_string()
+        ))
+    }
+
+    /// Serialises the configuration as TOML.
+    fn to_toml(&self) -> String {
+        self.inner.to_toml_string()
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.cast::<Self>().is_ok_and(|o| o.get().inner == self.inner)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Config(controller={:?}, guidance={:?})", self.inner.controller.kind, self.inner.guidance.mode)
+    }
+}
+
+/// Python name of a run's end.
+fn status_name(kind: StatusKind) -> &'static str {
+    match kind {
+        StatusKind::Completed => "completed",
+        StatusKind::TimeLimit => "time_limit",
+        StatusKind::Diverged => "diverged",
+        StatusKind::Interrupted => "interrupted",
+    }
+}
+
+/// Runs one closed-loop mission (`blucy_core::sim::simulate`) with the GIL released.
+///
+/// `progress(fraction)` (optional) is called every few thousand steps with the GIL re-acquired; Ctrl-C is
+/// checked at the same moments. Returns a dict with `columns` (name -> numpy array, moved from the log
+/// without copying), `status` (kind, step, time, reason) and `metrics` (name -> float).
+#[pyfunction]
+#[pyo3(signature = (waypoints, vehicle, config, progress=None))]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    waypoints: &Bound<'py, PyAny>,
+    vehicle: &Vehicle,
+    config: &Config,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let wps = waypoints_arg(py, "waypoints", waypoints)?;
+    let params = vehicle.inner.clone();
+    let cfg = config.inner.clone();
+    let progress = progress.filter(|p| !p.is_none(py));
+    let mut callback_error: Option<PyErr> = None;
+    let result = py.detach(|| {
+        let mut on_progress = |fraction: f64| -> bool {
+            Python::attach(|py| {
+                if let Err(e) = py.check_signals() {
+                    callback_error = Some(e);
+                    return false;
+                }
+                let Some(cb) = &progress else { return true };
+                match cb.call1(py, (fraction,)) {
+                    // `None` (a callback without a return value) means "go on"; only `False` stops.
+                    Ok(ret) => ret.is_none(py) || ret.is_truthy(py).unwrap_or(true),
+                    Err(e) => {
+                        callback_error = Some(e);
+                        false
+                    }
+                }
+            })
+        };
+        core_simulate(&wps, &params, &cfg, &mut on_progress)
+    });
+    if let Some(e) = callback_error {
+        return Err(e);
+    }
+    let res = result.py_err(py)?;
+
+    let columns = PyDict::new(py);
+    let n = res.log.len();
+    for (name, width, data) in res.log.into_columns() {
+        if width == 1 {
+            columns.set_item(name, PyArray1::from_vec(py, data))?;
+        } else {
+            let arr = Array2::from_shape_vec((n, width), data).map_err(|e| {
+                blucy_error(py, "SimulationError", &format!("log column {name}: {e}"), Some(name), None)
+            })?;
+            columns.set_item(name, arr.into_pyarray(py))?;
+        }
+    }
+    let status = PyDict::new(py);
+    status.set_item("kind", status_name(res.status.kind))?;
+    status.set_item("step", res.status.step)?;
+    status.set_item("time", res.status.time)?;
+    status.set_item("reason", &res.status.reason)?;
+    let metrics = PyDict::new(py);
+    for (name, value) in res.metrics.pairs() {
+        metrics.set_item(name, value)?;
+    }
+    let out = PyDict::new(py);
+    out.set_item("columns", columns)?;
+    out.set_item("status", status)?;
+    out.set_item("metrics", metrics)?;
+    Ok(out)
+}

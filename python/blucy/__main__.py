@@ -1,0 +1,5 @@
+"""``python -m blucy``: the command line."""
+
+from blucy.cli import main
+
+main()

@@ -1,0 +1,190 @@
+"""The Python entry point of a closed-loop run: :func:`simulate`.
+
+One call into Rust runs the whole closed loop (guidance, controller, allocation, thrusters, 6-DOF plant)
+with the GIL released; Python only prepares the inputs and wraps the log into a
+:class:`~blucy.results.SimulationResult`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from blucy import _core
+from blucy.config import Config, apply_overrides, case_config, load_config, load_vehicle, with_case_scenario
+from blucy.errors import ConfigError
+from blucy.mission import Mission, bundled_mission
+from blucy.results import SimulationResult, Status
+
+__all__ = ["as_mission", "as_vehicle", "run", "simulate"]
+
+ProgressCallback = Callable[[float], bool | None]
+
+
+def as_mission(mission: Mission | str | os.PathLike[str] | npt.ArrayLike | None) -> Mission:
+    """Turn a mission-like value into a :class:`Mission`.
+
+    Parameters
+    ----------
+    mission : Mission, path, array_like or None
+        A mission, a mission file (or the name of a bundled one), an (n, 3) array of local NED waypoints,
+        or None for the paper's survey.
+
+    Returns
+    -------
+    Mission
+        The validated mission.
+    """
+    if mission is None:
+        return bundled_mission("paper_survey")
+    if isinstance(mission, Mission):
+        return mission
+    if isinstance(mission, str | os.PathLike):
+        return Mission.load(Path(mission))
+    return Mission(np.asarray(mission, dtype=np.float64))
+
+
+def as_vehicle(vehicle: _core.Vehicle | str | os.PathLike[str] | None) -> _core.Vehicle:
+    """Turn a vehicle-like value into a :class:`blucy.Vehicle`.
+
+    Parameters
+    ----------
+    vehicle : Vehicle, path or None
+        A vehicle, a vehicle TOML file, or None for the default (DESIGN §4).
+
+    Returns
+    -------
+    Vehicle
+        The validated vehicle.
+    """
+    if vehicle is None or isinstance(vehicle, _core.Vehicle):
+        return vehicle or _core.Vehicle.default()
+    return load_vehicle(vehicle)
+
+
+def _as_config(config: Config | str | os.PathLike[str] | None, case: int | None) -> Config:
+    if config is None:
+        return case_config(case or 1)
+    if isinstance(config, str | os.PathLike):
+        config = load_config(config)
+    if not isinstance(config, Config):
+        raise ConfigError(f"config must be a blucy.Config or a file, got {type(config).__name__}")
+    if case is not None:
+        config = with_case_scenario(config, case)
+    return config
+
+
+def simulate(
+    mission: Mission | str | os.PathLike[str] | npt.ArrayLike | None = None,
+    vehicle: _core.Vehicle | str | os.PathLike[str] | None = None,
+    config: Config | str | os.PathLike[str] | None = None,
+    *,
+    case: int | None = None,
+    controller: str | None = None,
+    guidance_mode: str | None = None,
+    dt: float | None = None,
+    duration: float | None = None,
+    seed: int | None = None,
+    progress: ProgressCallback | None = None,
+    label: str | None = None,
+) -> SimulationResult:
+    """Run one closed-loop mission in Rust and return its log, status and metrics.
+
+    Parameters
+    ----------
+    mission : Mission, path, array_like or None, optional
+        The waypoints (default: the paper's survey, DESIGN §5).
+    vehicle : Vehicle or path, optional
+        The plant's parameters (default: the Blucy-class vehicle, DESIGN §4).
+    config : Config or path, optional
+        The run configuration; by default the ready-made configuration of ``case``.
+    case : {1, 2}, optional
+        The paper's scenario: 1 nominal, 2 with parameter uncertainty and disturbances. With ``config``
+        given, replaces its ``[scenario]`` table; without, selects the ready-made configuration (default 1).
+    controller : {"naismc", "ismc", "fel", "pid"}, optional
+        Overrides ``[controller] kind``.
+    guidance_mode : {"target", "projection"}, optional
+        Overrides ``[guidance] mode``.
+    dt : float, optional
+        Overrides the plant's integration step [s].
+    duration : float, optional
+        Overrides the time limit [s].
+    seed : int, optional
+        Overrides the seed of the Case 2 parameter uncertainty.
+    progress : callable, optional
+        Called from time to time with the fraction of the time limit simulated; returning ``False``
+        interrupts the run (the status is then ``"interrupted"``).
+    label : str, optional
+        Name of the run in tables and legends (default ``"Case N"`` or ``"run"``).
+
+    Returns
+    -------
+    SimulationResult
+        Named arrays of the log, the status and the metrics.
+
+    Raises
+    ------
+    MissionError, ParameterError, ConfigError
+        On bad input.
+    KeyboardInterrupt
+        On Ctrl-C during the run.
+
+    Examples
+    --------
+    >>> import blucy
+    >>> res = blucy.simulate(case=1)  # doctest: +SKIP
+    >>> res.status.completed, res.metrics()["cross_track_rms_straight"]  # doctest: +SKIP
+    """
+    mission = as_mission(mission)
+    vehicle = as_vehicle(vehicle)
+    cfg = _as_config(config, case)
+    cfg = apply_overrides(
+        cfg, controller=controller, guidance_mode=guidance_mode, dt=dt, duration=duration, seed=seed
+    )
+    if label is None:
+        label = f"Case {case}" if case is not None else ("Case 1" if config is None else "run")
+    return run(mission, vehicle, cfg, progress=progress, label=label)
+
+
+def run(
+    mission: Mission,
+    vehicle: _core.Vehicle,
+    config: Config,
+    *,
+    progress: ProgressCallback | None = None,
+    label: str = "run",
+) -> SimulationResult:
+    """Run validated inputs through the core (the step under :func:`simulate`, without conversions).
+
+    Parameters
+    ----------
+    mission : Mission
+        The waypoints.
+    vehicle : Vehicle
+        The plant's parameters.
+    config : Config
+        The run configuration, used as is.
+    progress : callable, optional
+        As for :func:`simulate`.
+    label : str, optional
+        Name of the run.
+
+    Returns
+    -------
+    SimulationResult
+        The result.
+    """
+    raw = _core.simulate(mission.waypoints, vehicle, config, progress)
+    return SimulationResult(
+        raw["columns"],
+        Status(**raw["status"]),
+        raw["metrics"],
+        label=label,
+        mission=mission,
+        config_toml=config.to_toml(),
+        vehicle_toml=vehicle.to_toml(),
+    )
