@@ -8,18 +8,22 @@ Examples
 >>> import blucy
 >>> mission = blucy.bundled_mission("paper_survey")
 >>> result = blucy.simulate(mission, case=1)  # doctest: +SKIP
->>> result.metrics()["cross_track_rms_straight"]  # doctest: +SKIP
+>>> result.metrics()["xte_rms_straight"]  # doctest: +SKIP
 """
 
 from __future__ import annotations
 
-from blucy._core import Vehicle
+from blucy._core import Config, Vehicle
 from blucy._core import __version__ as __version__
+from blucy.config import apply_overrides, case_config, load_config, load_vehicle
 from blucy.errors import BlucyError, ConfigError, MissionError, ParameterError, SimulationError
 from blucy.mission import Leg, Mission, Origin, bundled_mission
+from blucy.results import SimulationResult, Status
+from blucy.simulation import simulate
 
 __all__ = [
     "BlucyError",
+    "Config",
     "ConfigError",
     "Leg",
     "Mission",
@@ -27,6 +31,13 @@ __all__ = [
     "Origin",
     "ParameterError",
     "SimulationError",
+    "SimulationResult",
+    "Status",
     "Vehicle",
+    "apply_overrides",
     "bundled_mission",
+    "case_config",
+    "load_config",
+    "load_vehicle",
+    "simulate",
 ]

@@ -1,7 +1,7 @@
 """Type stubs of the extension module ``blucy._core`` (Rust, PyO3 + rust-numpy)."""
 
-from collections.abc import Sequence
-from typing import Final
+from collections.abc import Callable, Sequence
+from typing import Any, Final
 
 import numpy as np
 import numpy.typing as npt
@@ -47,3 +47,30 @@ class Vehicle:
     ) -> npt.NDArray[np.float64]:
         """One RK4 step of length dt from x with tau and current held."""
     def __eq__(self, other: object) -> bool: ...
+
+class Config:
+    """A validated run configuration ([sim], [guidance], [controller], [scenario], [metrics])."""
+
+    @staticmethod
+    def case1() -> Config:
+        """The paper's Case 1: nominal plant, no disturbance, no current."""
+    @staticmethod
+    def case2() -> Config:
+        """The paper's Case 2: seeded ±5 % parameter uncertainty and the sinusoidal disturbance."""
+    @staticmethod
+    def from_toml(text: str) -> Config:
+        """Parse and validate a configuration (missing keys take the defaults)."""
+    @staticmethod
+    def default_toml(case: int = 1) -> str:
+        """The configuration of Case 1 or 2 as TOML with a header comment."""
+    def to_toml(self) -> str:
+        """Serialise the configuration as TOML."""
+    def __eq__(self, other: object) -> bool: ...
+
+def simulate(
+    waypoints: npt.NDArray[np.float64] | Sequence[Sequence[float]],
+    vehicle: Vehicle,
+    config: Config,
+    progress: Callable[[float], bool | None] | None = None,
+) -> dict[str, Any]:
+    """Run one closed loop in Rust (GIL released); returns {"columns", "status", "metrics"}."""

@@ -162,7 +162,6 @@ def _metrics_table(results: Sequence[SimulationResult], title: str) -> Table:
     for res in results:
         table.add_column(res.label, justify="right")
     table.add_row("status", *[res.status.kind for res in results])
-    table.add_row("end time [s]", *[f"{res.status.time:.1f}" for res in results])
     names: list[str] = []
     for res in results:
         names += [k for k in res.metrics() if k not in names]

@@ -43,8 +43,8 @@ _OVERRIDE_KEYS: dict[str, tuple[str, str]] = {
     "controller": ("controller", "kind"),
     "guidance_mode": ("guidance", "mode"),
     "dt": ("sim", "dt"),
-    "duration": ("sim", "t_max"),
-    "seed": ("scenario", "seed"),
+    "duration": ("sim", "duration"),
+    "seed": ("sim", "seed"),
 }
 
 

@@ -224,7 +224,7 @@ class SimulationResult:
         Returns
         -------
         dict of str to float
-            E.g. ``cross_track_rms_straight``, ``u_error_rms``, ``saturation_fraction``...
+            E.g. ``xte_rms_straight``, ``u_rms``, ``saturated_fraction``, ``roll_max_deg``...
         """
         return dict(self._metrics)
 

@@ -137,7 +137,7 @@ def simulate(
     --------
     >>> import blucy
     >>> res = blucy.simulate(case=1)  # doctest: +SKIP
-    >>> res.status.completed, res.metrics()["cross_track_rms_straight"]  # doctest: +SKIP
+    >>> res.status.completed, res.metrics()["xte_rms_straight"]  # doctest: +SKIP
     """
     mission = as_mission(mission)
     vehicle = as_vehicle(vehicle)

@@ -20,29 +20,17 @@ pub(crate) fn vector_arg<const N: usize>(
     if let Ok(arr) = obj.extract::<PyReadonlyArrayDyn<'_, f64>>() {
         let view = arr.as_array();
         if view.ndim() != 1 || view.len() != N {
-            return Err(parameter_error(
-                py,
-                name,
-                &format!("expected shape ({N},), got {:?}", view.shape()),
-            ));
+            return Err(parameter_error(py, name, &format!("expected shape ({N},), got {:?}", view.shape())));
         }
         for (o, x) in out.iter_mut().zip(view.iter()) {
             *o = *x;
         }
     } else if let Ok(arr) = obj.cast::<PyUntypedArray>() {
         let dtype = arr.dtype();
-        return Err(parameter_error(
-            py,
-            name,
-            &format!("expected a float64 array, got dtype {dtype}"),
-        ));
+        return Err(parameter_error(py, name, &format!("expected a float64 array, got dtype {dtype}")));
     } else if let Ok(values) = obj.extract::<Vec<f64>>() {
         if values.len() != N {
-            return Err(parameter_error(
-                py,
-                name,
-                &format!("expected {N} values, got {}", values.len()),
-            ));
+            return Err(parameter_error(py, name, &format!("expected {N} values, got {}", values.len())));
         }
         for (o, x) in out.iter_mut().zip(values) {
             *o = x;
@@ -55,30 +43,17 @@ pub(crate) fn vector_arg<const N: usize>(
         ));
     }
     if let Some(i) = out.iter().position(|x| !x.is_finite()) {
-        return Err(parameter_error(
-            py,
-            name,
-            &format!("element {i} is not finite"),
-        ));
+        return Err(parameter_error(py, name, &format!("element {i} is not finite")));
     }
     Ok(out)
 }
 
-#[allow(dead_code)] // Used by the `simulate` binding, which waits for `blucy_core::sim`.
 /// Reads an `(n, 3)` array of finite waypoints (local NED metres) from a numpy array or nested sequence.
-pub(crate) fn waypoints_arg(
-    py: Python<'_>,
-    name: &str,
-    obj: &Bound<'_, PyAny>,
-) -> PyResult<Vec<[f64; 3]>> {
+pub(crate) fn waypoints_arg(py: Python<'_>, name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 3]>> {
     let rows: Vec<[f64; 3]> = if let Ok(arr) = obj.extract::<PyReadonlyArrayDyn<'_, f64>>() {
         let view = arr.as_array();
         if view.ndim() != 2 || view.shape().get(1) != Some(&3) {
-            return Err(parameter_error(
-                py,
-                name,
-                &format!("expected shape (n, 3), got {:?}", view.shape()),
-            ));
+            return Err(parameter_error(py, name, &format!("expected shape (n, 3), got {:?}", view.shape())));
         }
         view.rows()
             .into_iter()
@@ -92,19 +67,11 @@ pub(crate) fn waypoints_arg(
             .collect()
     } else if let Ok(arr) = obj.cast::<PyUntypedArray>() {
         let dtype = arr.dtype();
-        return Err(parameter_error(
-            py,
-            name,
-            &format!("expected a float64 array, got dtype {dtype}"),
-        ));
+        return Err(parameter_error(py, name, &format!("expected a float64 array, got dtype {dtype}")));
     } else if let Ok(rows) = obj.extract::<Vec<[f64; 3]>>() {
         rows
     } else {
-        return Err(parameter_error(
-            py,
-            name,
-            "expected an (n, 3) array of waypoints [north, east, down]",
-        ));
+        return Err(parameter_error(py, name, "expected an (n, 3) array of waypoints [north, east, down]"));
     };
     for (i, w) in rows.iter().enumerate() {
         if w.iter().any(|x| !x.is_finite()) {

@@ -44,14 +44,10 @@ pub(crate) fn blucy_error(
 /// Maps a core error onto the Python exception tree (see the module table).
 pub(crate) fn to_pyerr(py: Python<'_>, err: &Error) -> PyErr {
     match err {
-        Error::InvalidParameter {
-            field,
-            index,
-            reason,
-        } => blucy_error(py, "ParameterError", reason, Some(field), *index),
-        Error::Dimension { field, .. } => {
-            blucy_error(py, "ParameterError", &err.to_string(), Some(field), None)
+        Error::InvalidParameter { field, index, reason } => {
+            blucy_error(py, "ParameterError", reason, Some(field), *index)
         }
+        Error::Dimension { field, .. } => blucy_error(py, "ParameterError", &err.to_string(), Some(field), None),
         Error::InvalidPath { index, reason } => {
             blucy_error(py, "MissionError", reason, Some("waypoints"), Some(*index))
         }

@@ -7,6 +7,7 @@
 
 mod arrays;
 mod errors;
+mod run;
 mod vehicle;
 
 use pyo3::prelude::*;
@@ -16,5 +17,7 @@ use pyo3::prelude::*;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<vehicle::Vehicle>()?;
+    m.add_class::<run::Config>()?;
+    m.add_function(wrap_pyfunction!(run::simulate, m)?)?;
     Ok(())
 }

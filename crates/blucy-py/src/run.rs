@@ -2,7 +2,7 @@
 //! with the GIL released while the closed loop runs.
 
 use blucy_core::config::RunConfig;
-use blucy_core::sim::{simulate as core_simulate, StatusKind};
+use blucy_core::sim::simulate as core_simulate;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
@@ -71,16 +71,6 @@ impl Config {
     }
 }
 
-/// Python name of a run's end.
-fn status_name(kind: StatusKind) -> &'static str {
-    match kind {
-        StatusKind::Completed => "completed",
-        StatusKind::TimeLimit => "time_limit",
-        StatusKind::Diverged => "diverged",
-        StatusKind::Interrupted => "interrupted",
-    }
-}
-
 /// Runs one closed-loop mission (`blucy_core::sim::simulate`) with the GIL released.
 ///
 /// `progress(fraction)` (optional) is called every few thousand steps with the GIL re-acquired; Ctrl-C is
@@ -126,7 +116,7 @@ pub fn simulate<'py>(
     let res = result.py_err(py)?;
 
     let columns = PyDict::new(py);
-    let n = res.log.len();
+    let n = res.log.n;
     for (name, width, data) in res.log.into_columns() {
         if width == 1 {
             columns.set_item(name, PyArray1::from_vec(py, data))?;
@@ -138,7 +128,7 @@ pub fn simulate<'py>(
         }
     }
     let status = PyDict::new(py);
-    status.set_item("kind", status_name(res.status.kind))?;
+    status.set_item("kind", res.status.kind.as_str())?;
     status.set_item("step", res.status.step)?;
     status.set_item("time", res.status.time)?;
     status.set_item("reason", &res.status.reason)?;

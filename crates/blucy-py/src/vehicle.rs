@@ -156,7 +156,6 @@ impl Vehicle {
 
 /// Copies a 6x6 nalgebra matrix into a row-major numpy array.
 fn matrix6<'py>(py: Python<'py>, m: &nalgebra::Matrix6<f64>) -> Bound<'py, PyArray2<f64>> {
-    let rows: numpy::ndarray::Array2<f64> =
-        numpy::ndarray::Array2::from_shape_fn((6, 6), |(i, j)| m[(i, j)]);
+    let rows: numpy::ndarray::Array2<f64> = numpy::ndarray::Array2::from_shape_fn((6, 6), |(i, j)| m[(i, j)]);
     rows.to_pyarray(py)
 }
