@@ -205,14 +205,20 @@ pub struct Naismc {
     k_e: Vector3<f64>,
     k_d: Vector3<f64>,
     inv_eps: Vector3<f64>,
-    /// Network weights `W_hat` (`L x 3`, row `j` = node `j`).
-    w: [[f64; 3]; MAX_NODES],
+    /// Network weights `W_hat` (`L x 3`), stored by column (channel) so that eqs 26 and 33 are
+    /// contiguous dot products and scaled additions.
+    w: [[f64; MAX_NODES]; 3],
     /// Basis values of the last update.
     mu: [f64; MAX_NODES],
     d_hat: Vector3<f64>,
     int_e: Vector3<f64>,
     x_hat: Vector3<f64>,
     int_e0: Vector3<f64>,
+    /// Column scales `s_c` of `W_hat,c = s_c V_c` (`w` holds `V`).
+    w_scale: [f64; 3],
+    /// Squared column norms of `W_hat`, maintained incrementally (see `network_step`).
+    col_norm2: [f64; 3],
+    updates_since_resync: u32,
     /// Estimator rate without `g tau`, stored for the next Euler step (see module docs).
     pending: Vector3<f64>,
     started: bool,
@@ -239,12 +245,15 @@ impl Naismc {
             k_e,
             k_d: v(cfg.k_d),
             inv_eps: v(cfg.epsilon).map(|e| 1.0 / e),
-            w: [[0.0; 3]; MAX_NODES],
+            w: [[0.0; MAX_NODES]; 3],
             mu: [0.0; MAX_NODES],
             d_hat: Vector3::zeros(),
             int_e: Vector3::zeros(),
             x_hat: Vector3::zeros(),
             int_e0: Vector3::zeros(),
+            w_scale: [1.0; 3],
+            col_norm2: [0.0; 3],
+            updates_since_resync: 0,
             pending: Vector3::zeros(),
             started: false,
             cfg,
@@ -262,14 +271,17 @@ impl Naismc {
         &self.model
     }
 
-    /// The network weights in use, one row `[u, w, r]` per node.
-    pub fn weights(&self) -> &[[f64; 3]] {
-        self.w.get(..self.n).unwrap_or(&[])
+    /// Column `channel` (0, 1, 2 for `u, w, r`) of the network weights `W_hat`: one weight per node
+    /// (empty for a channel beyond 2).
+    pub fn weights(&self, channel: usize) -> impl Iterator<Item = f64> + '_ {
+        let s = self.w_scale.get(channel).copied().unwrap_or(0.0);
+        self.w.get(channel).and_then(|c| c.get(..self.n)).unwrap_or(&[]).iter().map(move |v| s * v)
     }
 
-    /// `||W_hat||_F`.
+    /// `||W_hat||_F`, computed from the weights (the controller's output carries an incrementally
+    /// maintained copy).
     pub fn weight_norm(&self) -> f64 {
-        sqrt(self.weights().iter().flatten().map(|x| x * x).sum())
+        sqrt((0..3).flat_map(|c| self.weights(c)).map(|x| x * x).sum())
     }
 
     /// The disturbance-observer bounds `D_hat`.
@@ -287,43 +299,148 @@ impl Naismc {
         self.x_hat
     }
 
-    /// Weight update (eq 33 with sigma-modification) and ball projection for the active channels; returns
-    /// `||W_hat||_F` after the update.
+    /// The network step, in one pass over the weights: evaluates `Delta_hat = W_hat^T mu(X)` (eq 26) with
+    /// the current weights, then takes the explicit Euler step of eq 33 with leakage,
+    /// `W_c <- (1 - dt Gamma sigma) W_c + dt Gamma E_x,c mu` in every active channel `c`, and the ball
+    /// projection. Returns `(Delta_hat, ||W_hat||_F)` (the norm after the step).
+    ///
+    /// Each column is stored as `W_c = s_c V_c`: the leakage and the projection only rescale `s_c`, and the
+    /// learning step is `V_c += (rate / s_c) mu`. When `s_c` falls below 1/4 it is folded back into `V_c`.
     #[inline]
-    fn learn_weights(&mut self, e_x: &Vector3<f64>, active: &Vector3<f64>, dt: f64) -> f64 {
+    fn network_step(
+        &mut self,
+        x: &[f64; 3],
+        e_x: &Vector3<f64>,
+        active: &Vector3<f64>,
+        dt: f64,
+    ) -> (Vector3<f64>, f64) {
+        let (n, mu2) = self.basis.eval_norm2(x, &mut self.mu);
+        let mu = self.mu.get(..n).unwrap_or(&[]);
         let gamma = self.cfg.gamma;
-        // Per channel: W_c <- (1 - dt Gamma sigma) W_c + dt Gamma E_x,c mu   (explicit Euler of eq 33 + leakage)
         let rate = (e_x * (dt * gamma)).component_mul(active);
         let keep = active.map(|a| 1.0 - a * dt * gamma * self.cfg.sigma);
+        let act = [active.x, active.y, active.z];
         let (rate, keep) = ([rate.x, rate.y, rate.z], [keep.x, keep.y, keep.z]);
-        let mut sq = [0.0; 3];
-        for (wj, &mj) in self.w.iter_mut().zip(self.mu.iter()).take(self.n) {
-            for (((wjc, r), k), s) in wj.iter_mut().zip(rate).zip(keep).zip(sq.iter_mut()) {
-                *wjc = *wjc * k + r * mj;
-                *s += *wjc * *wjc;
+        // Squared column norms by the identity |k W + r mu|^2 = k^2 |W|^2 + 2 k r (W . mu) + r^2 |mu|^2,
+        // where W . mu is the column's Delta_hat: no extra pass over the weights. Recomputed exactly
+        // every RESYNC updates so that rounding cannot accumulate.
+        let mut delta = [0.0; 3];
+        let columns = self.w.iter_mut().zip(self.w_scale.iter_mut()).zip(self.col_norm2.iter_mut());
+        for ((((((col, s), n2), d), r), k), a) in columns.zip(delta.iter_mut()).zip(rate).zip(keep).zip(act) {
+            let col = col.get_mut(..n).unwrap_or(&mut []);
+            if a > 0.0 {
+                let s_old = *s;
+                let s_new = k * s_old;
+                let v_mu = if s_new >= 0.25 {
+                    // s' V' = s' (V + (r / s') mu) = k s V + r mu.
+                    *s = s_new;
+                    dot_then_axpy(col, r / s_new, mu)
+                } else {
+                    // Fold the scale back: V' = k s V + r mu, s' = 1.
+                    *s = 1.0;
+                    dot_then_update(col, s_new, r, mu)
+                };
+                *d = s_old * v_mu;
+                *n2 = (k * k * *n2 + 2.0 * k * r * *d + r * r * mu2).max(0.0);
+            } else {
+                *d = *s * dot(col, mu);
             }
         }
-        let total: f64 = sq.iter().sum();
+        self.updates_since_resync += 1;
+        if self.updates_since_resync >= RESYNC {
+            self.resync_norms();
+        }
+        let total: f64 = self.col_norm2.iter().sum();
         let w_max = self.cfg.w_max;
         if w_max > 0.0 && total > w_max * w_max {
             // Ball projection restricted to the active columns: the frozen ones are held, the active ones
             // scaled onto the sphere of radius sqrt(w_max^2 - |W_frozen|^2).
-            let [a0, a1, a2] = [active.x, active.y, active.z];
-            let act = [a0, a1, a2];
-            let frozen: f64 = sq.iter().zip(act).map(|(s, a)| if a > 0.0 { 0.0 } else { *s }).sum();
+            let frozen: f64 = self.col_norm2.iter().zip(act).map(|(s, a)| if a > 0.0 { 0.0 } else { *s }).sum();
             let moving = total - frozen;
             let room = (w_max * w_max - frozen).max(0.0);
             let scale = if moving > 0.0 { sqrt(room / moving) } else { 1.0 };
-            let factor = act.map(|a| if a > 0.0 { scale } else { 1.0 });
-            for wj in self.w.iter_mut().take(self.n) {
-                for (wjc, f) in wj.iter_mut().zip(factor) {
-                    *wjc *= f;
+            for ((s, a), n2) in self.w_scale.iter_mut().zip(act).zip(self.col_norm2.iter_mut()) {
+                if a > 0.0 {
+                    *s *= scale;
+                    *n2 *= scale * scale;
                 }
             }
-            return sqrt(frozen + room.min(moving));
         }
-        sqrt(total)
+        (Vector3::from(delta), sqrt(self.col_norm2.iter().sum()))
     }
+
+    /// Recomputes the squared column norms of `W_hat` exactly.
+    fn resync_norms(&mut self) {
+        let n = self.n;
+        for (col, n2) in self.w.iter().zip(self.col_norm2.iter_mut()) {
+            let c = col.get(..n).unwrap_or(&[]);
+            *n2 = dot(c, c);
+        }
+        for (n2, s) in self.col_norm2.iter_mut().zip(self.w_scale) {
+            *n2 *= s * s;
+        }
+        self.updates_since_resync = 0;
+    }
+}
+
+/// Updates between exact recomputations of the weight norms.
+const RESYNC: u32 = 256;
+
+/// `sum a_i b_i` over the common length, with four partial sums so that the reduction vectorises.
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(p, q)| p * q).sum();
+    let mut acc = [0.0; 4];
+    for (x, y) in ca.zip(cb) {
+        for ((s, p), q) in acc.iter_mut().zip(x).zip(y) {
+            *s += p * q;
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// Returns `v . mu` for the values on entry, and sets `v <- v + c mu` element-wise.
+#[inline]
+fn dot_then_axpy(v: &mut [f64], c: f64, mu: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let mut cv = v.chunks_exact_mut(4);
+    let cm = mu.chunks_exact(4);
+    let tail_mu = cm.remainder();
+    for (x, m) in cv.by_ref().zip(cm) {
+        for ((s, vi), mi) in acc.iter_mut().zip(x.iter_mut()).zip(m) {
+            *s += *vi * mi;
+            *vi += c * mi;
+        }
+    }
+    let mut tail = 0.0;
+    for (vi, mi) in cv.into_remainder().iter_mut().zip(tail_mu) {
+        tail += *vi * mi;
+        *vi += c * mi;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// Returns `w . mu` for the weights on entry, and sets `w <- keep w + rate mu` element-wise (one
+/// explicit Euler step of eq 33 with leakage).
+#[inline]
+fn dot_then_update(w: &mut [f64], keep: f64, rate: f64, mu: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let mut cw = w.chunks_exact_mut(4);
+    let cm = mu.chunks_exact(4);
+    let tail_mu = cm.remainder();
+    for (x, m) in cw.by_ref().zip(cm) {
+        for ((s, wi), mi) in acc.iter_mut().zip(x.iter_mut()).zip(m) {
+            *s += *wi * mi;
+            *wi = *wi * keep + rate * mi;
+        }
+    }
+    let mut tail = 0.0;
+    for (wi, mi) in cw.into_remainder().iter_mut().zip(tail_mu) {
+        tail += *wi * mi;
+        *wi = *wi * keep + rate * mi;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 impl Controller for Naismc {
@@ -359,18 +476,13 @@ impl Controller for Naismc {
         // Composite error E_x = S - K_E S0 (eq 28).
         let e_x = s - self.k_e.component_mul(&s0);
 
-        // 3. Network Delta_hat = W_hat^T mu(X) (eq 26).
-        let mut delta_hat = Vector3::zeros();
-        if self.cfg.use_network {
-            let n = self.basis.eval(&[u, w, r], &mut self.mu);
-            let mut acc = [0.0; 3];
-            for (wj, &mj) in self.w.iter().zip(self.mu.iter()).take(n) {
-                for (a, wjc) in acc.iter_mut().zip(wj) {
-                    *a += wjc * mj;
-                }
-            }
-            delta_hat = Vector3::from(acc);
-        }
+        // 3. Network Delta_hat = W_hat^T mu(X) (eq 26) with the current weights; the same pass takes the
+        // learning step of eq 33 (it needs E_x only, so the order within the update is unchanged).
+        let (delta_hat, w_norm) = if self.cfg.use_network {
+            self.network_step(&[u, w, r], &e_x, &active, dt)
+        } else {
+            (Vector3::zeros(), 0.0)
+        };
         // Smoothed switching term D_hat ⊙ tanh(E_x / epsilon) (paper §4.2 replaces sgn).
         let switching = self.d_hat.component_mul(&e_x.component_mul(&self.inv_eps).map(tanh));
         let fx = self.model.f(u, v, w, r);
@@ -386,7 +498,6 @@ impl Controller for Naismc {
         }
 
         // Learning (eqs 33, 34 with the DESIGN §3.5 boundedness measures), explicit Euler.
-        let w_norm = if self.cfg.use_network { self.learn_weights(&e_x, &active, dt) } else { 0.0 };
         if self.cfg.use_observer {
             let step = self.k_d.component_mul(&e_x.abs()).component_mul(&active) * dt;
             let d_hat = self.d_hat + step;
@@ -401,13 +512,16 @@ impl Controller for Naismc {
     }
 
     fn reset(&mut self) {
-        self.w.iter_mut().for_each(|wj| *wj = [0.0; 3]);
+        self.w.iter_mut().flatten().for_each(|x| *x = 0.0);
         self.mu.iter_mut().for_each(|m| *m = 0.0);
         self.d_hat = Vector3::zeros();
         self.int_e = Vector3::zeros();
         self.x_hat = Vector3::zeros();
         self.int_e0 = Vector3::zeros();
         self.pending = Vector3::zeros();
+        self.w_scale = [1.0; 3];
+        self.col_norm2 = [0.0; 3];
+        self.updates_since_resync = 0;
         self.started = false;
     }
 
@@ -429,6 +543,10 @@ mod tests {
 
     fn model() -> DesignModel {
         DesignModel::from_params(&VehicleParams::blucy_default())
+    }
+
+    fn cols(c: &Naismc) -> [Vec<f64>; 3] {
+        [0, 1, 2].map(|ch| c.weights(ch).collect())
     }
 
     fn input(nu: [f64; 6], x_r: [f64; 3]) -> ControlInput {
@@ -483,9 +601,12 @@ mod tests {
         };
         let mut c = Naismc::new(cfg.clone(), m).unwrap();
         // Hand-set internal state.
-        for (j, wj) in c.w.iter_mut().enumerate().take(c.n) {
-            *wj = [0.01 * (j as f64).sin(), -0.02 * (j as f64 * 0.3).cos(), 0.005 * (j % 7) as f64];
+        for j in 0..c.n {
+            c.w[0][j] = 0.01 * (j as f64).sin();
+            c.w[1][j] = -0.02 * (j as f64 * 0.3).cos();
+            c.w[2][j] = 0.005 * (j % 7) as f64;
         }
+        c.resync_norms();
         c.d_hat = Vector3::new(0.03, 0.01, 0.04);
         c.int_e = Vector3::new(0.1, -0.05, 0.02);
         c.int_e0 = Vector3::new(-0.01, 0.02, 0.005);
@@ -503,7 +624,8 @@ mod tests {
             dt,
             ..ControlInput::default()
         };
-        let w_before = c.weights().to_vec(); // the update learns after using them
+        let [w0, w1, w2] = cols(&c); // the update learns after using them
+        let w_before: Vec<[f64; 3]> = (0..c.n).map(|j| [w0[j], w1[j], w2[j]]).collect();
         let out = c.update(&inp);
 
         // Independent computation, component by component.
@@ -562,13 +684,14 @@ mod tests {
         let mut c = Naismc::new(NaismcConfig { sigma: 0.0, ..NaismcConfig::default() }, model()).unwrap();
         let out = c.update(&input([0.3, 0.0, 0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0]));
         assert!(out.e_x.x < 0.0);
-        let sum_u: f64 = c.weights().iter().map(|w| w[0]).sum();
+        let sum_u: f64 = c.weights(0).sum();
         let mu_sum: f64 = c.mu.iter().take(c.n).sum();
         let expect = 0.05 * 2.0 * out.e_x.x * mu_sum;
         assert!(sum_u < 0.0 && (sum_u - expect).abs() < 1e-12 * expect.abs(), "{sum_u} vs {expect}");
         assert!((c.d_hat().x - 0.05 * 0.5 * out.e_x.x.abs()).abs() < 1e-15);
         // Channels without error do not learn.
-        assert!(c.weights().iter().all(|w| w[1] == 0.0 && w[2] == 0.0));
+        assert!(c.weights(1).chain(c.weights(2)).all(|w| w == 0.0));
+        assert_eq!(c.weights(3).count(), 0);
     }
 
     #[test]
@@ -593,18 +716,18 @@ mod tests {
         for _ in 0..20 {
             c.update(&inp);
         }
-        let (int0, w0, d0) = (c.integral(), c.weights().to_vec(), c.d_hat());
+        let (int0, w0, d0) = (c.integral(), cols(&c), c.d_hat());
         inp.saturated = [false, true, false];
         for _ in 0..20 {
             c.update(&inp);
         }
         assert_eq!(c.integral().y, int0.y, "heave integral must be held");
         assert_eq!(c.d_hat().y, d0.y);
-        assert!(c.weights().iter().zip(&w0).all(|(a, b)| a[1] == b[1]), "heave weights must be held");
+        assert_eq!(cols(&c)[1], w0[1], "heave weights must be held");
         // The others keep adapting.
         assert_ne!(c.integral().x, int0.x);
         assert_ne!(c.integral().z, int0.z);
-        assert!(c.weights().iter().zip(&w0).any(|(a, b)| a[0] != b[0]));
+        assert_ne!(cols(&c)[0], w0[0]);
 
         // With freezing off, the saturated channel adapts.
         let mut c =
@@ -623,13 +746,13 @@ mod tests {
         let mut inp = input([0.2, 0.0, 0.1, 0.0, 0.0, 0.1], [0.5, 0.0, 0.0]);
         for k in 0..100 {
             inp.saturated = [k % 3 == 0, false, k % 5 == 0];
-            let before = c.weights().to_vec();
+            let before = cols(&c);
             let out = c.update(&inp);
             assert!(out.w_norm <= 0.02 * (1.0 + 1e-12), "{}", out.w_norm);
             assert!((out.w_norm - c.weight_norm()).abs() < 1e-12);
             for (ch, sat) in inp.saturated.iter().enumerate() {
                 if *sat {
-                    assert!(c.weights().iter().zip(&before).all(|(a, b)| a[ch] == b[ch]));
+                    assert_eq!(cols(&c)[ch], before[ch]);
                 }
             }
         }

@@ -150,6 +150,13 @@ impl RbfBasis {
     /// underflow to 0 far outside the grid).
     #[inline]
     pub fn eval(&self, x: &[f64; 3], mu: &mut [f64; MAX_NODES]) -> usize {
+        self.eval_norm2(x, mu).0
+    }
+
+    /// As [`RbfBasis::eval`], and also returns `|mu|^2 = sum_j mu_j^2`, which factorises like the basis:
+    /// `(sum g_u^2) (sum g_w^2) (sum g_r^2)`.
+    #[inline]
+    pub fn eval_norm2(&self, x: &[f64; 3], mu: &mut [f64; MAX_NODES]) -> (usize, f64) {
         let mut gu = [0.0; MAX_NODES_PER_AXIS];
         let mut gw = [0.0; MAX_NODES_PER_AXIS];
         let mut gr = [0.0; MAX_NODES_PER_AXIS];
@@ -158,16 +165,20 @@ impl RbfBasis {
         au.eval(xu, &mut gu);
         aw.eval(xw, &mut gw);
         ar.eval(xr, &mut gr);
-        let mut out = mu.iter_mut();
+        let n = self.len();
+        let gr = gr.get(..ar.n).unwrap_or(&[]);
+        // Rows of n_r consecutive nodes share (i, j): mu[(i n_w + j) n_r + k] = g_u[i] g_w[j] g_r[k].
+        let mut rows = mu.get_mut(..n).unwrap_or(&mut []).chunks_exact_mut(ar.n.max(1));
         for &a in gu.iter().take(au.n) {
-            for &b in gw.iter().take(aw.n) {
+            for (&b, row) in gw.iter().take(aw.n).zip(rows.by_ref()) {
                 let ab = a * b;
-                for (&c, m) in gr.iter().take(ar.n).zip(out.by_ref()) {
+                for (m, &c) in row.iter_mut().zip(gr) {
                     *m = ab * c;
                 }
             }
         }
-        self.len()
+        let sq = |g: &[f64], k: usize| g.iter().take(k).map(|v| v * v).sum::<f64>();
+        (n, sq(&gu, au.n) * sq(&gw, aw.n) * sq(gr, ar.n))
     }
 }
 
@@ -194,6 +205,17 @@ mod tests {
                 let direct = (-d2).exp();
                 assert!((m - direct).abs() <= 1e-14 * direct.max(1e-300) + 1e-300, "node {j}: {m} vs {direct}");
             }
+        }
+    }
+
+    #[test]
+    fn factorised_norm_equals_sum_of_squares() {
+        let b = basis(&RbfConfig { nodes: [4, 5, 3], ..RbfConfig::default() });
+        let mut mu = [0.0; MAX_NODES];
+        for x in [[0.5, 0.1, -0.2], [1.6, -0.5, 0.45]] {
+            let (n, norm2) = b.eval_norm2(&x, &mut mu);
+            let direct: f64 = mu.iter().take(n).map(|m| m * m).sum();
+            assert!((norm2 - direct).abs() <= 1e-13 * direct, "{norm2} vs {direct}");
         }
     }
 
