@@ -355,7 +355,7 @@ impl Simulation {
             dt: tc,
         };
         let c = self.controller.update(&input);
-        let a = self.allocator.allocate(&c.tau);
+        let a = self.allocator.allocate_with_inflow(&c.tau, &nu);
         self.rpm_cmd = a.rpm;
         self.last_control = c;
         self.last_alloc = a;

@@ -61,6 +61,7 @@ impl Rng {
 fn config(mode: GuidanceMode) -> GuidanceConfig {
     GuidanceConfig {
         mode,
+        rate_limits: [0.0; 3],
         ..GuidanceConfig::default()
     }
 }

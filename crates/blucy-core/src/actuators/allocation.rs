@@ -236,6 +236,18 @@ impl Allocator {
     /// priorities). A non-finite command (NaN or infinite component) gives all thrusters idle (zero
     /// thrust and rpm, `tau = 0`) with every channel marked saturated; it never panics.
     pub fn allocate(&self, tau_cmd: &Vector3<f64>) -> Allocation {
+        self.allocate_impl(tau_cmd, None)
+    }
+
+    /// As [`Allocator::allocate`], but each thrust is turned into rpm through the thruster's
+    /// characteristic at its current axial inflow (from the body velocity `nu`, relative to the water as
+    /// far as the host knows it) instead of the bollard one, so that the thrust delivered in motion
+    /// matches the allocation (DESIGN §3.6, "current-J characteristic").
+    pub fn allocate_with_inflow(&self, tau_cmd: &Vector3<f64>, nu: &Vector6<f64>) -> Allocation {
+        self.allocate_impl(tau_cmd, Some(nu))
+    }
+
+    fn allocate_impl(&self, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>) -> Allocation {
         if !tau_cmd.iter().all(|x| x.is_finite()) {
             return Allocation::idle();
         }
@@ -276,7 +288,10 @@ impl Allocator {
             }
             // Guard against the last-ulp overshoot of the step computation.
             let ti = sat(*ti, l, h);
-            let rpm = th.rpm_for_thrust(ti);
+            let rpm = match nu {
+                Some(nu) => th.rpm_for_thrust_at(ti, th.inflow(nu)),
+                None => th.rpm_for_thrust(ti),
+            };
             if let (Some(to), Some(ro), Some(so)) =
                 (out.thrust.get_mut(i), out.rpm.get_mut(i), out.saturated.get_mut(i))
             {

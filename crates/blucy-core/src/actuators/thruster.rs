@@ -251,6 +251,46 @@ impl Thruster {
         (sat(rpm_cmd, -self.max_rpm, self.max_rpm) - rpm) / self.time_constant
     }
 
+    /// The rpm that produces `thrust` at the axial inflow `v_a` (same sign convention as
+    /// [`Thruster::thrust_torque`]): the inverse of `T = rho n|n| D^4 K_T(J)`, `J = V_a / (|n| D)`, solved by
+    /// Newton's method on `g(n) = n^2 K_T(V/(nD))`, which increases monotonically in `n` because
+    /// `K_T' < 0` on the first quadrant (DESIGN §3.6: "the inverse of the current-J characteristic").
+    /// With no inflow in the propeller's own sense it is the bollard inverse. Clamped to `±max_rpm`.
+    pub fn rpm_for_thrust_at(&self, thrust: f64, v_a: f64) -> f64 {
+        if thrust == 0.0 || !thrust.is_finite() || !v_a.is_finite() {
+            return self.rpm_for_thrust(thrust);
+        }
+        let reverse = thrust < 0.0;
+        let v_own = if reverse { -v_a } else { v_a };
+        if v_own <= 0.0 {
+            return self.rpm_for_thrust(thrust);
+        }
+        let eff = if reverse { self.reverse_efficiency } else { 1.0 };
+        let d = self.diameter;
+        let target = thrust.abs() / (eff * self.rho * d * d * d * d * self.thrust_factor);
+        // Below n_min the propeller is at or beyond J = j_zero and gives no thrust.
+        let n_min = v_own / (d * self.j_zero);
+        let mut n = (self.rpm_for_thrust(thrust).abs() / 60.0).max(n_min * 1.05);
+        let n_max = self.max_rpm / 60.0;
+        for _ in 0..6 {
+            let j = sat(v_own / (n * d), 0.0, self.j_zero);
+            let kt = ka470::k_t(j, self.pitch_ratio);
+            let h = 1e-6;
+            let dkt = (ka470::k_t(j + h, self.pitch_ratio) - ka470::k_t(j - h, self.pitch_ratio)) / (2.0 * h);
+            let g = n * n * kt - target;
+            let dg = 2.0 * n * kt - (v_own / d) * dkt;
+            if !(dg > 0.0) {
+                break;
+            }
+            n = (n - g / dg).max(n_min * (1.0 + 1e-9));
+            if n > 2.0 * n_max {
+                break;
+            }
+        }
+        let rpm = 60.0 * if reverse { -n } else { n };
+        sat(rpm, -self.max_rpm, self.max_rpm)
+    }
+
     /// Shaft speed [rpm] that gives `thrust` [N] at bollard (`J = 0`): the inverse of
     /// `T = rho n|n| D^4 K_T(0)` (times `reverse_efficiency` for `T < 0`), clamped to `±max_rpm`.
     /// NaN gives NaN.
@@ -439,6 +479,25 @@ mod tests {
             assert_eq!(th.rpm_for_thrust(-1e6), -th.max_rpm());
             assert!(th.rpm_for_thrust(f64::NAN).is_nan());
         }
+    }
+
+    #[test]
+    fn rpm_for_thrust_at_inverts_the_characteristic_in_motion() {
+        let th = surge();
+        for &v_a in &[0.0, 0.2, 0.45, 0.8, -0.3] {
+            for &t in &[1.0, 5.0, 20.0, 35.0, -3.0, -15.0] {
+                let rpm = th.rpm_for_thrust_at(t, v_a);
+                let (got, _) = th.thrust_torque(rpm, v_a);
+                if rpm.abs() >= th.max_rpm() {
+                    // Out of reach at this inflow: the limit rpm gives less than asked, never more.
+                    assert!(got.abs() < t.abs(), "T = {t}, V_a = {v_a}: saturated yet {got}");
+                } else {
+                    assert!((got - t).abs() < 1e-6 * t.abs().max(1.0), "T = {t}, V_a = {v_a}: got {got}");
+                }
+            }
+        }
+        // Forward inflow costs rpm: more rpm than at bollard for the same thrust.
+        assert!(th.rpm_for_thrust_at(20.0, 0.45) > th.rpm_for_thrust(20.0));
     }
 
     #[test]

@@ -30,11 +30,16 @@ use crate::math::{atan, cos, sat, sin, sqrt, ssa};
 pub enum GuidanceMode {
     /// A virtual target moves along the path at `U_d` (the paper's reading of eqs 8-13); the active
     /// segment is the target's and switches when the target passes the segment's end.
-    #[default]
     Target,
     /// The desired point is the vehicle's orthogonal projection on the active segment, so `x_e = 0`;
     /// the segment switches when the vehicle's along-track progress passes the segment's end or the
     /// vehicle enters the circle of acceptance of the end waypoint.
+    ///
+    /// The default: in target mode `-gamma1 x_e` and `1/cos` of eq 13 speed the vehicle up exactly in
+    /// the turns, which widens them, saturates the thrusters and leaves a long cross-track transient
+    /// after each corner (DESIGN §7; measured in the README). Projection mode cuts the corner by the
+    /// acceptance radius instead.
+    #[default]
     Projection,
 }
 
@@ -54,7 +59,7 @@ pub enum SpeedLaw {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GuidanceConfig {
-    /// Placement of the desired point: `"target"` (default, the paper's) or `"projection"`.
+    /// Placement of the desired point: `"projection"` (default) or `"target"` (the paper's reading).
     pub mode: GuidanceMode,
     /// Desired horizontal speed along the path `U_d` [m/s] (eq 10).
     pub u_d: f64,
@@ -90,12 +95,19 @@ pub struct GuidanceConfig {
     /// vehicle is slowed down in a turn — without it, `-gamma1 x_e` would speed the vehicle up in the
     /// turn and widen it (DESIGN §7).
     pub max_target_lead: f64,
+    /// Reference shaping (a deviation from the paper, which feeds the raw laws of eqs 13, 14 and 20 to
+    /// the controller): largest rates of change of `[u_r, w_r, r_r]` [m/s^2, m/s^2, rad/s^2]. The raw
+    /// references step at every waypoint switch (eq 16 turns `psi_d` by the course change at once);
+    /// a step is infeasible for thrust-limited actuators and shows up as saturated thrusters and large
+    /// tracking errors. Rate-limiting them gives references the vehicle can follow, with a bounded
+    /// `X_r_dot` and no reset needed at switches. A rate of 0 disables shaping for that channel.
+    pub rate_limits: [f64; 3],
 }
 
 impl Default for GuidanceConfig {
     fn default() -> Self {
         Self {
-            mode: GuidanceMode::Target,
+            mode: GuidanceMode::Projection,
             u_d: 0.5,
             lookahead: 3.0,
             gamma1: 0.1,
@@ -110,6 +122,7 @@ impl Default for GuidanceConfig {
             subtract_sway: false,
             derivative_time_constant: 0.2,
             max_target_lead: 5.0,
+            rate_limits: [0.05, 0.05, 0.15],
         }
     }
 }
@@ -142,7 +155,8 @@ impl GuidanceConfig {
             "guidance.derivative_time_constant",
             self.derivative_time_constant,
         )?;
-        positive("guidance.max_target_lead", self.max_target_lead)
+        positive("guidance.max_target_lead", self.max_target_lead)?;
+        crate::error::each("guidance.rate_limits", &self.rate_limits, non_negative)
     }
 }
 
@@ -404,17 +418,31 @@ impl LosGuidance {
         let w_r = sat(w_d - cfg.gamma2 * z_e, -cfg.w_max, cfg.w_max);
         let r_r = sat(psi_d_dot - cfg.gamma3 * psi_e, -cfg.r_max, cfg.r_max);
 
+        // --- Reference shaping: rate limits on [u_r, w_r, r_r] (see `rate_limits`). At the first update the
+        // shaped reference starts from the measured [u, w, r] (bumpless start).
+        let raw = Vector3::new(u_r, w_r, r_r);
+        let measured = Vector3::new(u, nu.z, nu.b);
+        let mut x_r = raw;
+        let shaping = cfg.rate_limits.iter().any(|&l| l > 0.0);
+        for (k, &limit) in cfg.rate_limits.iter().enumerate() {
+            if limit > 0.0 {
+                let prev = if first { measured[k] } else { self.x_r_prev[k] };
+                let step = if dt_ok { limit * dt } else { 0.0 };
+                x_r[k] = sat(raw[k], prev - step, prev + step);
+            }
+        }
         // --- Filtered derivative of X_r: s/(T_f s + 1) by backward Euler,
-        // d_k = (T_f d_{k-1} + X_k - X_{k-1}) / (T_f + dt). Reset at the first update and at a switch,
-        // where X_r steps: a step is not differentiated.
-        let x_r = Vector3::new(u_r, w_r, r_r);
-        if first || switched {
+        // d_k = (T_f d_{k-1} + X_k - X_{k-1}) / (T_f + dt). Reset at the first update; without shaping also at
+        // a switch, where X_r steps: a step is not differentiated. Shaped references are continuous with a
+        // bounded slope, so their derivative needs no reset.
+        if first || (switched && !shaping) {
             self.x_r_dot = Vector3::zeros();
         } else if dt_ok {
             let tf = cfg.derivative_time_constant;
             self.x_r_dot = (self.x_r_dot * tf + (x_r - self.x_r_prev)) / (tf + dt);
         }
         self.x_r_prev = x_r;
+        let (u_r, w_r, r_r) = (x_r[0], x_r[1], x_r[2]);
         self.started = true;
 
         GuidanceOutput {
@@ -441,6 +469,11 @@ mod tests {
     use super::*;
     use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
+    /// The paper's laws without reference shaping: what eqs 13-20 say, for the tests of those equations.
+    fn raw() -> GuidanceConfig {
+        GuidanceConfig { rate_limits: [0.0; 3], ..GuidanceConfig::default() }
+    }
+
     fn straight(psi_p: f64) -> Path {
         let (c, s) = (cos(psi_p), sin(psi_p));
         Path::new(&[[0.0, 0.0, 5.0], [100.0 * c, 100.0 * s, 5.0]]).unwrap()
@@ -450,7 +483,7 @@ mod tests {
         LosGuidance::new(
             GuidanceConfig {
                 mode,
-                ..GuidanceConfig::default()
+                ..raw()
             },
             path,
         )
@@ -714,9 +747,10 @@ mod tests {
         let path = straight(0.0);
         for law in [SpeedLaw::Corrected, SpeedLaw::Paper] {
             let cfg = GuidanceConfig {
+                mode: GuidanceMode::Target,
                 speed_law: law,
                 u_max: 2.0,
-                ..GuidanceConfig::default()
+                ..raw()
             };
             // y_e = 1 m: cos(psi_d - psi_p) = 3 / sqrt(10) ~ 0.949 (above cos_min).
             let mut g = LosGuidance::new(cfg.clone(), path.clone()).unwrap();
@@ -743,8 +777,9 @@ mod tests {
         let o = g.update(0.0, 0.05, &eta(20.0, 40.0, 5.0, 0.0), &Vector6::zeros());
         assert!((o.u_r - 0.5 / 0.8).abs() < 1e-12);
         let cfg = GuidanceConfig {
+            mode: GuidanceMode::Target,
             max_target_lead: 50.0,
-            ..GuidanceConfig::default()
+            ..raw()
         };
         let mut g = LosGuidance::new(cfg, path).unwrap();
         let e = eta(1.0, 0.0, 5.0, 0.0);
@@ -761,7 +796,7 @@ mod tests {
         let cfg = GuidanceConfig {
             subtract_sway: true,
             mode: GuidanceMode::Projection,
-            ..GuidanceConfig::default()
+            ..raw()
         };
         let mut g = LosGuidance::new(cfg, straight(0.0)).unwrap();
         let nu = Vector6::new(0.4, 0.3, 0.0, 0.0, 0.0, 0.0);
@@ -816,7 +851,7 @@ mod tests {
         let cfg = GuidanceConfig {
             mode: GuidanceMode::Projection,
             acceptance_radius: 0.0,
-            ..GuidanceConfig::default()
+            ..raw()
         };
         let mut g = LosGuidance::new(cfg, path.clone()).unwrap();
         let nu = Vector6::new(0.5, 0.0, 0.0, 0.0, 0.0, 0.0);
@@ -853,7 +888,7 @@ mod tests {
         let cfg = GuidanceConfig {
             mode: GuidanceMode::Projection,
             acceptance_radius: 2.0,
-            ..GuidanceConfig::default()
+            ..raw()
         };
         let mut g = LosGuidance::new(cfg, path).unwrap();
         assert_eq!(
@@ -897,5 +932,36 @@ mod tests {
             assert!(o.x_r_dot.iter().all(|d| d.is_finite()));
             assert!(o.u_r.is_finite() && o.r_r.is_finite() && o.w_r.is_finite());
         }
+    }
+
+    #[test]
+    fn shaped_references_are_continuous_with_bounded_slope_across_switches() {
+        // A 90-degree corner: the raw r_r steps to r_max at the switch; the shaped one ramps.
+        let path = Path::new(&[[0.0, 0.0, 5.0], [20.0, 0.0, 5.0], [20.0, 20.0, 5.0]]).unwrap();
+        let cfg = GuidanceConfig::default();
+        let limits = cfg.rate_limits;
+        let mut g = LosGuidance::new(cfg, path).unwrap();
+        let dt = 0.05;
+        let (mut x, mut y, mut psi) = (0.0f64, 0.0f64, 0.0f64);
+        let mut prev: Option<Vector3<f64>> = None;
+        let mut switched = false;
+        for k in 0..2000 {
+            let nu = Vector6::new(0.5, 0.0, 0.0, 0.0, 0.0, 0.0);
+            let out = g.update(k as f64 * dt, dt, &eta(x, y, 5.0, psi), &nu);
+            switched |= out.switched;
+            let xr = Vector3::new(out.u_r, out.w_r, out.r_r);
+            if let Some(p) = prev {
+                for c in 0..3 {
+                    assert!((xr[c] - p[c]).abs() <= limits[c] * dt * (1.0 + 1e-12), "channel {c} jumps at step {k}");
+                    assert!(out.x_r_dot[c].abs() <= limits[c] * (1.0 + 1e-9), "X_r_dot[{c}] beyond its rate limit");
+                }
+            }
+            prev = Some(xr);
+            // Ideal inner loop on the shaped references.
+            psi += out.r_r * dt;
+            x += 0.5 * cos(psi) * dt;
+            y += 0.5 * sin(psi) * dt;
+        }
+        assert!(switched, "the corner was never reached");
     }
 }
