@@ -79,6 +79,55 @@ fn closed_loop<C: Controller>(
     x
 }
 
+/// Thrust limits of the default vehicle in `X`, `Z`, `N` (two 40 N surge, two 25 N vertical thrusters,
+/// differential surge thrust at +-0.2 m).
+const TAU_MAX: [f64; 3] = [80.0, 50.0, 16.0];
+
+/// A step from rest to `x_r` with the commands clipped at [`TAU_MAX`]; the controller sees the applied
+/// force and the saturation flags as from the allocator. Returns the largest overshoot per channel after
+/// the first crossing of the reference and the final error.
+fn saturated_step<C: Controller>(
+    ctrl: &mut C,
+    plant: &DesignModel,
+    x_r: Vector3<f64>,
+    t_end: f64,
+) -> ([f64; 3], Vector3<f64>) {
+    let mut x = Vector4::zeros();
+    let mut applied = Vector3::zeros();
+    let mut saturated = [false; 3];
+    let mut crossed = [false; 3];
+    let mut overshoot = [0.0_f64; 3];
+    let steps = (t_end / DT_CTRL).round() as usize;
+    for k in 0..steps {
+        let t = k as f64 * DT_CTRL;
+        let input = ControlInput {
+            nu: Vector6::new(x.x, x.y, x.z, 0.0, 0.0, x.w),
+            x_r,
+            tau_applied: applied,
+            saturated,
+            dt: DT_CTRL,
+            ..ControlInput::default()
+        };
+        let cmd = ctrl.update(&input).tau;
+        for i in 0..3 {
+            applied[i] = cmd[i].clamp(-TAU_MAX[i], TAU_MAX[i]);
+            saturated[i] = cmd[i].abs() > TAU_MAX[i];
+        }
+        for i in 0..SUBSTEPS {
+            x = rk4_step(plant, t + i as f64 * DT_PLANT, &x, &DesignInput { tau: applied, d: [0.0; 4] }, DT_PLANT);
+        }
+        let e = tracking_error(&x, &x_r);
+        for i in 0..3 {
+            // Steps are positive: overshoot is e > 0 after the first crossing.
+            crossed[i] |= e[i] >= 0.0;
+            if crossed[i] {
+                overshoot[i] = overshoot[i].max(e[i]);
+            }
+        }
+    }
+    (overshoot, tracking_error(&x, &x_r))
+}
+
 fn tracking_error(x: &Vector4<f64>, x_r: &Vector3<f64>) -> Vector3<f64> {
     Vector3::new(x.x, x.z, x.w) - x_r
 }
@@ -132,6 +181,31 @@ fn naismc_drives_error_to_zero_on_nominal_model() {
     assert!(e_late < 1e-4, "late error {e_late}");
     assert!(e_late < 0.01 * e_early.max(1e-3), "early {e_early}, late {e_late}");
     assert!(x.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn freezing_prevents_windup_in_saturated_steps() {
+    // From rest to 0.6 m/s, 0.2 m/s, 0.3 rad/s: every channel saturates at first (tau_X ~ 110 (4 x 0.6)
+    // ~ 260 N > 80 N). With the integrals and adaptation frozen while saturated, the step settles with a
+    // small overshoot (what remains comes from the learning after desaturation: eq 33 acts like an extra
+    // integrator on E_x); without freezing, the integral and the weights wind up during the saturated phase
+    // and the overshoot is at least twice as large.
+    let plant = nominal();
+    let x_r = Vector3::new(0.6, 0.2, 0.3);
+    let mut frozen = Naismc::new(NaismcConfig::default(), plant).unwrap();
+    let (over_frozen, e_frozen) = saturated_step(&mut frozen, &plant, x_r, 60.0);
+    let mut free = Naismc::new(NaismcConfig { freeze_on_saturation: false, ..NaismcConfig::default() }, plant).unwrap();
+    let (over_free, _) = saturated_step(&mut free, &plant, x_r, 60.0);
+    assert!(e_frozen.norm() < 1e-4, "final error {e_frozen}");
+    for i in 0..3 {
+        assert!(over_frozen[i] < 0.1 * x_r[i], "channel {i}: overshoot {} with freezing", over_frozen[i]);
+        assert!(
+            over_frozen[i] < 0.5 * over_free[i],
+            "channel {i}: {} vs {} without freezing",
+            over_frozen[i],
+            over_free[i]
+        );
+    }
 }
 
 #[test]

@@ -58,6 +58,10 @@
 //! 3. `mu(X_k)`, `Delta_hat` (eq 26) and `tau_k` (eq 27) with the current `W_hat_k`, `D_hat_k`;
 //! 4. store `r_k`; learning step `W_hat_k+1`, `D_hat_k+1` (eqs 33, 34 with the modifications above).
 //!
+//! (In the code, the weight step of 4 shares one pass over the weights with `Delta_hat` of 3: it needs
+//! only `E_x` and `mu`, and `Delta_hat` is taken from the weights before the step, so the result is the
+//! same. One update of the default 5x5x5 network costs 15 exponentials and about 1500 flops.)
+//!
 //! # Discrete-time chattering condition (DESIGN §7)
 //! At the control period the loop is a sampled system; keep `(lambda1 + K1) dt`, `(lambda2 + K0) dt` and
 //! `(d_max / epsilon) dt` (the slope of the smoothed switching term) well below 2, or the command

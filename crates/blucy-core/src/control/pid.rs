@@ -199,7 +199,12 @@ mod tests {
         plant_m.d_lin = m.d_lin.map(|d| d * 1.2);
         let plant = WithKinematics { m: plant_m, d: [0.02, 0.0, -0.0245, 0.01] };
         let mut pid = Pid::new(PidConfig::default(), m).unwrap();
-        let (u_d, z_d, psi_d) = (0.5, 2.0, 0.5);
+        // A 5 m depth step and an 86 degree turn from rest, with the guidance limits of DESIGN §4
+        // (|w_r| <= 0.15 m/s, |r_r| <= 0.45 rad/s) and the default vehicle's thrust limits.
+        let (u_d, z_d, psi_d) = (0.5, 5.0, 1.5);
+        let tau_max = [80.0, 50.0, 16.0];
+        let mut saturated = [false; 3];
+        let mut max_overshoot_z = 0.0_f64;
         let (gamma2, gamma3) = (0.5, 0.8);
         let mut x = SVector::<f64, 6>::zeros();
         let mut tau = Vector3::zeros();
@@ -209,14 +214,20 @@ mod tests {
             let (z_e, psi_e) = (x[4] - z_d, crate::math::ssa(x[5] - psi_d));
             let input = ControlInput {
                 nu: Vector6::new(x[0], x[1], x[2], 0.0, 0.0, x[3]),
-                x_r: Vector3::new(u_d, -gamma2 * z_e, -gamma3 * psi_e),
+                x_r: Vector3::new(u_d, (-gamma2 * z_e).clamp(-0.15, 0.15), (-gamma3 * psi_e).clamp(-0.45, 0.45)),
                 psi_e,
                 z_e,
                 tau_applied: tau,
+                saturated,
                 dt,
                 ..ControlInput::default()
             };
-            tau = pid.update(&input).tau;
+            let cmd = pid.update(&input).tau;
+            for i in 0..3 {
+                tau[i] = cmd[i].clamp(-tau_max[i], tau_max[i]);
+                saturated[i] = cmd[i].abs() > tau_max[i];
+            }
+            max_overshoot_z = max_overshoot_z.max(x[4] - z_d);
             for i in 0..5 {
                 x = rk4_step(&plant, t + f64::from(i) * 0.01, &x, &tau, 0.01);
             }
@@ -225,6 +236,7 @@ mod tests {
         assert!((x[4] - z_d).abs() < 1e-3, "z = {}", x[4]);
         assert!((x[5] - psi_d).abs() < 1e-3, "psi = {}", x[5]);
         assert!(x[2].abs() < 1e-3 && x[3].abs() < 1e-3);
+        assert!(max_overshoot_z < 0.25, "depth overshoot {max_overshoot_z}");
     }
 
     #[test]
