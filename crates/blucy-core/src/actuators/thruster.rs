@@ -279,7 +279,7 @@ impl Thruster {
             let dkt = (ka470::k_t(j + h, self.pitch_ratio) - ka470::k_t(j - h, self.pitch_ratio)) / (2.0 * h);
             let g = n * n * kt - target;
             let dg = 2.0 * n * kt - (v_own / d) * dkt;
-            if !(dg > 0.0) {
+            if dg.is_nan() || dg <= 0.0 {
                 break;
             }
             n = (n - g / dg).max(n_min * (1.0 + 1e-9));
