@@ -250,3 +250,31 @@ def test_console_script_is_installed():
     assert proc.returncode == 0
     for command in ("simulate", "compare", "mission", "params", "config"):
         assert command in proc.stdout
+
+
+def test_ctrl_c_interrupts_a_run(tmp_path):
+    import signal
+    import time
+
+    mission = tmp_path / "long.toml"
+    Mission([[0, 0, 0], [100000, 0, 2]], name="long").save(mission)
+    config = tmp_path / "run.toml"
+    config.write_text("[sim]\nduration = 200000.0\n")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "blucy", "simulate", "--mission", str(mission), "--config", str(config)],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(3.0)
+    assert proc.poll() is None, "the run should still be going"
+    proc.send_signal(signal.SIGINT)
+    try:
+        _out, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise AssertionError("Ctrl-C did not stop the run within 30 s") from None
+    assert proc.returncode == 130
+    assert "interrupted" in err
+    assert "Traceback" not in err
