@@ -219,8 +219,8 @@ VehicleOpt = Annotated[
 ConfigOpt = Annotated[
     Path | None, typer.Option("--config", help="Run configuration TOML file (`blucy config`).")
 ]
-DtOpt = Annotated[float | None, typer.Option("--dt", help="Plant integration step [s].")]
-DurationOpt = Annotated[float | None, typer.Option("--duration", help="Time limit of a run [s].")]
+DtOpt = Annotated[float | None, typer.Option("--dt", help="Plant integration step (s).")]
+DurationOpt = Annotated[float | None, typer.Option("--duration", help="Time limit of a run (s).")]
 SeedOpt = Annotated[int | None, typer.Option("--seed", help="Seed of the Case 2 parameter uncertainty.")]
 GuidanceOpt = Annotated[
     GuidanceChoice | None, typer.Option("--guidance-mode", help="LOS desired point: target or projection.")
