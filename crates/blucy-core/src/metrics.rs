@@ -162,51 +162,58 @@ impl Metrics {
         let mut err_straight = [Acc::default(); 3];
         let (mut peak_rpm, mut peak_thrust, mut sat, mut energy, mut drpm) = (0.0f64, 0.0f64, 0usize, 0.0, 0.0);
         let (mut wmax, mut dmax, mut vmax, mut rollmax, mut pitchmax, mut smax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        // A log built by `Simulation` has every column at its full length; a hand-made, inconsistent log
+        // reads NaN where a value is missing instead of panicking.
+        let at = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(f64::NAN);
         let nu_idx = [0usize, 2, 5];
         for i in 0..n {
-            let t = log.t[i];
-            let s = log.s[i];
+            let t = at(&log.t, i);
+            let s = at(&log.s, i);
             smax = smax.max(s);
             let turn = in_turn(s);
-            let y = log.y_e[i];
+            let y = at(&log.y_e, i);
             if turn {
                 xt.add(y);
             } else {
                 xs.add(y);
             }
             if t >= config.settle_time {
-                depth.add(log.z_e[i]);
-                head.add(log.psi_e[i]);
+                depth.add(at(&log.z_e, i));
+                head.add(at(&log.psi_e, i));
                 for (k, &j) in nu_idx.iter().enumerate() {
-                    let e = log.nu[6 * i + j] - log.x_r[3 * i + k];
-                    err[k].add(e);
+                    let e = at(&log.nu, 6 * i + j) - at(&log.x_r, 3 * i + k);
+                    if let Some(a) = err.get_mut(k) {
+                        a.add(e);
+                    }
                     if !turn {
-                        err_straight[k].add(e);
+                        if let Some(a) = err_straight.get_mut(k) {
+                            a.add(e);
+                        }
                     }
                 }
             }
             for j in 0..6 {
-                peak_rpm = peak_rpm.max(log.rpm[6 * i + j].abs());
-                peak_thrust = peak_thrust.max(log.thrust[6 * i + j].abs());
+                peak_rpm = peak_rpm.max(at(&log.rpm, 6 * i + j).abs());
+                peak_thrust = peak_thrust.max(at(&log.thrust, 6 * i + j).abs());
                 if i > 0 {
-                    drpm += (log.rpm_cmd[6 * i + j] - log.rpm_cmd[6 * (i - 1) + j]).abs() / 6.0;
+                    drpm += (at(&log.rpm_cmd, 6 * i + j) - at(&log.rpm_cmd, 6 * (i - 1) + j)).abs() / 6.0;
                 }
             }
-            if log.saturated[i] > 0.5 {
+            if at(&log.saturated, i) > 0.5 {
                 sat += 1;
             }
             if i > 0 {
-                energy += 0.5 * (log.power[i] + log.power[i - 1]) * (log.t[i] - log.t[i - 1]);
+                energy += 0.5 * (at(&log.power, i) + at(&log.power, i - 1)) * (at(&log.t, i) - at(&log.t, i - 1));
             }
-            wmax = wmax.max(log.w_norm[i]);
+            wmax = wmax.max(at(&log.w_norm, i));
             for k in 0..3 {
-                dmax = dmax.max(log.d_hat[3 * i + k]);
+                dmax = dmax.max(at(&log.d_hat, 3 * i + k));
             }
-            vmax = vmax.max(log.nu[6 * i + 1].abs());
-            rollmax = rollmax.max(log.eta[6 * i + 3].abs().to_degrees());
-            pitchmax = pitchmax.max(log.eta[6 * i + 4].abs().to_degrees());
+            vmax = vmax.max(at(&log.nu, 6 * i + 1).abs());
+            rollmax = rollmax.max(at(&log.eta, 6 * i + 3).abs().to_degrees());
+            pitchmax = pitchmax.max(at(&log.eta, 6 * i + 4).abs().to_degrees());
         }
-        m.duration = log.t[n - 1];
+        m.duration = at(&log.t, n - 1);
         m.progress = if m.path_length > 0.0 { (smax / m.path_length).min(1.0) } else { f64::NAN };
         m.xte_rms_straight = xs.rms();
         m.xte_max_straight = xs.max();
@@ -226,7 +233,7 @@ impl Metrics {
         m.energy = energy;
         m.rpm_smoothness = if n > 1 { drpm / (n - 1) as f64 } else { 0.0 };
         m.w_norm_max = wmax;
-        m.w_norm_final = log.w_norm[n - 1];
+        m.w_norm_final = at(&log.w_norm, n - 1);
         m.d_hat_max = dmax;
         m.v_max = vmax;
         m.roll_max_deg = rollmax;

@@ -48,7 +48,7 @@ pub type RpmCommand = [f64; N_THRUSTERS];
 impl ClosedLoopPlant {
     /// The body-frame current `nu_c = [R^T v_c; 0]` (Fossen 2021, eq 10.4, irrotational).
     pub fn nu_current(&self, eta: &Vector6<f64>) -> Vector6<f64> {
-        let r = rotation(eta[3], eta[4], eta[5]);
+        let r = rotation(eta.w, eta.a, eta.b);
         let vc = r.transpose() * self.current;
         Vector6::new(vc.x, vc.y, vc.z, 0.0, 0.0, 0.0)
     }
@@ -81,8 +81,8 @@ impl ClosedLoopPlant {
 
 fn rpm_of(x: &SVector<f64, STATE_DIM>) -> [f64; N_THRUSTERS] {
     let mut rpm = [0.0; N_THRUSTERS];
-    for (i, r) in rpm.iter_mut().enumerate() {
-        *r = x[12 + i];
+    for (r, &xi) in rpm.iter_mut().zip(x.fixed_rows::<N_THRUSTERS>(12).iter()) {
+        *r = xi;
     }
     rpm
 }
@@ -104,8 +104,10 @@ impl System<STATE_DIM> for ClosedLoopPlant {
         let mut dx = SVector::<f64, STATE_DIM>::zeros();
         dx.fixed_rows_mut::<6>(0).copy_from(&eta_dot);
         dx.fixed_rows_mut::<6>(6).copy_from(&nu_dot);
-        for (i, th) in self.thrusters.thrusters().iter().enumerate() {
-            dx[12 + i] = th.rpm_rate(rpm[i], cmd[i]);
+        for (((d, th), &n), &c) in
+            dx.fixed_rows_mut::<N_THRUSTERS>(12).iter_mut().zip(self.thrusters.thrusters().iter()).zip(rpm.iter()).zip(cmd.iter())
+        {
+            *d = th.rpm_rate(n, c);
         }
         dx
     }
@@ -300,10 +302,13 @@ impl Simulation {
         let start = path.waypoint(0).unwrap_or_else(Vector3::zeros);
         let guidance = LosGuidance::new(config.guidance.clone(), path)?;
         let mut x = SVector::<f64, STATE_DIM>::zeros();
-        x[0] = start.x;
-        x[1] = start.y;
-        x[2] = start.z;
-        x[5] = psi0;
+        {
+            let mut eta0 = x.fixed_rows_mut::<6>(0);
+            eta0.x = start.x;
+            eta0.y = start.y;
+            eta0.z = start.z;
+            eta0.b = psi0;
+        }
         let world = ClosedLoopPlant {
             plant,
             thrusters,
@@ -379,15 +384,15 @@ impl Simulation {
         let env = &self.config.sim.envelope;
         let eta = self.eta();
         let nu = self.nu();
-        let (roll, pitch) = (eta[3].to_degrees(), eta[4].to_degrees());
+        let (roll, pitch) = (eta.w.to_degrees(), eta.a.to_degrees());
         if roll.abs() > env.max_roll_deg {
             return Some(format!("roll {roll:.1} deg exceeds the envelope's {:.1} deg", env.max_roll_deg));
         }
         if pitch.abs() > env.max_pitch_deg {
             return Some(format!("pitch {pitch:.1} deg exceeds the envelope's {:.1} deg", env.max_pitch_deg));
         }
-        if eta[2] > env.max_depth {
-            return Some(format!("depth {:.1} m exceeds the envelope's {:.1} m", eta[2], env.max_depth));
+        if eta.z > env.max_depth {
+            return Some(format!("depth {:.1} m exceeds the envelope's {:.1} m", eta.z, env.max_depth));
         }
         let speed = nu.fixed_rows::<3>(0).norm();
         if speed > env.max_speed {
@@ -417,8 +422,8 @@ impl Simulation {
         log.s.push(g.s);
         log.segment.push(g.segment as f64);
         log.tau_cmd.extend(c.tau.iter());
-        log.tau_achieved.extend([w.tau[0], w.tau[2], w.tau[5]]);
-        log.rpm.extend((0..N_THRUSTERS).map(|i| self.x[12 + i]));
+        log.tau_achieved.extend([w.tau.x, w.tau.z, w.tau.b]);
+        log.rpm.extend(rpm_of(&self.x));
         log.rpm_cmd.extend(self.rpm_cmd);
         log.thrust.extend(w.thrust);
         log.w_norm.push(c.w_norm);

@@ -218,8 +218,8 @@ impl Thruster {
     /// the rotational part, `v_p = v_r + omega × l_i` (velocity of a body-fixed point of a rigid body),
     /// which matters for off-centre thrusters while turning; at zero angular rate both agree.
     pub fn inflow(&self, nu_r: &Vector6<f64>) -> f64 {
-        let v = Vector3::new(nu_r[0], nu_r[1], nu_r[2]);
-        let omega = Vector3::new(nu_r[3], nu_r[4], nu_r[5]);
+        let v = Vector3::new(nu_r.x, nu_r.y, nu_r.z);
+        let omega = Vector3::new(nu_r.w, nu_r.a, nu_r.b);
         let v_p = v + omega.cross(&self.position);
         (1.0 - self.wake_fraction) * v_p.dot(&self.direction)
     }

@@ -424,11 +424,13 @@ impl LosGuidance {
         let measured = Vector3::new(u, nu.z, nu.b);
         let mut x_r = raw;
         let shaping = cfg.rate_limits.iter().any(|&l| l > 0.0);
-        for (k, &limit) in cfg.rate_limits.iter().enumerate() {
+        for ((((xk, &limit), &rk), &mk), &pk) in
+            x_r.iter_mut().zip(cfg.rate_limits.iter()).zip(raw.iter()).zip(measured.iter()).zip(self.x_r_prev.iter())
+        {
             if limit > 0.0 {
-                let prev = if first { measured[k] } else { self.x_r_prev[k] };
+                let prev = if first { mk } else { pk };
                 let step = if dt_ok { limit * dt } else { 0.0 };
-                x_r[k] = sat(raw[k], prev - step, prev + step);
+                *xk = sat(rk, prev - step, prev + step);
             }
         }
         // --- Filtered derivative of X_r: s/(T_f s + 1) by backward Euler,
@@ -442,7 +444,7 @@ impl LosGuidance {
             self.x_r_dot = (self.x_r_dot * tf + (x_r - self.x_r_prev)) / (tf + dt);
         }
         self.x_r_prev = x_r;
-        let (u_r, w_r, r_r) = (x_r[0], x_r[1], x_r[2]);
+        let (u_r, w_r, r_r) = (x_r.x, x_r.y, x_r.z);
         self.started = true;
 
         GuidanceOutput {

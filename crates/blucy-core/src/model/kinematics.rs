@@ -44,7 +44,8 @@ impl EulerTrig {
     /// The trigonometric functions of the attitude part `eta[3..6]` of `eta = [x, y, z, phi, theta, psi]`.
     #[inline]
     pub fn from_eta(eta: &Vector6<f64>) -> Self {
-        Self::new(eta[3], eta[4], eta[5])
+        // Fields w, a, b of a 6-vector are its entries 3, 4, 5 (checked-free access).
+        Self::new(eta.w, eta.a, eta.b)
     }
 
     /// `R(Theta)`, body to NED, ZYX (Fossen 2021, eq 2.18).
@@ -130,8 +131,8 @@ pub fn j_theta(eta: &Vector6<f64>) -> Matrix6<f64> {
 /// `eta_dot = J(eta) nu` (Fossen 2021, eq 2.40) evaluated block-wise from precomputed trigonometric values.
 #[inline]
 pub fn eta_dot(trig: &EulerTrig, nu: &Vector6<f64>) -> Vector6<f64> {
-    let v = Vector3::new(nu[0], nu[1], nu[2]);
-    let w = Vector3::new(nu[3], nu[4], nu[5]);
+    let v = Vector3::new(nu.x, nu.y, nu.z);
+    let w = Vector3::new(nu.w, nu.a, nu.b);
     let p = trig.rotation() * v;
     let a = trig.t_theta() * w;
     Vector6::new(p.x, p.y, p.z, a.x, a.y, a.z)

@@ -296,14 +296,12 @@ impl VehicleParams {
     /// reaction excluded), so that `tau = B T` for thrusts `T`.
     pub fn configuration_matrix(&self) -> SMatrix<f64, 6, N_THRUSTERS> {
         let mut b = SMatrix::<f64, 6, N_THRUSTERS>::zeros();
-        for (i, t) in self.thrusters.iter().enumerate() {
+        for (mut col, t) in b.column_iter_mut().zip(self.thrusters.iter()) {
             let e = t.unit_direction();
             let l = Vector3::from(t.position);
             let m = l.cross(&e);
-            for k in 0..3 {
-                b[(k, i)] = e[k];
-                b[(k + 3, i)] = m[k];
-            }
+            col.fixed_rows_mut::<3>(0).copy_from(&e);
+            col.fixed_rows_mut::<3>(3).copy_from(&m);
         }
         b
     }
@@ -333,11 +331,11 @@ impl VehicleParams {
         // The allocated thrusters must span X, Z and N (rows 0, 2, 5 of B).
         let b = self.configuration_matrix();
         let mut bxzn = SMatrix::<f64, 3, N_THRUSTERS>::zeros();
-        for (i, t) in self.thrusters.iter().enumerate() {
+        for ((mut dst, src), t) in bxzn.column_iter_mut().zip(b.column_iter()).zip(self.thrusters.iter()) {
             if t.allocate {
-                bxzn[(0, i)] = b[(0, i)];
-                bxzn[(1, i)] = b[(2, i)];
-                bxzn[(2, i)] = b[(5, i)];
+                dst.x = src.x;
+                dst.y = src.z;
+                dst.z = src.b;
             }
         }
         let gram = bxzn * bxzn.transpose();

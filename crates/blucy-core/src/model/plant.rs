@@ -60,8 +60,8 @@ pub struct Plant {
 #[inline]
 fn split(x: &Vector6<f64>) -> (Vector3<f64>, Vector3<f64>) {
     (
-        Vector3::new(x[0], x[1], x[2]),
-        Vector3::new(x[3], x[4], x[5]),
+        Vector3::new(x.x, x.y, x.z),
+        Vector3::new(x.w, x.a, x.b),
     )
 }
 
