@@ -12,6 +12,26 @@ use crate::guidance::los::GuidanceConfig;
 use crate::metrics::MetricsConfig;
 use crate::model::uncertainty::Disturbance;
 
+/// The paper's multibeam survey (DESIGN §5): 15 waypoints WP0..WP14 in local NED metres (depth positive
+/// down). WP0 at the surface, a dive to WP1, then a lawnmower at 5 m depth; about 440 m of path.
+pub const PAPER_SURVEY: [[f64; 3]; 15] = [
+    [0.0, 0.0, 0.0],
+    [30.0, 0.0, 5.0],
+    [80.0, 0.0, 5.0],
+    [80.0, 10.0, 5.0],
+    [30.0, 10.0, 5.0],
+    [30.0, 20.0, 5.0],
+    [80.0, 20.0, 5.0],
+    [80.0, 30.0, 5.0],
+    [30.0, 30.0, 5.0],
+    [30.0, 40.0, 5.0],
+    [80.0, 40.0, 5.0],
+    [80.0, 50.0, 5.0],
+    [30.0, 50.0, 5.0],
+    [30.0, 60.0, 5.0],
+    [80.0, 60.0, 5.0],
+];
+
 /// The safe envelope: a run whose state leaves it stops with status `diverged`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -54,7 +74,15 @@ pub struct SimConfig {
 
 impl Default for SimConfig {
     fn default() -> Self {
-        Self { dt: 0.05, control_period: 0.05, duration: 1500.0, decimation: 1, seed: 1, stop_at_end: true, envelope: Envelope::default() }
+        Self {
+            dt: 0.05,
+            control_period: 0.05,
+            duration: 1500.0,
+            decimation: 1,
+            seed: 1,
+            stop_at_end: true,
+            envelope: Envelope::default(),
+        }
     }
 }
 
@@ -155,7 +183,12 @@ impl ScenarioConfig {
 
     /// Case 2 of the paper: ±5 % parameter uncertainty and the sinusoidal disturbance.
     pub fn case2() -> Self {
-        Self { name: "case2".into(), uncertainty: 0.05, disturbance: Disturbance { enabled: true, ..Disturbance::default() }, ..Self::default() }
+        Self {
+            name: "case2".into(),
+            uncertainty: 0.05,
+            disturbance: Disturbance { enabled: true, ..Disturbance::default() },
+            ..Self::default()
+        }
     }
 
     /// Validates the scenario.

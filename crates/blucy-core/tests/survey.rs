@@ -10,24 +10,7 @@ use blucy_core::metrics::Metrics;
 use blucy_core::model::VehicleParams;
 use blucy_core::sim::{simulate, SimResult, StatusKind};
 
-/// DESIGN §5: WP0 at the surface, dive to WP1, then a lawnmower at 5 m depth.
-const SURVEY: [[f64; 3]; 15] = [
-    [0.0, 0.0, 0.0],
-    [30.0, 0.0, 5.0],
-    [80.0, 0.0, 5.0],
-    [80.0, 10.0, 5.0],
-    [30.0, 10.0, 5.0],
-    [30.0, 20.0, 5.0],
-    [80.0, 20.0, 5.0],
-    [80.0, 30.0, 5.0],
-    [30.0, 30.0, 5.0],
-    [30.0, 40.0, 5.0],
-    [80.0, 40.0, 5.0],
-    [80.0, 50.0, 5.0],
-    [30.0, 50.0, 5.0],
-    [30.0, 60.0, 5.0],
-    [80.0, 60.0, 5.0],
-];
+use blucy_core::config::PAPER_SURVEY as SURVEY;
 
 fn run(config: &RunConfig) -> SimResult {
     simulate(&SURVEY, &VehicleParams::blucy_default(), config, &mut |_| true).expect("valid configuration")
@@ -69,7 +52,8 @@ fn case2_estimates_stay_bounded_over_three_missions() {
     // Three laps of the survey: the same lawnmower flown three times in a row.
     let mut wps = SURVEY.to_vec();
     for lap in 1..3 {
-        let back: Vec<[f64; 3]> = if lap % 2 == 1 { SURVEY[1..].iter().rev().copied().collect() } else { SURVEY[1..].to_vec() };
+        let back: Vec<[f64; 3]> =
+            if lap % 2 == 1 { SURVEY[1..].iter().rev().copied().collect() } else { SURVEY[1..].to_vec() };
         // Skip the repeated turning waypoint at the joint.
         wps.extend(back.into_iter().skip(1));
     }
@@ -81,7 +65,12 @@ fn case2_estimates_stay_bounded_over_three_missions() {
     let naismc = &cfg.controller.naismc;
     let d_max = naismc.d_max.iter().copied().fold(0.0, f64::max);
     assert!(r.metrics.d_hat_max <= d_max + 1e-12, "D_hat left its bound: {} > {d_max}", r.metrics.d_hat_max);
-    assert!(r.metrics.w_norm_max <= naismc.w_max + 1e-9, "||W_hat|| left its bound: {} > {}", r.metrics.w_norm_max, naismc.w_max);
+    assert!(
+        r.metrics.w_norm_max <= naismc.w_max + 1e-9,
+        "||W_hat|| left its bound: {} > {}",
+        r.metrics.w_norm_max,
+        naismc.w_max
+    );
     // And it does not creep: the last third's peak is no larger than the first third's by much.
     let n = r.log.n;
     let peak = |a: usize, b: usize| r.log.w_norm[a..b].iter().copied().fold(0.0, f64::max);
@@ -152,7 +141,14 @@ fn every_baseline_completes_both_cases_and_the_table_prints() {
     for (case, name, m) in &rows {
         println!(
             "{case:<6} {name:<22} {:>9.4} {:>9.3} {:>9.5} {:>9.5} {:>9.4} {:>9.4} {:>7.2} {:>8.1}",
-            m.xte_rms_straight, m.xte_max_turn, m.u_rms, m.w_rms, m.r_rms, m.depth_rms, 100.0 * m.saturated_fraction, m.duration
+            m.xte_rms_straight,
+            m.xte_max_turn,
+            m.u_rms,
+            m.w_rms,
+            m.r_rms,
+            m.depth_rms,
+            100.0 * m.saturated_fraction,
+            m.duration
         );
     }
     assert_eq!(rows.len(), 14);
