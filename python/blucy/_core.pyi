@@ -74,3 +74,21 @@ def simulate(
     progress: Callable[[float], bool | None] | None = None,
 ) -> dict[str, Any]:
     """Run one closed loop in Rust (GIL released); returns {"columns", "status", "metrics"}."""
+
+def montecarlo(
+    waypoints: npt.NDArray[np.float64] | Sequence[Sequence[float]],
+    vehicle: Vehicle,
+    config: Config,
+    runs: int,
+    seed0: int = 1,
+    threads: int = 0,
+    random_phase: bool = True,
+    random_current: float = 0.0,
+    progress: Callable[[int, int], bool | None] | None = None,
+) -> dict[str, Any]:
+    """Run seeded variants of one configuration in parallel in Rust (rayon, GIL released).
+
+    Run ``i`` uses seed ``seed0 + i``. ``progress(done, total)`` is called about every 100 ms; returning
+    False (or Ctrl-C) stops the study and the finished runs are returned. Returns {"seeds" (uint64 array),
+    "status" (list of str), "metrics" (name -> float64 array), "requested" (int), "interrupted" (bool)}.
+    """

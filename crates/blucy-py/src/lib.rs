@@ -7,6 +7,7 @@
 
 mod arrays;
 mod errors;
+mod montecarlo;
 mod run;
 mod vehicle;
 
@@ -19,5 +20,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vehicle::Vehicle>()?;
     m.add_class::<run::Config>()?;
     m.add_function(wrap_pyfunction!(run::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(montecarlo::montecarlo, m)?)?;
     Ok(())
 }
