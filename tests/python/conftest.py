@@ -1,12 +1,52 @@
-"""Shared fixtures of the Python tests."""
+"""Shared fixtures of the Python tests, and the hypothesis profiles.
+
+Hypothesis profiles (selected by the environment variable ``BLUCY_HYPOTHESIS_PROFILE``, default ``"ci"``):
+
+``ci``
+    Fixed and bounded: a derandomized run (the same examples every time for a given hypothesis version and
+    test), no deadline (the 2-core CI machine is shared, timings belong in benchmarks), no example database,
+    and a reproduction blob printed with every failure. Keeps the whole Python suite within a minute or two.
+``deep``
+    A long randomized search for local or nightly runs: 20x the examples, the example database on, so that
+    a failure found once is replayed first next time. Run it with
+    ``BLUCY_HYPOTHESIS_PROFILE=deep python -m pytest -q tests/python``.
+
+A test that pins ``@settings(max_examples=...)`` overrides the profile's count (``deep`` does not deepen
+it); leave the count to the profile unless a property is slow.
+"""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 REPO = Path(__file__).resolve().parents[2]
+
+#: Environment variable that selects the hypothesis profile.
+PROFILE_ENV = "BLUCY_HYPOTHESIS_PROFILE"
+#: Examples per property in the CI profile.
+CI_EXAMPLES = 40
+
+settings.register_profile(
+    "ci",
+    max_examples=CI_EXAMPLES,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    print_blob=True,
+)
+settings.register_profile(
+    "deep",
+    max_examples=20 * CI_EXAMPLES,
+    deadline=None,
+    derandomize=False,
+    print_blob=True,
+)
+# An unknown name raises hypothesis.errors.InvalidArgument here, at collection: a typo in CI fails loudly.
+settings.load_profile(os.environ.get(PROFILE_ENV, "ci"))
 
 
 @pytest.fixture
