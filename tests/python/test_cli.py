@@ -202,7 +202,7 @@ def test_config_prints_a_loadable_default(tmp_path):
 def test_mission_show(tmp_path, repo):
     png = tmp_path / "plan.png"
     proc = run(
-        "mission", "show", str(repo / "missions" / "paper_survey.toml"), "--plot", str(png), cwd=tmp_path
+        "mission", "show", str(repo / "python" / "blucy" / "data" / "paper_survey.toml"), "--plot", str(png), cwd=tmp_path
     )
     assert "WP13->WP14" in proc.stdout
     assert "440.0 m" in proc.stdout
@@ -214,7 +214,7 @@ def test_mission_show(tmp_path, repo):
 
 
 def test_mission_convert_round_trip(tmp_path, repo):
-    src = repo / "missions" / "paper_survey.toml"
+    src = repo / "python" / "blucy" / "data" / "paper_survey.toml"
     geo = tmp_path / "geo.toml"
     run("mission", "convert", str(src), "--to", "geodetic", "-o", str(geo), cwd=tmp_path)
     assert 'frame = "geodetic"' in geo.read_text()

@@ -24,7 +24,7 @@ PAPER = np.array(
 
 
 def test_paper_survey_is_design_section_5(repo):
-    m = Mission.load(repo / "missions" / "paper_survey.toml")
+    m = Mission.load(repo / "python" / "blucy" / "data" / "paper_survey.toml")
     assert len(m) == 15
     np.testing.assert_array_equal(m.waypoints, PAPER)
     # "About 440 m of path": 30 + 50 + 6 * (10 + 50) ... exactly 440 m horizontally.
@@ -33,8 +33,8 @@ def test_paper_survey_is_design_section_5(repo):
 
 
 def test_geodetic_file_matches_local_within_a_millimetre(repo):
-    local = Mission.load(repo / "missions" / "paper_survey.toml")
-    geo = Mission.load(repo / "missions" / "paper_survey_geodetic.toml")
+    local = Mission.load(repo / "python" / "blucy" / "data" / "paper_survey.toml")
+    geo = Mission.load(repo / "python" / "blucy" / "data" / "paper_survey_geodetic.toml")
     assert np.abs(geo.waypoints - local.waypoints).max() < 1e-3
     # Off Miramare, Trieste.
     assert geo.origin is not None
@@ -44,7 +44,7 @@ def test_geodetic_file_matches_local_within_a_millimetre(repo):
 
 def test_bundled_missions_are_the_shipped_files(repo):
     for name in ("paper_survey", "paper_survey_geodetic"):
-        assert blucy.bundled_mission(name) == Mission.load(repo / "missions" / f"{name}.toml")
+        assert blucy.bundled_mission(name) == Mission.load(repo / "python" / "blucy" / "data" / f"{name}.toml")
     # A bare name finds the bundled file.
     assert Mission.load("paper_survey") == blucy.bundled_mission("paper_survey")
 
