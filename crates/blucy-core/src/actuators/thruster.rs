@@ -41,8 +41,52 @@ use core::f64::consts::PI;
 use nalgebra::{Vector3, Vector6};
 
 use super::ka470;
-use crate::math::{sat, sqrt};
+use crate::math::{powi, sat, sqrt};
 use crate::model::params::{ThrusterParams, VehicleParams, N_THRUSTERS};
+
+/// Highest power of `J` in a Ka 4-70 polynomial.
+const fn j_degree(terms: &[ka470::Term]) -> usize {
+    let mut rest = terms;
+    let mut deg = 0;
+    while let [(_, _, y), tail @ ..] = rest {
+        if *y as usize > deg {
+            deg = *y as usize;
+        }
+        rest = tail;
+    }
+    deg
+}
+
+/// Number of coefficients of `K_T` as a polynomial in `J` alone.
+const KT_LEN: usize = j_degree(&ka470::KT_TERMS) + 1;
+/// Number of coefficients of `K_Q` as a polynomial in `J` alone.
+const KQ_LEN: usize = j_degree(&ka470::KQ_TERMS) + 1;
+
+/// A Ka 4-70 polynomial `Σ c (P/D)^x J^y` at a fixed pitch ratio, as coefficients `a_k` of `Σ a_k J^k`
+/// (the `(P/D)^x` factors folded in once at construction). Same polynomial as [`ka470::polynomial`],
+/// evaluated by Horner's rule: a few multiply-adds instead of a power per term (performance only; the
+/// values agree to rounding).
+fn in_j<const L: usize>(terms: &[ka470::Term], pd: f64) -> [f64; L] {
+    let mut a = [0.0; L];
+    for &(c, x, y) in terms {
+        if let Some(ak) = a.get_mut(y as usize) {
+            *ak += c * powi(pd, x);
+        }
+    }
+    a
+}
+
+/// `Σ a_k J^k` by Horner's rule.
+#[inline]
+fn horner(a: &[f64], j: f64) -> f64 {
+    a.iter().rev().fold(0.0, |p, &c| p * j + c)
+}
+
+/// `(Σ a_k J^k, d/dJ Σ a_k J^k)` by Horner's rule.
+#[inline]
+fn horner_with_derivative(a: &[f64], j: f64) -> (f64, f64) {
+    a.iter().rev().fold((0.0, 0.0), |(p, dp), &c| (p * j + c, dp * j + p))
+}
 
 /// Density used by a [`Thruster`] built on its own (sea water, kg/m^3); [`ThrusterSet::new`] sets the
 /// vehicle's `rho`.
@@ -67,6 +111,10 @@ pub struct Thruster {
     kt0: f64,
     kq0: f64,
     j_zero: f64,
+    /// `K_T(J)` at this pitch ratio, coefficients of `J^k`.
+    kt_j: [f64; KT_LEN],
+    /// `K_Q(J)` at this pitch ratio, coefficients of `J^k`.
+    kq_j: [f64; KQ_LEN],
 }
 
 impl Thruster {
@@ -93,6 +141,8 @@ impl Thruster {
             kt0: ka470::k_t(0.0, pd),
             kq0: ka470::k_q(0.0, pd),
             j_zero: ka470::j_zero(pd),
+            kt_j: in_j(&ka470::KT_TERMS, pd),
+            kq_j: in_j(&ka470::KQ_TERMS, pd),
         }
     }
 
@@ -237,8 +287,8 @@ impl Thruster {
         let j = sat(j_raw, 0.0, self.j_zero);
         let d2 = self.diameter * self.diameter;
         let nn = n * n.abs();
-        let kt = ka470::k_t(j, self.pitch_ratio) * self.thrust_factor;
-        let kq = ka470::k_q(j, self.pitch_ratio);
+        let kt = horner(&self.kt_j, j) * self.thrust_factor;
+        let kq = horner(&self.kq_j, j);
         let eff = if n < 0.0 { self.reverse_efficiency } else { 1.0 };
         let thrust = eff * self.rho * nn * d2 * d2 * kt;
         let torque = self.rho * nn * d2 * d2 * self.diameter * kq;
@@ -274,9 +324,8 @@ impl Thruster {
         let n_max = self.max_rpm / 60.0;
         for _ in 0..6 {
             let j = sat(v_own / (n * d), 0.0, self.j_zero);
-            let kt = ka470::k_t(j, self.pitch_ratio);
-            let h = 1e-6;
-            let dkt = (ka470::k_t(j + h, self.pitch_ratio) - ka470::k_t(j - h, self.pitch_ratio)) / (2.0 * h);
+            // K_T(J) and its exact derivative dK_T/dJ (the polynomial in J at this P/D).
+            let (kt, dkt) = horner_with_derivative(&self.kt_j, j);
             let g = n * n * kt - target;
             let dg = 2.0 * n * kt - (v_own / d) * dkt;
             if dg.is_nan() || dg <= 0.0 {
@@ -398,6 +447,26 @@ mod tests {
 
     fn surge() -> Thruster {
         set().thrusters()[0].clone()
+    }
+
+    #[test]
+    fn polynomial_in_j_is_the_ka470_regression() {
+        // The per-thruster Horner form must be the same polynomial as the table's, over the valid P/D
+        // range and the first quadrant, and its derivative the polynomial's slope.
+        for pd in [0.6, 0.8, 1.0, 1.2, 1.4] {
+            let kt: [f64; KT_LEN] = in_j(&ka470::KT_TERMS, pd);
+            let kq: [f64; KQ_LEN] = in_j(&ka470::KQ_TERMS, pd);
+            for i in 0..=50 {
+                let j = ka470::j_zero(pd) * f64::from(i) / 50.0;
+                assert!((horner(&kt, j) - ka470::k_t(j, pd)).abs() < 1e-14, "K_T at J = {j}, P/D = {pd}");
+                assert!((horner(&kq, j) - ka470::k_q(j, pd)).abs() < 1e-14, "K_Q at J = {j}, P/D = {pd}");
+                let h = 1e-5;
+                let slope = (ka470::k_t(j + h, pd) - ka470::k_t(j - h, pd)) / (2.0 * h);
+                let (v, d) = horner_with_derivative(&kt, j);
+                assert!((v - ka470::k_t(j, pd)).abs() < 1e-14);
+                assert!((d - slope).abs() < 1e-8, "dK_T/dJ at J = {j}: {d} vs {slope}");
+            }
+        }
     }
 
     #[test]
