@@ -18,6 +18,7 @@ from blucy._core import __version__ as __version__
 from blucy.config import apply_overrides, case_config, load_config, load_vehicle
 from blucy.errors import BlucyError, ConfigError, MissionError, ParameterError, SimulationError
 from blucy.mission import Leg, Mission, Origin, bundled_mission
+from blucy.montecarlo import MetricSummary, MonteCarloResult, montecarlo
 from blucy.results import SimulationResult, Status
 from blucy.simulation import simulate
 
@@ -26,8 +27,10 @@ __all__ = [
     "Config",
     "ConfigError",
     "Leg",
+    "MetricSummary",
     "Mission",
     "MissionError",
+    "MonteCarloResult",
     "Origin",
     "ParameterError",
     "SimulationError",
@@ -39,5 +42,6 @@ __all__ = [
     "case_config",
     "load_config",
     "load_vehicle",
+    "montecarlo",
     "simulate",
 ]

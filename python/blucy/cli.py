@@ -465,6 +465,11 @@ def config_cmd(
         sys.stdout.write(_core.Config.default_toml(int(case.value)))
 
 
+from blucy.cli_extra import register as _register_extra  # noqa: E402  (montecarlo, bench)
+
+_register_extra(app)
+
+
 @app.callback()
 def _main() -> None:
     """Simulate and control Blucy, an underactuated hybrid ROV/AUV."""

@@ -1,0 +1,208 @@
+"""The ``blucy montecarlo`` and ``blucy bench`` commands, registered on the main app by :func:`register`.
+
+``blucy montecarlo --runs N`` runs N seeded variants of Case 2 in parallel in Rust with a progress bar,
+prints the distribution of each key metric (median, 95th percentile, worst value and its seed) and writes
+the per-run metrics (CSV), a summary (JSON), histograms and the worst run's path (PNG) into ``--out``.
+``blucy bench`` times ``blucy.simulate`` from Python (see :mod:`blucy.bench`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from contextlib import nullcontext
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+__all__ = ["bench", "montecarlo", "register"]
+
+_out = Console()
+_err = Console(stderr=True)
+
+
+class McCase(StrEnum):
+    """Scenario of a Monte Carlo study."""
+
+    one = "1"
+    two = "2"
+
+
+def _cli() -> Any:
+    # The main CLI module imports this one at its end: import it lazily, when a command runs.
+    from blucy import cli
+
+    return cli
+
+
+def _fmt(value: float) -> str:
+    return str(_cli()._fmt(value))
+
+
+def montecarlo(
+    runs: Annotated[int, typer.Option("--runs", "-n", min=1, help="Number of runs.")] = 100,
+    case: Annotated[
+        McCase | None,
+        typer.Option("--case", help="Paper scenario (default 2; with --config: as configured)."),
+    ] = None,
+    threads: Annotated[int, typer.Option("--threads", min=0, help="Worker threads (0: all cores).")] = 0,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="Seed of the first run (run i: seed + i).")] = 1,
+    current: Annotated[
+        float, typer.Option("--current", min=0.0, help="Random horizontal current per run, up to MAX m/s.")
+    ] = 0.0,
+    fixed_phase: Annotated[
+        bool, typer.Option("--fixed-phase", help="Keep the configured disturbance phase (no random phase).")
+    ] = False,
+    worst_by: Annotated[
+        str, typer.Option("--worst-by", help="Metric whose worst run is re-simulated and plotted.")
+    ] = "xte_rms_straight",
+    mission: Annotated[
+        Path | None, typer.Option("--mission", help="Mission TOML file (default: the paper's survey).")
+    ] = None,
+    vehicle: Annotated[Path | None, typer.Option("--vehicle", help="Vehicle TOML file.")] = None,
+    config: Annotated[Path | None, typer.Option("--config", help="Run configuration TOML file.")] = None,
+    out: Annotated[Path, typer.Option("--out", help="Output directory.")] = Path("blucy-montecarlo"),
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Write into a non-empty output directory, replacing files.")
+    ] = False,
+    no_plots: Annotated[bool, typer.Option("--no-plots", help="Do not write figures.")] = False,
+    json_out: Annotated[bool, typer.Option("--json", help="Print the summary as JSON on stdout.")] = False,
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+) -> None:
+    """Run N seeded Case 2 variants in parallel; print each metric's distribution, write CSV and plots.
+
+    Each run draws its parameter uncertainty and disturbance phase (and, with --current, a current) from
+    its seed. Writes montecarlo.csv (per-run metrics), summary.json, histograms.png and worst_path.png.
+    """
+    cli = _cli()
+    from blucy._io import atomic_write_text
+    from blucy.errors import BlucyError
+    from blucy.montecarlo import KEY_METRICS
+    from blucy.montecarlo import montecarlo as run_montecarlo
+
+    with cli._handle_errors(debug):
+        cli._prepare_out(out, overwrite)
+        with Progress(
+            TextColumn("Monte Carlo"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            console=_err,
+            disable=json_out,
+        ) as bar:
+            task = bar.add_task("runs", total=runs)
+
+            def progress(done: int, total: int) -> bool:
+                bar.update(task, completed=done, total=total)
+                return True
+
+            mc = run_montecarlo(
+                mission,
+                vehicle,
+                config,
+                runs=runs,
+                seed=seed,
+                threads=threads,
+                random_phase=not fixed_phase,
+                random_current=current,
+                case=None if case is None else int(case.value),
+                progress=progress,
+            )
+            bar.update(task, completed=len(mc))
+        if worst_by not in mc.metric_names:
+            raise BlucyError(
+                f"unknown metric {worst_by!r} (known: {', '.join(mc.metric_names)})", field="--worst-by"
+            )
+        mc.to_csv(out / "montecarlo.csv")
+        summary = mc.to_dict()
+        summary["worst_by"] = worst_by
+        written = [out / "montecarlo.csv", out / "summary.json"]
+        worst, worst_seed = None, None
+        if not no_plots and len(mc):
+            from blucy import plots
+
+            mc.plot_histograms(out / "histograms.png")
+            written.append(out / "histograms.png")
+            worst_seed = mc.worst_seed(worst_by)
+            if worst_seed is not None:
+                worst = mc.resimulate(worst_seed)
+                plots.save(plots.path([worst], mc.mission), out / "worst_path.png")
+                written.append(out / "worst_path.png")
+                summary["worst_resimulated"] = {
+                    "seed": worst_seed,
+                    "exact": mc.resimulation_is_exact,
+                    "status": worst.status.kind,
+                    worst_by: worst.metrics().get(worst_by, math.nan),
+                }
+        atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, allow_nan=True) + "\n")
+        if json_out:
+            sys.stdout.write(json.dumps(summary, indent=2, allow_nan=True) + "\n")
+        else:
+            counts = ", ".join(f"{k} {v}" for k, v in mc.status_counts().items())
+            table = Table(title=f"Monte Carlo: {len(mc)} runs in {mc.elapsed:.1f} s ({counts})")
+            for col in ("metric", "median", "p95", "worst", "worst seed"):
+                table.add_column(col, justify="left" if col == "metric" else "right")
+            for name, s in mc.summary([k for k in KEY_METRICS if k in mc.metric_names]).items():
+                seed_txt = "-" if s.worst_seed is None else str(s.worst_seed)
+                table.add_row(name, _fmt(s.median), _fmt(s.p95), _fmt(s.worst), seed_txt)
+            _out.print(table)
+            if worst is not None and not mc.resimulation_is_exact:
+                _out.print(
+                    f"worst_path.png: seed {worst_seed} re-simulated with its parameter uncertainty; its "
+                    "random disturbance phase/current are not reproduced (--fixed-phase: exact runs)"
+                )
+            _out.print(f"wrote {len(written)} files to [bold]{out}[/]")
+        if mc.interrupted:
+            _err.print(f"[bold red]interrupted[/] after {len(mc)} of {mc.requested} runs (results written)")
+            raise typer.Exit(130)
+
+
+def bench(
+    quick: Annotated[bool, typer.Option("--quick", help="Short version (up to 1e5 steps).")] = False,
+    montecarlo_runs: Annotated[
+        int, typer.Option("--montecarlo", min=0, help="Also time N Case 2 Monte Carlo runs (1 vs all cores).")
+    ] = 0,
+    python_steps: Annotated[
+        int | None, typer.Option("--python-steps", min=10, help="Steps of the plain-Python loop.")
+    ] = None,
+    json_out: Annotated[bool, typer.Option("--json", help="Print the measurements as JSON.")] = False,
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+) -> None:
+    """Time blucy.simulate from Python: Case 1, its scaling to 1e6 steps, and a plain-Python loop.
+
+    Scaling with mission length and log decimation reports time, log size and peak RSS, with the fitted
+    growth exponents; the plain-Python loop gives the µs per step ratio.
+    """
+    cli = _cli()
+    from blucy.bench import format_report, run_bench
+
+    with cli._handle_errors(debug):
+        with _err.status("measuring...", spinner="dots") if not json_out else nullcontext():
+            report = run_bench(quick=quick, montecarlo_runs=montecarlo_runs, python_steps=python_steps)
+        if json_out:
+            sys.stdout.write(json.dumps(report, indent=2, allow_nan=True) + "\n")
+            return
+        table = Table(title="blucy bench" + (" (quick)" if quick else ""))
+        for col in ("measurement", "value", "note"):
+            table.add_column(col, justify="right" if col == "value" else "left")
+        for row in format_report(report):
+            table.add_row(*row)
+        _out.print(table)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``montecarlo`` and ``bench`` to the ``blucy`` app.
+
+    Parameters
+    ----------
+    app : typer.Typer
+        The main application (``blucy.cli.app``).
+    """
+    app.command("montecarlo")(montecarlo)
+    app.command("bench")(bench)
