@@ -376,10 +376,14 @@ impl Simulation {
         self.t = self.step as f64 * dt;
     }
 
-    /// Checks the state against finiteness and the envelope; returns the reason if it left it.
+    /// Checks the state and the controller's command against finiteness, and the state against the
+    /// envelope; returns the reason if it left it.
     pub fn divergence(&self) -> Option<String> {
         if self.x.iter().any(|v| !v.is_finite()) {
             return Some("the state became non-finite".into());
+        }
+        if self.last_control.tau.iter().any(|v| !v.is_finite()) {
+            return Some("the controller's command [X, Z, N] became non-finite (gains too large?)".into());
         }
         let env = &self.config.sim.envelope;
         let eta = self.eta();

@@ -2,14 +2,14 @@
 //! with the GIL released while the closed loop runs.
 
 use blucy_core::config::RunConfig;
-use blucy_core::sim::simulate as core_simulate;
+use blucy_core::sim::{simulate as core_simulate, SimResult};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays::waypoints_arg;
-use crate::errors::{blucy_error, CoreResultExt};
+use crate::errors::{blucy_error, catch_panic, catch_panic_detached, CoreResultExt};
 use crate::vehicle::Vehicle;
 
 /// A validated run configuration: `[sim]`, `[guidance]`, `[controller]`, `[scenario]`, `[metrics]`.
@@ -37,7 +37,7 @@ impl Config {
     /// Parses and validates a configuration from TOML text (missing keys take the defaults).
     #[staticmethod]
     fn from_toml(py: Python<'_>, text: &str) -> PyResult<Self> {
-        let inner = RunConfig::from_toml_str(text).py_err(py)?;
+        let inner = catch_panic(py, "Config.from_toml", || RunConfig::from_toml_str(text))?.py_err(py)?;
         Ok(Self { inner })
     }
 
@@ -76,6 +76,11 @@ impl Config {
 /// `progress(fraction)` (optional) is called every few thousand steps with the GIL re-acquired; Ctrl-C is
 /// checked at the same moments. Returns a dict with `columns` (name -> numpy array, moved from the log
 /// without copying), `status` (kind, step, time, reason) and `metrics` (name -> float).
+///
+/// If a signal handler (Ctrl-C: `KeyboardInterrupt`) or the callback raises, the run stops there and that
+/// exception propagates, carrying what was simulated up to then as its attribute `partial` (the same dict,
+/// with status `interrupted`), so that nothing computed is lost. A panic in the core (a bug) becomes
+/// `blucy.SimulationError`.
 #[pyfunction]
 #[pyo3(signature = (waypoints, vehicle, config, progress=None))]
 pub fn simulate<'py>(
@@ -108,13 +113,25 @@ pub fn simulate<'py>(
                 }
             })
         };
-        core_simulate(&wps, &params, &cfg, &mut on_progress)
+        catch_panic_detached("simulate", || core_simulate(&wps, &params, &cfg, &mut on_progress))
     });
-    if let Some(e) = callback_error {
-        return Err(e);
-    }
-    let res = result.py_err(py)?;
+    let result = result.map_err(|msg| blucy_error(py, "SimulationError", &msg, None, None))?;
+    let res = match (result, callback_error) {
+        (Ok(res), Some(err)) => {
+            // Keep what was simulated: attach it to the exception (best effort; the exception wins).
+            if let Ok(partial) = result_dict(py, res) {
+                let _ = err.value(py).setattr("partial", partial);
+            }
+            return Err(err);
+        }
+        (Err(_), Some(err)) => return Err(err),
+        (res, None) => res.py_err(py)?,
+    };
+    result_dict(py, res)
+}
 
+/// The Python view of a [`SimResult`]: `{"columns": {name: array}, "status": {...}, "metrics": {...}}`.
+fn result_dict(py: Python<'_>, res: SimResult) -> PyResult<Bound<'_, PyDict>> {
     let columns = PyDict::new(py);
     let n = res.log.n;
     for (name, width, data) in res.log.into_columns() {

@@ -340,7 +340,9 @@ impl VehicleParams {
         }
         let gram = bxzn * bxzn.transpose();
         let scale = gram.norm().max(1e-300);
-        if gram.determinant().abs() / (scale * scale * scale) < 1e-9 {
+        // A zero matrix (no allocated thruster at all) gives 0 / 0 = NaN: refused too.
+        let conditioning = gram.determinant().abs() / (scale * scale * scale);
+        if conditioning.is_nan() || conditioning < 1e-9 {
             return Err(Error::param("thrusters", "the allocated thrusters cannot produce surge force X, heave force Z and yaw moment N independently"));
         }
         Ok(())
