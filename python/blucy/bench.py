@@ -540,7 +540,7 @@ def format_report(report: dict[str, Any]) -> list[tuple[str, str, str]]:
         (
             "ratio binding loop / rust",
             f"{report['ratio_binding']:.2f}x",
-            "per-call overhead of driving the plant step from Python",
+            "Python-driven plant-only step over the whole Rust closed-loop step",
         )
     )
     mc = report.get("montecarlo")
