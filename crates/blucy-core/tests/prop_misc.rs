@@ -110,10 +110,11 @@ fn run_config() -> impl Strategy<Value = RunConfig> {
     )
         .prop_map(|(case2, kind, target, (dt, ratio, duration, decimation), seed, r, unc)| {
             let mut c = if case2 { RunConfig::case2() } else { RunConfig::case1() };
-            c.controller.kind = [ControllerKind::Naismc, ControllerKind::Ismc, ControllerKind::Fel, ControllerKind::Pid]
-                .get(kind)
-                .copied()
-                .unwrap_or_default();
+            c.controller.kind =
+                [ControllerKind::Naismc, ControllerKind::Ismc, ControllerKind::Fel, ControllerKind::Pid]
+                    .get(kind)
+                    .copied()
+                    .unwrap_or_default();
             c.guidance.mode = if target { GuidanceMode::Target } else { GuidanceMode::Projection };
             c.sim.dt = dt;
             c.sim.control_period = dt * ratio as f64;

@@ -10,6 +10,8 @@
 //! Number of cases: `BLUCY_PROPTEST_CASES` (default 64). Shrunk counterexamples are persisted in
 //! `proptest-regressions/prop_model.txt`.
 
+use core::f64::consts::PI;
+
 use blucy_core::integrate::{rk4_step, System};
 use blucy_core::math::cos;
 use blucy_core::model::plant::{Plant, PlantInput};
@@ -59,7 +61,7 @@ fn velocity(lin: f64, ang: f64) -> impl Strategy<Value = Vector6<f64>> {
 /// Roll and pitch within ±30°, any heading, position near the origin at 10 m depth.
 fn attitude() -> impl Strategy<Value = Vector6<f64>> {
     let a = 30f64.to_radians();
-    (-a..a, -a..a, -3.14..3.14_f64).prop_map(|(phi, theta, psi)| Vector6::new(1.0, -2.0, 10.0, phi, theta, psi))
+    (-a..a, -a..a, -PI..PI).prop_map(|(phi, theta, psi)| Vector6::new(1.0, -2.0, 10.0, phi, theta, psi))
 }
 
 fn plant(p: &VehicleParams) -> Result<Plant, TestCaseError> {
@@ -180,7 +182,7 @@ proptest! {
         let mut nu = nu0;
         let mut t_prev = pl.kinetic_energy(&nu);
         for k in 0..1000 {
-            nu = rk4_step(&sys, k as f64 * dt, &nu, &(), dt);
+            nu = rk4_step(&sys, f64::from(k) * dt, &nu, &(), dt);
             let t = pl.kinetic_energy(&nu);
             prop_assert!(t <= t_prev * (1.0 + 1e-7), "step {k}: T {t} > {t_prev}");
             prop_assert!(t <= t_prev * decay * (1.0 + 1e-7), "step {k}: T {t} decays slower than exp(-2 lambda t), lambda {lambda}");
@@ -211,7 +213,7 @@ proptest! {
         let mut x = state(&eta0, &nu0);
         let (mut e_prev, mut rel_prev) = energy(&pl, &eta0, &nu0);
         for k in 0..1000 {
-            x = rk4_step(&pl, k as f64 * dt, &x, &input, dt);
+            x = rk4_step(&pl, f64::from(k) * dt, &x, &input, dt);
             let (eta, nu) = split(&x);
             if eta[4].abs() > 75f64.to_radians() {
                 // Pitched over by the Munk moment (u w coupling, stronger than the restoring moment at the
@@ -254,7 +256,7 @@ proptest! {
         // a few ulps of 1, i.e. an absolute floor of a few `eps W z_g` on the potential energy.
         let floor = 8.0 * f64::EPSILON * w * z_g;
         for k in 0..2000 {
-            x = rk4_step(&pl, k as f64 * dt, &x, &input, dt);
+            x = rk4_step(&pl, f64::from(k) * dt, &x, &input, dt);
             let (eta, nu) = split(&x);
             let e = e_rp(&eta, &nu);
             prop_assert!(e <= e_prev * (1.0 + 1e-7) + floor, "step {k}: E_rp {e} > {e_prev}");
