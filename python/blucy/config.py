@@ -9,6 +9,7 @@ document and validating the result again.
 
 from __future__ import annotations
 
+import math
 import os
 import tomllib
 from pathlib import Path
@@ -17,7 +18,7 @@ from typing import Any
 import tomli_w
 
 from blucy import _core
-from blucy._toml import find_line, read_limited
+from blucy._toml import find_line, key_at_line, read_limited
 from blucy.errors import BlucyError, ConfigError
 
 __all__ = [
@@ -28,6 +29,7 @@ __all__ = [
     "case_config",
     "load_config",
     "load_vehicle",
+    "parse_thruster_failure",
     "with_case_scenario",
 ]
 
@@ -45,14 +47,33 @@ _OVERRIDE_KEYS: dict[str, tuple[str, str]] = {
     "dt": ("sim", "dt"),
     "duration": ("sim", "duration"),
     "seed": ("sim", "seed"),
+    "thruster_failure": ("scenario", "thruster_failure"),
 }
+
+#: Number of thrusters of a vehicle (``blucy_core::model::N_THRUSTERS``).
+N_THRUSTERS = 6
 
 
 def _locate(err: BlucyError, text: str, file: str | None) -> BlucyError:
+    """Name the file, the line of the field (Rust validation errors) or the field at the line (parser)."""
     line = err.line
     if line is None and err.field is not None:
         line = find_line(text, err.field, err.index)
-    return err.with_location(file, line)
+    field = err.field
+    if field is None and line is not None:
+        field = key_at_line(text, line)
+    return err.with_location(file, line, field)
+
+
+def _to_rust(text: str, parse: Any, file: str | None) -> Any:
+    """Call a Rust TOML reader on ``text``, with the errors located in ``file``."""
+    try:
+        return parse(text)
+    except UnicodeEncodeError:
+        # A str with lone surrogates cannot cross into Rust (it is not UTF-8).
+        raise ConfigError("text is not valid Unicode (lone surrogate characters)", file=file) from None
+    except BlucyError as err:
+        raise _locate(err, text, file) from None
 
 
 def case_config(case: int) -> Config:
@@ -91,10 +112,7 @@ def config_from_toml(text: str, *, source: str | None = None) -> Config:
     Config
         The validated configuration.
     """
-    try:
-        return Config.from_toml(text)
-    except BlucyError as err:
-        raise _locate(err, text, source) from None
+    return _to_rust(text, Config.from_toml, source)
 
 
 def load_config(path: str | os.PathLike[str]) -> Config:
@@ -137,10 +155,7 @@ def load_vehicle(path: str | os.PathLike[str] | None = None) -> _core.Vehicle:
     if path is None:
         return _core.Vehicle.default()
     text = read_limited(Path(path))
-    try:
-        return _core.Vehicle.from_toml(text)
-    except BlucyError as err:
-        raise _locate(err, text, str(path)) from None
+    return _to_rust(text, _core.Vehicle.from_toml, str(path))
 
 
 def apply_overrides(config: Config, **overrides: Any) -> Config:
@@ -152,8 +167,9 @@ def apply_overrides(config: Config, **overrides: Any) -> Config:
         The base configuration.
     **overrides
         ``controller`` (one of :data:`CONTROLLERS`), ``guidance_mode`` (one of :data:`GUIDANCE_MODES`),
-        ``dt`` (plant step [s]), ``duration`` (time limit [s]), ``seed`` (Case 2 uncertainty seed).
-        ``None`` values are ignored.
+        ``dt`` (plant step [s]), ``duration`` (time limit [s]), ``seed`` (Case 2 uncertainty seed),
+        ``thruster_failure`` (a ``[scenario.thruster_failure]`` table as a dict, e.g. from
+        :func:`parse_thruster_failure`). ``None`` values are ignored.
 
     Returns
     -------
@@ -181,7 +197,72 @@ def apply_overrides(config: Config, **overrides: Any) -> Config:
     for name, value in given.items():
         table, key = _OVERRIDE_KEYS[name]
         doc.setdefault(table, {})[key] = value
-    return config_from_toml(tomli_w.dumps(doc), source="(command-line overrides)")
+    try:
+        return config_from_toml(tomli_w.dumps(doc))
+    except BlucyError as err:
+        # The lines of the generated document mean nothing to the user: name the overrides instead.
+        raise err.without_line("(overrides)") from None
+
+
+def parse_thruster_failure(spec: str) -> dict[str, Any]:
+    """Parse the command line's thruster failure ``N@T``, ``N@T:dead`` or ``N@T:stuck=RPM``.
+
+    Parameters
+    ----------
+    spec : str
+        Thruster index ``N`` (0-based, the order of ``[[thrusters]]`` in the vehicle file: 0, 1 surge,
+        2, 3 vertical, 4, 5 lateral for the default vehicle), failure time ``T`` [s], and the mode: dead
+        (default; the shaft stops) or stuck at ``RPM``.
+
+    Returns
+    -------
+    dict
+        The ``[scenario.thruster_failure]`` table: ``thruster``, ``time``, ``mode`` and ``stuck_rpm``.
+
+    Raises
+    ------
+    ConfigError
+        If ``spec`` is malformed or out of range; the message names ``--fail-thruster``.
+
+    Examples
+    --------
+    >>> parse_thruster_failure("0@300")
+    {'thruster': 0, 'time': 300.0, 'mode': 'dead', 'stuck_rpm': 0.0}
+    >>> parse_thruster_failure("2@10.5:stuck=1200")
+    {'thruster': 2, 'time': 10.5, 'mode': 'stuck', 'stuck_rpm': 1200.0}
+    """
+    field = "--fail-thruster"
+    usage = f"expected N@T, N@T:dead or N@T:stuck=RPM (N in 0..{N_THRUSTERS - 1}, T in s), got {spec!r}"
+    head, _, mode_part = spec.strip().partition(":")
+    n_text, at, t_text = head.partition("@")
+    if not at:
+        raise ConfigError(usage, field=field)
+    try:
+        thruster = int(n_text)
+        time = float(t_text)
+    except ValueError:
+        raise ConfigError(usage, field=field) from None
+    if not 0 <= thruster < N_THRUSTERS:
+        raise ConfigError(f"thruster index {thruster} is not in 0..{N_THRUSTERS - 1}", field=field)
+    if not (math.isfinite(time) and time >= 0.0):
+        raise ConfigError(f"failure time {t_text!r} must be a finite number of seconds >= 0", field=field)
+    mode, stuck_rpm = "dead", 0.0
+    if mode_part:
+        name, eq, value = mode_part.partition("=")
+        name = name.strip().lower()
+        if name == "dead" and not eq:
+            pass
+        elif name == "stuck" and eq:
+            try:
+                stuck_rpm = float(value)
+            except ValueError:
+                raise ConfigError(usage, field=field) from None
+            if not math.isfinite(stuck_rpm):
+                raise ConfigError(f"stuck rpm {value!r} must be a finite number", field=field)
+            mode = "stuck"
+        else:
+            raise ConfigError(usage, field=field)
+    return {"thruster": thruster, "time": time, "mode": mode, "stuck_rpm": stuck_rpm}
 
 
 def with_case_scenario(config: Config, case: int) -> Config:

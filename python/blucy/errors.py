@@ -5,7 +5,19 @@ Every error that blucy raises on bad input or a failed run is a :class:`BlucyErr
 the Python modules raise the same classes.
 
 The subclasses also derive from the matching built-in exception, so ``except ValueError`` keeps working
-for callers that do not know blucy.
+for callers that do not know blucy::
+
+    BlucyError                      every blucy error (Exception)
+    ├── ParameterError (ValueError) a vehicle, guidance, controller or simulation value, an input array
+    ├── MissionError   (ValueError) waypoints, origin, mission files
+    ├── ConfigError    (ValueError) unreadable or malformed TOML: syntax, unknown key, wrong type, size
+    └── SimulationError (RuntimeError) a run that could not be carried out (an internal error in the core)
+
+A run that goes unstable is not an exception: it ends with status ``diverged`` and keeps its log (see
+:class:`blucy.Status`). Ctrl-C during :func:`blucy.simulate` raises ``KeyboardInterrupt`` with the
+partial result dict attached as ``exc.partial`` (see ``blucy._core.simulate``).
+
+str(error) is one line, ``FILE:LINE: field[index]: reason`` with the parts that are known.
 """
 
 from __future__ import annotations
@@ -64,8 +76,10 @@ class BlucyError(Exception):
             what += ": "
         return f"{where}{what}{self.message}"
 
-    def with_location(self, file: str | None = None, line: int | None = None) -> BlucyError:
-        """Return a copy of this error that also names the file (and line).
+    def with_location(
+        self, file: str | None = None, line: int | None = None, field: str | None = None
+    ) -> BlucyError:
+        """Return a copy of this error that also names the file (and line, and field).
 
         Parameters
         ----------
@@ -73,19 +87,37 @@ class BlucyError(Exception):
             The file the error is about.
         line : int, optional
             1-based line number.
+        field : str, optional
+            The field, if this error does not name one yet.
+
+        Returns
+        -------
+        BlucyError
+            An error of the same class. Values already set on this error are kept where the arguments
+            are None.
+        """
+        return type(self)(
+            self.message,
+            file=file if file is not None else self.file,
+            field=self.field if self.field is not None else field,
+            index=self.index,
+            line=line if line is not None else self.line,
+        )
+
+    def without_line(self, file: str | None = None) -> BlucyError:
+        """Return a copy of this error without its line (for generated text whose lines mean nothing).
+
+        Parameters
+        ----------
+        file : str, optional
+            What to name instead of the file.
 
         Returns
         -------
         BlucyError
             An error of the same class.
         """
-        return type(self)(
-            self.message,
-            file=file if file is not None else self.file,
-            field=self.field,
-            index=self.index,
-            line=line if line is not None else self.line,
-        )
+        return type(self)(self.message, file=file, field=self.field, index=self.index)
 
 
 class ParameterError(BlucyError, ValueError):

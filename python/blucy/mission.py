@@ -228,11 +228,17 @@ class Mission:
         MissionError
             On an unusable path (see :class:`Mission`).
         """
+        if not text.strip():
+            raise MissionError(
+                "the file is empty: a mission needs waypoints = [[north, east, down], ...]", file=source
+            )
         try:
             doc = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
-            line, msg = toml_error_location(exc)
+            line, msg = toml_error_location(exc, text)
             raise ConfigError(f"TOML syntax error: {msg}", file=source, line=line) from None
+        except RecursionError:
+            raise ConfigError("TOML nesting too deep", file=source) from None
         try:
             return cls._from_doc(doc, text, source)
         except (MissionError, ConfigError) as exc:
@@ -257,15 +263,13 @@ class Mission:
         raw = doc["waypoints"]
         if not isinstance(raw, list):
             raise ConfigError("must be an array of [x, y, z] triples", file=source, field="waypoints")
+        rows = []
         for i, row in enumerate(raw):
-            if (
-                not isinstance(row, list)
-                or len(row) != 3
-                or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in row)
-            ):
+            if not isinstance(row, list) or len(row) != 3 or not all(_is_number(v) for v in row):
                 raise ConfigError(
                     "each waypoint must be an array of three numbers", file=source, field="waypoints", index=i
                 )
+            rows.append([_to_float(v, source, "waypoints", i) for v in row])
         origin = None
         if "origin" in doc:
             tab = doc["origin"]
@@ -279,16 +283,20 @@ class Mission:
             for key in ("latitude", "longitude"):
                 if key not in tab:
                     raise MissionError("missing", file=source, field=f"origin.{key}")
-                if not isinstance(tab[key], int | float) or isinstance(tab[key], bool):
+                if not _is_number(tab[key]):
                     raise ConfigError("must be a number", file=source, field=f"origin.{key}")
-            origin = Origin(float(tab["latitude"]), float(tab["longitude"]))
-        wp = np.array(raw, dtype=np.float64).reshape(-1, 3)
+            lat = _to_float(tab["latitude"], source, "origin.latitude")
+            lon = _to_float(tab["longitude"], source, "origin.longitude")
+            _check_lat_lon(lat, lon, "origin.latitude", None, source, lon_field="origin.longitude")
+            origin = Origin(lat, lon)
+        wp = np.array(rows, dtype=np.float64).reshape(-1, 3)
         if frame == "geodetic":
             if origin is None:
                 raise MissionError(
                     "frame = 'geodetic' needs an [origin] table (latitude, longitude)",
                     file=source,
                     field="origin",
+                    line=_find_line(text, "frame"),
                 )
             return cls.from_geodetic(wp, origin, name=name, description=description, source=source)
         return cls(wp, name=name, description=description, origin=origin, source=source)
@@ -491,23 +499,52 @@ def _typed(doc: dict[str, Any], key: str, typ: type, default: Any, source: str |
     return value
 
 
-def _as_waypoint_array(waypoints: npt.ArrayLike, source: str | None) -> npt.NDArray[np.float64]:
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _to_float(value: float, source: str | None, field: str, index: int | None = None) -> float:
+    """A TOML number as a float; refuses an integer too large for a float (tomllib's are unbounded)."""
     try:
-        wp = np.array(waypoints, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise MissionError("must be an (n, 3) array of numbers", file=source, field="waypoints") from None
+        return float(value)
+    except OverflowError:
+        raise MissionError("number too large", file=source, field=field, index=index) from None
+
+
+def _as_waypoint_array(waypoints: npt.ArrayLike, source: str | None) -> npt.NDArray[np.float64]:
+    bad = MissionError("must be an (n, 3) array of numbers", file=source, field="waypoints")
+    try:
+        raw = np.asarray(waypoints)
+    except (TypeError, ValueError, OverflowError):
+        raise bad from None
+    if raw.dtype.kind not in "iuf" and raw.dtype != object:
+        raise MissionError(
+            f"must be an (n, 3) array of numbers, got dtype {raw.dtype}", file=source, field="waypoints"
+        )
+    try:
+        wp = np.array(raw, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise bad from None
     if wp.ndim != 2 or wp.shape[1] != 3:
         raise MissionError(f"must have shape (n, 3), got {wp.shape}", file=source, field="waypoints")
     return wp
 
 
 def _check_lat_lon(
-    lat: float, lon: float, field: str, index: int | None = None, source: str | None = None
+    lat: float,
+    lon: float,
+    field: str,
+    index: int | None = None,
+    source: str | None = None,
+    *,
+    lon_field: str | None = None,
 ) -> None:
     if not (math.isfinite(lat) and -90.0 <= lat <= 90.0):
         raise MissionError(f"latitude {lat} outside [-90, 90]", file=source, field=field, index=index)
     if not (math.isfinite(lon) and -180.0 <= lon <= 180.0):
-        raise MissionError(f"longitude {lon} outside [-180, 180]", file=source, field=field, index=index)
+        raise MissionError(
+            f"longitude {lon} outside [-180, 180]", file=source, field=lon_field or field, index=index
+        )
 
 
 def _validate_local(wp: npt.NDArray[np.float64], source: str | None) -> None:
