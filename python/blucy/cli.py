@@ -5,14 +5,34 @@ metrics and the exact configuration into ``./blucy-out/``; ``blucy compare`` run
 scenario; ``blucy mission show|convert`` inspects and converts missions; ``blucy params`` and
 ``blucy config`` print the default vehicle and run configuration as TOML to edit.
 
-Bad input gives one readable line on stderr and exit status 2 (``--debug`` shows the traceback).
+Errors are one readable line on stderr (``--debug`` shows the traceback). Exit statuses:
+
+====  ==============================================================================================
+0     every run completed or reached its time limit
+1     an operating-system error (a file could not be written, ...) or an internal error
+2     bad input: a mission, vehicle or configuration file or an option is refused (nothing is run)
+3     a run diverged (its state became non-finite or left ``[sim.envelope]``); its log, metrics and
+      figures are written like any other run's, and a line on stderr names the case, step, time, reason
+130   interrupted by Ctrl-C: the runs that finished, and the interrupted run's log up to the moment of
+      the interrupt, are written first (a second Ctrl-C aborts at once)
+====  ==============================================================================================
+
+Every file is written atomically (a temporary file beside it, then a rename): an interrupted or failed
+run never leaves a half-written file under its final name. An output directory that is not empty is
+refused unless ``--overwrite`` is given.
+
+A thruster failure is injected with ``--fail-thruster N@T`` (thruster ``N`` dead from time ``T`` s) or
+``--fail-thruster N@T:stuck=RPM`` (stuck at ``RPM``), or with a ``[scenario.thruster_failure]`` table in
+the configuration file (``thruster``, ``time``, ``mode = "dead" | "stuck"``, ``stuck_rpm``).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from enum import StrEnum
@@ -21,18 +41,34 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from blucy import _core
 from blucy._io import atomic_write_text
-from blucy.config import apply_overrides, case_config, load_config, with_case_scenario
-from blucy.errors import BlucyError
+from blucy.config import (
+    apply_overrides,
+    case_config,
+    load_config,
+    parse_thruster_failure,
+    with_case_scenario,
+)
+from blucy.errors import BlucyError, SimulationError
 from blucy.mission import Mission, Origin
 from blucy.results import SimulationResult
 from blucy.simulation import as_mission, as_vehicle, run
 
-__all__ = ["app", "main"]
+__all__ = ["EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_ERROR", "EXIT_INTERRUPTED", "app", "main"]
+
+#: Exit status of an operating-system error (e.g. a file that cannot be written).
+EXIT_ERROR = 1
+#: Exit status of refused input (nothing was run).
+EXIT_BAD_INPUT = 2
+#: Exit status when a run diverged (its files are written nevertheless).
+EXIT_DIVERGED = 3
+#: Exit status after Ctrl-C (what was finished is written first).
+EXIT_INTERRUPTED = 130
 
 app = typer.Typer(
     name="blucy",
@@ -82,7 +118,7 @@ class FrameChoice(StrEnum):
 # ---------------------------------------------------------------------- error handling
 @contextmanager
 def _handle_errors(debug: bool) -> Iterator[None]:
-    """Turn blucy errors into one line on stderr and exit status 2; Ctrl-C into status 130."""
+    """Blucy errors: one line on stderr, exit status 2 (1 for a SimulationError); Ctrl-C: 130."""
     try:
         yield
     except typer.Exit:
@@ -90,18 +126,55 @@ def _handle_errors(debug: bool) -> Iterator[None]:
     except BlucyError as exc:
         if debug:
             raise
-        _err.print(f"[bold red]error:[/] {exc}", markup=True, highlight=False, soft_wrap=True)
-        raise typer.Exit(2) from None
+        _err.print(f"[bold red]error:[/] {_one_line(str(exc))}", markup=True, highlight=False, soft_wrap=True)
+        # A SimulationError is blucy's own failure (e.g. an internal error), not the input's.
+        raise typer.Exit(EXIT_ERROR if isinstance(exc, SimulationError) else EXIT_BAD_INPUT) from None
     except KeyboardInterrupt:
         if debug:
             raise
         _err.print("[bold red]interrupted[/]")
-        raise typer.Exit(130) from None
+        raise typer.Exit(EXIT_INTERRUPTED) from None
     except OSError as exc:
         if debug:
             raise
-        _err.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
-        raise typer.Exit(1) from None
+        _err.print(f"[bold red]error:[/] {_one_line(str(exc))}", highlight=False, soft_wrap=True)
+        raise typer.Exit(EXIT_ERROR) from None
+
+
+def _one_line(text: str) -> str:
+    """``text`` on one line, escaped for rich markup (a message may contain ``[origin]``)."""
+    return escape(" ".join(part.strip() for part in text.splitlines() if part.strip()))
+
+
+class _CtrlC:
+    """Deferred Ctrl-C while runs are going.
+
+    The first Ctrl-C asks the running simulation to stop at its next check (every few thousand steps),
+    so that what was computed is still written; a second one aborts at once (``KeyboardInterrupt``).
+    Outside the main thread (no signal handlers there) Ctrl-C behaves as usual.
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Any = None
+        self._installed = False
+
+    def __enter__(self) -> _CtrlC:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.getsignal(signal.SIGINT)
+            signal.signal(signal.SIGINT, self._handler)
+            self._installed = True
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._installed:
+            signal.signal(signal.SIGINT, self._previous if self._previous is not None else signal.SIG_DFL)
+            self._installed = False
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
 
 
 def _prepare_out(out: Path, overwrite: bool) -> None:
@@ -121,8 +194,13 @@ def _run_all(
     mission: Mission,
     vehicle: _core.Vehicle,
     quiet: bool,
+    ctrl_c: _CtrlC | None = None,
 ) -> list[SimulationResult]:
-    """Run each ``(label, config)`` with a progress bar per run."""
+    """Run each ``(label, config)`` with a progress bar per run.
+
+    After a Ctrl-C, the run going on stops (status ``interrupted``, its log so far kept) and the
+    remaining ones are not started.
+    """
     results = []
     with Progress(
         TextColumn("{task.description:<10}"),
@@ -134,11 +212,13 @@ def _run_all(
         transient=False,
     ) as bar:
         for label, cfg in jobs:
+            if ctrl_c is not None and ctrl_c.requested:
+                break
             task = bar.add_task(label, total=1.0)
 
             def progress(frac: float, task: Any = task) -> bool:
                 bar.update(task, completed=min(max(frac, 0.0), 1.0))
-                return True
+                return ctrl_c is None or not ctrl_c.requested
 
             results.append(run(mission, vehicle, cfg, progress=progress, label=label))
             bar.update(task, completed=1.0)
@@ -205,6 +285,43 @@ def _summary_json(results: Sequence[SimulationResult]) -> str:
     return json.dumps({_slug(r.label): r.summary() for r in results}, indent=2, allow_nan=True)
 
 
+def _note_interrupt(ctrl_c: _CtrlC, results: Sequence[SimulationResult]) -> None:
+    if ctrl_c.requested and results:
+        _err.print(
+            "[bold red]interrupted:[/] writing what was computed (Ctrl-C again to abort)", highlight=False
+        )
+
+
+def _report_endings(
+    results: Sequence[SimulationResult], jobs: Sequence[tuple[str, Any]], out: Path, interrupted: bool
+) -> int:
+    """One line on stderr per run that diverged or was interrupted; the exit status of the command."""
+    for res in results:
+        st = res.status
+        if st.kind == "diverged":
+            _err.print(
+                f"[bold red]diverged:[/] {escape(res.label)} at step {st.step} (t = {st.time:.2f} s): "
+                f"{_one_line(st.reason)}; its log up to there, metrics and figures are in {escape(str(out))}",
+                highlight=False,
+                soft_wrap=True,
+            )
+        elif st.kind == "interrupted":
+            _err.print(
+                f"[bold red]interrupted:[/] {escape(res.label)} at step {st.step} (t = {st.time:.2f} s); "
+                f"its partial log is in {escape(str(out))}",
+                highlight=False,
+                soft_wrap=True,
+            )
+    if interrupted:
+        skipped = [label for label, _ in jobs[len(results) :]]
+        if skipped:
+            _err.print(f"[bold red]interrupted:[/] not run: {escape(', '.join(skipped))}", highlight=False)
+        return EXIT_INTERRUPTED
+    if any(r.status.kind == "diverged" for r in results):
+        return EXIT_DIVERGED
+    return 0
+
+
 # ---------------------------------------------------------------------- commands
 CaseOpt = Annotated[
     CaseChoice | None,
@@ -232,6 +349,17 @@ OverwriteOpt = Annotated[
     bool, typer.Option("--overwrite", help="Write into a non-empty output directory, replacing files.")
 ]
 DebugOpt = Annotated[bool, typer.Option("--debug", help="Show tracebacks.")]
+FailThrusterOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--fail-thruster",
+        metavar="N@T[:stuck=RPM]",
+        help=(
+            "Fail thruster N (0-based, vehicle file order: 0-1 surge, 2-3 vertical, 4-5 lateral) at time T s:"
+            " dead, or stuck at RPM with ':stuck=RPM'. Overrides [scenario.thruster_failure]."
+        ),
+    ),
+]
 
 
 def _base_configs(config: Path | None, case: CaseChoice | None) -> list[tuple[str, Any]]:
@@ -262,12 +390,18 @@ def simulate(
     no_plots: NoPlotsOpt = False,
     json_out: JsonOpt = False,
     overwrite: OverwriteOpt = False,
+    fail_thruster: FailThrusterOpt = None,
     debug: DebugOpt = False,
 ) -> None:
-    """Run the paper's survey (Case 1 and Case 2 with NAISMC) and write figures, logs and metrics."""
+    """Run the paper's survey (Case 1 and Case 2 with NAISMC) and write figures, logs and metrics.
+
+    Exit status 0 when every run completed or reached its time limit, 2 for bad input, 3 when a run
+    diverged (its files are written), 130 after Ctrl-C (what was finished is written).
+    """
     with _handle_errors(debug):
         mis = as_mission(mission)
         veh = as_vehicle(vehicle)
+        failure = parse_thruster_failure(fail_thruster) if fail_thruster is not None else None
         jobs = [
             (
                 label,
@@ -278,12 +412,30 @@ def simulate(
                     dt=dt,
                     duration=duration,
                     seed=seed,
+                    thruster_failure=failure,
                 ),
             )
             for label, cfg in _base_configs(config, case)
         ]
         _prepare_out(out, overwrite)
-        results = _run_all(jobs, mis, veh, quiet=json_out)
+        with _CtrlC() as ctrl_c:
+            results = _run_all(jobs, mis, veh, quiet=json_out, ctrl_c=ctrl_c)
+            _note_interrupt(ctrl_c, results)
+            _simulate_outputs(results, jobs, mis, veh, out, no_plots, json_out, ctrl_c.requested)
+
+
+def _simulate_outputs(
+    results: list[SimulationResult],
+    jobs: Sequence[tuple[str, Any]],
+    mis: Mission,
+    veh: _core.Vehicle,
+    out: Path,
+    no_plots: bool,
+    json_out: bool,
+    interrupted: bool,
+) -> None:
+    """Files, table and exit status of ``blucy simulate``."""
+    if results:
         from blucy import plots
 
         figs: list[tuple[str, Callable[[], Any]]] = []
@@ -302,9 +454,9 @@ def simulate(
         else:
             _out.print(_metrics_table(results, f"{mis.name}: metrics"))
             _out.print(f"wrote {len(written)} files to [bold]{out}[/]")
-        bad = [r for r in results if r.status.kind == "diverged"]
-        if bad:
-            raise typer.Exit(1)
+    code = _report_endings(results, jobs, out, interrupted)
+    if code:
+        raise typer.Exit(code)
 
 
 @app.command()
@@ -324,15 +476,22 @@ def compare(
     no_plots: NoPlotsOpt = False,
     json_out: JsonOpt = False,
     overwrite: OverwriteOpt = False,
+    fail_thruster: FailThrusterOpt = None,
     debug: DebugOpt = False,
 ) -> None:
-    """Run several controllers on one scenario; print one table and plot one comparison."""
+    """Run several controllers on one scenario; print one table and plot one comparison.
+
+    Exit statuses as for ``simulate`` (3 when a controller's run diverged, 130 after Ctrl-C).
+    """
     with _handle_errors(debug):
         if case == CaseChoice.both:
             raise BlucyError("compare runs one scenario: --case 1 or --case 2", field="--case")
         kinds = [k.strip() for k in controllers.split(",") if k.strip()]
+        if not kinds:
+            raise BlucyError("no controller given", field="--controllers")
         mis = as_mission(mission)
         veh = as_vehicle(vehicle)
+        failure = parse_thruster_failure(fail_thruster) if fail_thruster is not None else None
         base = load_config(config) if config else case_config(int(case.value))
         if config:
             base = with_case_scenario(base, int(case.value))
@@ -346,23 +505,30 @@ def compare(
                     dt=dt,
                     duration=duration,
                     seed=seed,
+                    thruster_failure=failure,
                 ),
             )
             for kind in kinds
         ]
         _prepare_out(out, overwrite)
-        results = _run_all(jobs, mis, veh, quiet=json_out)
-        from blucy import plots
+        with _CtrlC() as ctrl_c:
+            results = _run_all(jobs, mis, veh, quiet=json_out, ctrl_c=ctrl_c)
+            _note_interrupt(ctrl_c, results)
+            if results:
+                from blucy import plots
 
-        figs: list[tuple[str, Callable[[], Any]]] = (
-            [] if no_plots else [("comparison", lambda: plots.comparison(results, mis))]
-        )
-        written = _write_outputs(out, results, mis, veh, figs)
-        if json_out:
-            sys.stdout.write(_summary_json(results) + "\n")
-        else:
-            _out.print(_metrics_table(results, f"{mis.name}, Case {case.value}: controllers"))
-            _out.print(f"wrote {len(written)} files to [bold]{out}[/]")
+                figs: list[tuple[str, Callable[[], Any]]] = (
+                    [] if no_plots else [("comparison", lambda: plots.comparison(results, mis))]
+                )
+                written = _write_outputs(out, results, mis, veh, figs)
+                if json_out:
+                    sys.stdout.write(_summary_json(results) + "\n")
+                else:
+                    _out.print(_metrics_table(results, f"{mis.name}, Case {case.value}: controllers"))
+                    _out.print(f"wrote {len(written)} files to [bold]{out}[/]")
+            code = _report_endings(results, jobs, out, ctrl_c.requested)
+        if code:
+            raise typer.Exit(code)
 
 
 @mission_app.command("show")
