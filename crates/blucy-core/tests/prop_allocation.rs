@@ -91,10 +91,7 @@ proptest! {
     /// Achieved force equals the command whenever no thruster saturates, with no parasitic `Y`, `K`, `M`
     /// (DESIGN §3.6: `A = (B_c P)^+` gives `B_c A = I` and `B_0 A = 0`), and a command whose unconstrained
     /// thrusts `A tau` fit inside the limits with 1 % to spare is never saturated at all.
-    ///
-    /// Ignored: fails on the current allocator, see [`feasible_yaw_with_surge_is_not_clipped`].
     #[test]
-    #[ignore = "bug: Allocator::allocate clips a feasible yaw moment when the yaw part alone exceeds a thruster's (asymmetric) limit but the surge part brings it back inside"]
     fn achieved_equals_command_whenever_nothing_saturates(p in vehicle(), cmd in command(), shrink in 0.0..1.0_f64) {
         let al = Allocator::new(&p).map_err(|e| TestCaseError::fail(e.to_string()))?;
         prop_assert!(al.is_decoupled());
@@ -155,7 +152,7 @@ fn check_no_parasitic(al: &Allocator, out: &Allocation) -> Result<(), TestCaseEr
     Ok(())
 }
 
-/// Regression example of the ignored property above, on the default vehicle (surge thrusters at
+/// Regression example of the property above (a bug found by it, now fixed), on the default vehicle (surge thrusters at
 /// `y = ±0.2 m`, thrust limits `[-29.1, 40] N`: astern limited by the reverse efficiency 0.6).
 ///
 /// `[X, Z, N] = [10 N, 0, 12.5 N m]` is feasible: the unconstrained thrusts are `T = [-26.25, 36.25] N`,
@@ -164,11 +161,9 @@ fn check_no_parasitic(al: &Allocator, out: &Allocation) -> Result<(), TestCaseEr
 /// limit again: nothing is saturated, yet `N` is 7 % short and `channel_saturated[2]` is set. The same
 /// flaw sacrifices yaw to surge for `[30, 0, 12]` (infeasible as a whole; `N = 12` is achievable with
 /// `X = 20`, but the allocator gives `N = 11.64`, `X = 21.8`), against "yaw moment is not sacrificed to
-/// surge" (DESIGN §3.6). At fault: `Allocator::allocate_impl` in `src/actuators/allocation.rs` (stage 1
-/// tests `T_Z + T_N` against the limits without `T_X`; e.g. take `A tau` when it fits, and re-run the
-/// restoring stage 2 after stage 3).
+/// surge" (DESIGN §3.6). The fix: stage 1 and 2 of `Allocator::allocate_impl` now test the yaw and heave
+/// parts together with some share of the surge part.
 #[test]
-#[ignore = "bug: Allocator::allocate clips a feasible yaw moment (stage 1 ignores the surge part)"]
 fn feasible_yaw_with_surge_is_not_clipped() {
     let al = Allocator::new(&VehicleParams::blucy_default()).expect("default vehicle");
     let cmd = Vector3::new(10.0, 0.0, 12.5);

@@ -95,25 +95,57 @@ pub struct Allocator {
     decoupled: bool,
 }
 
-/// Largest `k` in `[0, 1]` with `lo <= base + k dir <= hi` elementwise (assuming `base` itself fits).
-fn max_step(
+/// The interval `[a_min, a_max]` of `a` with `lo <= base + a dir <= hi` elementwise, intersected with
+/// `[0, 1]`; `None` when it is empty.
+fn step_interval(
     base: &[f64; N_THRUSTERS],
     dir: &[f64; N_THRUSTERS],
     lo: &[f64; N_THRUSTERS],
     hi: &[f64; N_THRUSTERS],
-) -> f64 {
-    // Components below this are roundoff of the SVD, not a request for that thruster: they must not
-    // block a step because `base` sits (to the last ulp) on that thruster's limit.
+) -> Option<(f64, f64)> {
     let negligible = 1e-12 * dir.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
-    let mut k: f64 = 1.0;
+    let (mut a_min, mut a_max) = (0.0_f64, 1.0_f64);
     for (((&b, &d), &l), &h) in base.iter().zip(dir).zip(lo).zip(hi) {
         if d > negligible {
-            k = k.min((h - b) / d);
+            a_min = a_min.max((l - b) / d);
+            a_max = a_max.min((h - b) / d);
         } else if d < -negligible {
-            k = k.min((l - b) / d);
+            a_min = a_min.max((h - b) / d);
+            a_max = a_max.min((l - b) / d);
+        } else if b < l - 1e-12 * l.abs().max(1.0) || b > h + 1e-12 * h.abs().max(1.0) {
+            return None;
         }
     }
-    k.max(0.0)
+    (a_min <= a_max).then_some((a_min, a_max))
+}
+
+/// Largest `s` in `[0, 1]` such that `s prio` fits together with *some* share `a in [0, 1]` of `free`.
+/// The feasible `(s, a)` form a convex set containing `(0, 0)`, so the feasible `s` are an interval
+/// `[0, s_max]`, found by bisection (40 halvings: below 1e-12).
+fn max_priority_scale(
+    prio: &[f64; N_THRUSTERS],
+    free: &[f64; N_THRUSTERS],
+    lo: &[f64; N_THRUSTERS],
+    hi: &[f64; N_THRUSTERS],
+) -> f64 {
+    let fits = |s: f64| {
+        let mut base = [0.0; N_THRUSTERS];
+        add_scaled(&mut base, prio, s);
+        step_interval(&base, free, lo, hi).is_some()
+    };
+    if fits(1.0) {
+        return 1.0;
+    }
+    let (mut a, mut b) = (0.0_f64, 1.0_f64);
+    for _ in 0..40 {
+        let m = 0.5 * (a + b);
+        if fits(m) {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    a
 }
 
 /// `base += k dir` elementwise.
@@ -257,26 +289,50 @@ impl Allocator {
         let t_n = column_times(&self.a, 2, n);
         let (lo, hi) = (&self.lo, &self.hi);
 
-        // Stage 1: heave + yaw together, direction-preserving.
+        // Stage 1: heave + yaw together, direction-preserving, as much as fits with surge free to take any
+        // share of its command (surge may be reduced to make room for yaw, never the other way round).
         let mut t_zn = t_z;
         add_scaled(&mut t_zn, &t_n, 1.0);
-        let zero = [0.0; N_THRUSTERS];
-        let s = max_step(&zero, &t_zn, lo, hi);
-        let mut t = zero;
+        let s = max_priority_scale(&t_zn, &t_x, lo, hi);
+        let mut t = [0.0; N_THRUSTERS];
         add_scaled(&mut t, &t_zn, s);
-        // Stage 2: restore yaw, then heave, from s towards 1 where thrusters have room.
+        // Stage 2: where stage 1 had to scale, restore yaw, then heave, towards their full command, each as far
+        // as it fits with surge still free.
         if s < 1.0 {
             for part in [&t_n, &t_z] {
                 let mut rest = *part;
                 for v in &mut rest {
                     *v *= 1.0 - s;
                 }
-                let k = max_step(&t, &rest, lo, hi);
+                let k = {
+                    let mut shifted = [0.0; N_THRUSTERS];
+                    add_scaled(&mut shifted, &t, 1.0);
+                    // Largest k with shifted + k rest fitting together with some share of surge.
+                    let fits = |k: f64| {
+                        let mut base = shifted;
+                        add_scaled(&mut base, &rest, k);
+                        step_interval(&base, &t_x, lo, hi).is_some()
+                    };
+                    if fits(1.0) {
+                        1.0
+                    } else {
+                        let (mut a, mut b) = (0.0_f64, 1.0_f64);
+                        for _ in 0..40 {
+                            let m = 0.5 * (a + b);
+                            if fits(m) {
+                                a = m;
+                            } else {
+                                b = m;
+                            }
+                        }
+                        a
+                    }
+                };
                 add_scaled(&mut t, &rest, k);
             }
         }
-        // Stage 3: surge on top.
-        let alpha = max_step(&t, &t_x, lo, hi);
+        // Stage 3: the largest share of the surge command that fits on top.
+        let alpha = step_interval(&t, &t_x, lo, hi).map_or(0.0, |(_, a_max)| a_max);
         add_scaled(&mut t, &t_x, alpha);
 
         let mut out = Allocation::idle();
