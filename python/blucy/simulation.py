@@ -11,7 +11,6 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
 import numpy.typing as npt
 
 from blucy import _core
@@ -45,7 +44,7 @@ def as_mission(mission: Mission | str | os.PathLike[str] | npt.ArrayLike | None)
         return mission
     if isinstance(mission, str | os.PathLike):
         return Mission.load(Path(mission))
-    return Mission(np.asarray(mission, dtype=np.float64))
+    return Mission(mission)
 
 
 def as_vehicle(vehicle: _core.Vehicle | str | os.PathLike[str] | None) -> _core.Vehicle:

@@ -202,7 +202,12 @@ def test_config_prints_a_loadable_default(tmp_path):
 def test_mission_show(tmp_path, repo):
     png = tmp_path / "plan.png"
     proc = run(
-        "mission", "show", str(repo / "python" / "blucy" / "data" / "paper_survey.toml"), "--plot", str(png), cwd=tmp_path
+        "mission",
+        "show",
+        str(repo / "python" / "blucy" / "data" / "paper_survey.toml"),
+        "--plot",
+        str(png),
+        cwd=tmp_path,
     )
     assert "WP13->WP14" in proc.stdout
     assert "440.0 m" in proc.stdout
@@ -259,9 +264,20 @@ def test_ctrl_c_interrupts_a_run(tmp_path):
     mission = tmp_path / "long.toml"
     Mission([[0, 0, 0], [100000, 0, 2]], name="long").save(mission)
     config = tmp_path / "run.toml"
-    config.write_text("[sim]\nduration = 200000.0\n")
+    # Decimated log and no figures: the interrupted run's partial log is written, and it should be small.
+    config.write_text("[sim]\nduration = 200000.0\ndecimation = 100\n")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "blucy", "simulate", "--mission", str(mission), "--config", str(config)],
+        [
+            sys.executable,
+            "-m",
+            "blucy",
+            "simulate",
+            "--mission",
+            str(mission),
+            "--config",
+            str(config),
+            "--no-plots",
+        ],
         cwd=tmp_path,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

@@ -44,7 +44,9 @@ def test_geodetic_file_matches_local_within_a_millimetre(repo):
 
 def test_bundled_missions_are_the_shipped_files(repo):
     for name in ("paper_survey", "paper_survey_geodetic"):
-        assert blucy.bundled_mission(name) == Mission.load(repo / "python" / "blucy" / "data" / f"{name}.toml")
+        assert blucy.bundled_mission(name) == Mission.load(
+            repo / "python" / "blucy" / "data" / f"{name}.toml"
+        )
     # A bare name finds the bundled file.
     assert Mission.load("paper_survey") == blucy.bundled_mission("paper_survey")
 
