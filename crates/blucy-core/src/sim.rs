@@ -19,7 +19,7 @@ use crate::guidance::path::Path;
 use crate::integrate::{rk4_step, System};
 use crate::metrics::Metrics;
 use crate::model::design::DesignModel;
-use crate::model::kinematics::{j_theta, rotation};
+use crate::model::kinematics::{eta_dot as kinematics_eta_dot, rotation, EulerTrig};
 use crate::model::plant::Plant;
 use crate::model::uncertainty::{perturbation, Disturbance};
 use crate::model::{VehicleParams, N_THRUSTERS};
@@ -94,18 +94,26 @@ impl System<STATE_DIM> for ClosedLoopPlant {
         let eta: Vector6<f64> = x.fixed_rows::<6>(0).into_owned();
         let nu: Vector6<f64> = x.fixed_rows::<6>(6).into_owned();
         let rpm = rpm_of(x);
-        let nu_r = nu - self.nu_current(&eta);
+        // The attitude's sines and cosines once for R (current), the plant and J (kinematics).
+        let trig = EulerTrig::from_eta(&eta);
+        // Body-frame current nu_c = [R^T v_c; 0] (Fossen 2021, eq 10.4, irrotational).
+        let vc = trig.rotation().transpose() * self.current;
+        let nu_r = nu - Vector6::new(vc.x, vc.y, vc.z, 0.0, 0.0, 0.0);
         let wrench = self.thrusters.wrench(&rpm, &nu_r);
         let tau = wrench.tau + self.disturbance.tau(t, &self.plant);
-        let nu_dot = self.plant.accelerations(&eta, &nu, &tau, &self.current);
-        // Fossen 2021, eq 2.40: eta_dot = J_Theta(eta) nu.
-        let eta_dot = j_theta(&eta) * nu;
+        let nu_dot = self.plant.accelerations_trig(&trig, &nu, &tau, &self.current);
+        // Fossen 2021, eq 2.40: eta_dot = J_Theta(eta) nu, block-wise.
+        let eta_dot = kinematics_eta_dot(&trig, &nu);
         let cmd = self.effective_command(t, u);
         let mut dx = SVector::<f64, STATE_DIM>::zeros();
         dx.fixed_rows_mut::<6>(0).copy_from(&eta_dot);
         dx.fixed_rows_mut::<6>(6).copy_from(&nu_dot);
-        for (((d, th), &n), &c) in
-            dx.fixed_rows_mut::<N_THRUSTERS>(12).iter_mut().zip(self.thrusters.thrusters().iter()).zip(rpm.iter()).zip(cmd.iter())
+        for (((d, th), &n), &c) in dx
+            .fixed_rows_mut::<N_THRUSTERS>(12)
+            .iter_mut()
+            .zip(self.thrusters.thrusters().iter())
+            .zip(rpm.iter())
+            .zip(cmd.iter())
         {
             *d = th.rpm_rate(n, c);
         }
@@ -456,7 +464,10 @@ impl Simulation {
                 break (StatusKind::Completed, "the path is complete".to_string());
             }
             if self.step >= n_max {
-                break (StatusKind::TimeLimit, format!("the time limit of {:.1} s was reached before the path was complete", sim.duration));
+                break (
+                    StatusKind::TimeLimit,
+                    format!("the time limit of {:.1} s was reached before the path was complete", sim.duration),
+                );
             }
             if self.step % CHUNK == 0 && self.step > 0 && !progress(self.step as f64 / n_max as f64) {
                 break (StatusKind::Interrupted, "interrupted by the caller".to_string());
@@ -481,7 +492,12 @@ impl Simulation {
 }
 
 /// Runs one closed-loop simulation of `waypoints` with `vehicle` and `config` (see [`Simulation`]).
-pub fn simulate(waypoints: &[[f64; 3]], vehicle: &VehicleParams, config: &RunConfig, progress: &mut dyn FnMut(f64) -> bool) -> Result<SimResult> {
+pub fn simulate(
+    waypoints: &[[f64; 3]],
+    vehicle: &VehicleParams,
+    config: &RunConfig,
+    progress: &mut dyn FnMut(f64) -> bool,
+) -> Result<SimResult> {
     Ok(Simulation::new(waypoints, vehicle, config)?.run(progress))
 }
 

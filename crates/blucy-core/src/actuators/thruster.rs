@@ -111,6 +111,11 @@ pub struct Thruster {
     kt0: f64,
     kq0: f64,
     j_zero: f64,
+    /// `[e_i; l_i × e_i]`: the wrench of a unit thrust (eqs 4-5), also the map from `nu_r` to the
+    /// propeller's axial velocity, `v_p . e_i = (v + omega × l_i) . e_i = v . e_i + omega . (l_i × e_i)`.
+    unit_wrench: Vector6<f64>,
+    /// `spin_i e_i`: the shaft-torque reaction per unit torque is `-spin_i Q_i e_i` (eq 5).
+    reaction_axis: Vector3<f64>,
     /// `K_T(J)` at this pitch ratio, coefficients of `J^k`.
     kt_j: [f64; KT_LEN],
     /// `K_Q(J)` at this pitch ratio, coefficients of `J^k`.
@@ -123,10 +128,15 @@ impl Thruster {
     /// meaningless (possibly NaN) outputs.
     pub fn new(p: &ThrusterParams) -> Self {
         let d = Vector3::from(p.direction);
+        let e = d / d.norm();
+        let l = Vector3::from(p.position);
+        let arm = l.cross(&e);
         let pd = p.pitch_ratio;
         Self {
-            direction: d / d.norm(),
-            position: Vector3::from(p.position),
+            direction: e,
+            position: l,
+            unit_wrench: Vector6::new(e.x, e.y, e.z, arm.x, arm.y, arm.z),
+            reaction_axis: e * p.spin,
             diameter: p.diameter,
             pitch_ratio: pd,
             max_rpm: p.max_rpm,
@@ -268,15 +278,15 @@ impl Thruster {
     /// the rotational part, `v_p = v_r + omega × l_i` (velocity of a body-fixed point of a rigid body),
     /// which matters for off-centre thrusters while turning; at zero angular rate both agree.
     pub fn inflow(&self, nu_r: &Vector6<f64>) -> f64 {
-        let v = Vector3::new(nu_r.x, nu_r.y, nu_r.z);
-        let omega = Vector3::new(nu_r.w, nu_r.a, nu_r.b);
-        let v_p = v + omega.cross(&self.position);
-        (1.0 - self.wake_fraction) * v_p.dot(&self.direction)
+        // v_p . e_i = v . e_i + (omega × l_i) . e_i = v . e_i + omega . (l_i × e_i) (scalar triple
+        // product), i.e. `[e_i; l_i × e_i] . nu_r` with the vector cached at construction.
+        (1.0 - self.wake_fraction) * self.unit_wrench.dot(nu_r)
     }
 
     /// Thrust `T` [N] and shaft torque `Q` [N m] at shaft speed `rpm` and axial inflow `v_a` [m/s]
     /// (`T = rho n|n| D^4 K_T(J)`, `Q = rho n|n| D^5 K_Q(J)`, DESIGN §3.6; reverse and out-of-table
     /// operation as described in the module documentation). Both carry the sign of `rpm`; NaN inputs give NaN.
+    #[inline]
     pub fn thrust_torque(&self, rpm: f64, v_a: f64) -> (f64, f64) {
         let n = rpm / 60.0;
         let nd = n.abs() * self.diameter;
@@ -331,8 +341,11 @@ impl Thruster {
             if dg.is_nan() || dg <= 0.0 {
                 break;
             }
-            n = (n - g / dg).max(n_min * (1.0 + 1e-9));
-            if n > 2.0 * n_max {
+            let next = (n - g / dg).max(n_min * (1.0 + 1e-9));
+            // Converged (Newton is quadratic here: the last step is at rounding level): stop early.
+            let converged = (next - n).abs() <= 1e-13 * next;
+            n = next;
+            if converged || n > 2.0 * n_max {
                 break;
             }
         }
@@ -400,19 +413,21 @@ impl ThrusterSet {
     /// eq 4, `F = Σ T_i e_i`, and eq 5, `M = Σ l_i × (T_i e_i) - spin_i Q_i e_i` (reaction sign: module
     /// docs).
     pub fn wrench(&self, rpm: &[f64; N_THRUSTERS], nu_r: &Vector6<f64>) -> ThrusterWrench {
-        let mut force = Vector3::zeros();
-        let mut moment = Vector3::zeros();
+        // tau = Σ T_i [e_i; l_i × e_i] - [0; Σ spin_i Q_i e_i] (eqs 4-5, the same sums as
+        // `F = Σ T_i e_i`, `M = Σ l_i × (T_i e_i) - spin_i Q_i e_i`, with the unit wrenches cached).
+        let mut tau = Vector6::zeros();
+        let mut reaction = Vector3::zeros();
         let mut thrust = [0.0; N_THRUSTERS];
         let mut torque = [0.0; N_THRUSTERS];
         for (((th, &n), t_out), q_out) in self.thrusters.iter().zip(rpm).zip(&mut thrust).zip(&mut torque) {
             let (t, q) = th.thrust_torque(n, th.inflow(nu_r));
-            let f = th.direction * t;
-            force += f;
-            moment += th.position.cross(&f) - th.direction * (th.spin * q);
+            tau += th.unit_wrench * t;
+            reaction += th.reaction_axis * q;
             *t_out = t;
             *q_out = q;
         }
-        let tau = Vector6::new(force.x, force.y, force.z, moment.x, moment.y, moment.z);
+        let mut moment = tau.fixed_rows_mut::<3>(3);
+        moment -= reaction;
         ThrusterWrench { tau, thrust, torque }
     }
 

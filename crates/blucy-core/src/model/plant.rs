@@ -59,10 +59,7 @@ pub struct Plant {
 /// Splits a 6-vector into its linear and angular parts.
 #[inline]
 fn split(x: &Vector6<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    (
-        Vector3::new(x.x, x.y, x.z),
-        Vector3::new(x.w, x.a, x.b),
-    )
+    (Vector3::new(x.x, x.y, x.z), Vector3::new(x.w, x.a, x.b))
 }
 
 /// Joins linear and angular parts into a 6-vector.
@@ -99,16 +96,10 @@ impl Plant {
         let m_a = params.m_a();
         let m = m_rb + m_a;
         let m_inv = nalgebra::Cholesky::new(m)
-            .ok_or(Error::param(
-                "added_mass",
-                "the inertia matrix M = M_RB + M_A is not positive definite",
-            ))?
+            .ok_or(Error::param("added_mass", "the inertia matrix M = M_RB + M_A is not positive definite"))?
             .inverse();
         if !m_inv.iter().all(|x| x.is_finite()) {
-            return Err(Error::param(
-                "added_mass",
-                "the inertia matrix M = M_RB + M_A is singular",
-            ));
+            return Err(Error::param("added_mass", "the inertia matrix M = M_RB + M_A is singular"));
         }
         let r_g = Vector3::from(params.r_g);
         let r_b = Vector3::from(params.r_b);
@@ -240,12 +231,7 @@ impl Plant {
     }
 
     /// Velocity relative to the water, `nu_r = nu - [R^T v_c; 0]` (Fossen 2021, §10.3; DESIGN §3.2).
-    pub fn relative_velocity(
-        &self,
-        eta: &Vector6<f64>,
-        nu: &Vector6<f64>,
-        v_c_ned: &Vector3<f64>,
-    ) -> Vector6<f64> {
+    pub fn relative_velocity(&self, eta: &Vector6<f64>, nu: &Vector6<f64>, v_c_ned: &Vector3<f64>) -> Vector6<f64> {
         let vc = self.current_in_body(eta, v_c_ned);
         nu - join(&vc, &Vector3::zeros())
     }
@@ -266,8 +252,10 @@ impl Plant {
         self.accelerations_trig(&EulerTrig::from_eta(eta), nu, tau, v_c_ned)
     }
 
+    /// As [`Plant::accelerations`], from the attitude's precomputed trigonometric values (so that a
+    /// caller that also needs `R(Theta)` or `J(eta)` evaluates the sines and cosines once).
     #[inline]
-    fn accelerations_trig(
+    pub fn accelerations_trig(
         &self,
         trig: &EulerTrig,
         nu: &Vector6<f64>,
@@ -324,12 +312,7 @@ impl Plant {
     /// Kinetic energy relative to the water, `1/2 nu_r^T M nu_r`: the energy in the frame moving with a
     /// uniform constant current (an inertial frame). It is the conserved quantity when there is a current
     /// but no damping, restoring or input (the dynamics in that frame are `M nu_r_dot + C(nu_r) nu_r = 0`).
-    pub fn relative_kinetic_energy(
-        &self,
-        eta: &Vector6<f64>,
-        nu: &Vector6<f64>,
-        v_c_ned: &Vector3<f64>,
-    ) -> f64 {
+    pub fn relative_kinetic_energy(&self, eta: &Vector6<f64>, nu: &Vector6<f64>, v_c_ned: &Vector3<f64>) -> f64 {
         let nu_r = self.relative_velocity(eta, nu, v_c_ned);
         0.5 * nu_r.dot(&(self.m * nu_r))
     }
@@ -380,19 +363,10 @@ mod tests {
     }
 
     fn eta_nu(x: &SVector<f64, 12>) -> (Vector6<f64>, Vector6<f64>) {
-        (
-            x.fixed_rows::<6>(0).into_owned(),
-            x.fixed_rows::<6>(6).into_owned(),
-        )
+        (x.fixed_rows::<6>(0).into_owned(), x.fixed_rows::<6>(6).into_owned())
     }
 
-    fn simulate(
-        plant: &Plant,
-        x0: SVector<f64, 12>,
-        u: &PlantInput,
-        dt: f64,
-        t_end: f64,
-    ) -> SVector<f64, 12> {
+    fn simulate(plant: &Plant, x0: SVector<f64, 12>, u: &PlantInput, dt: f64, t_end: f64) -> SVector<f64, 12> {
         let n = (t_end / dt).round() as usize;
         let mut x = x0;
         for k in 0..n {
@@ -407,14 +381,8 @@ mod tests {
         for nu in velocities() {
             let c_rb = plant.c_rb(&nu);
             let c_a = plant.c_a(&nu);
-            assert!(
-                (c_rb + c_rb.transpose()).norm() < 1e-12,
-                "C_RB not skew at {nu}"
-            );
-            assert!(
-                (c_a + c_a.transpose()).norm() < 1e-12,
-                "C_A not skew at {nu}"
-            );
+            assert!((c_rb + c_rb.transpose()).norm() < 1e-12, "C_RB not skew at {nu}");
+            assert!((c_a + c_a.transpose()).norm() < 1e-12, "C_A not skew at {nu}");
             // Skew symmetry means the Coriolis forces do no work: nu^T C(nu) nu = 0.
             assert!(nu.dot(&(c_rb * nu)).abs() < 1e-12);
             assert!((c_rb * nu - plant.c_rb_times(&nu)).norm() < 1e-12);
@@ -444,10 +412,7 @@ mod tests {
             let mo = i_b * w_dot + w.cross(&(i_b * w)) + r_g.cross(&(v_dot + w.cross(&v))) * m;
             let expected = join(&f, &mo);
             let got = plant.rigid_body_mass_matrix() * nu_dot + plant.c_rb(&nu) * nu;
-            assert!(
-                (got - expected).norm() < 1e-12 * (1.0 + expected.norm()),
-                "{got} vs {expected}"
-            );
+            assert!((got - expected).norm() < 1e-12 * (1.0 + expected.norm()), "{got} vs {expected}");
             // The Coriolis part alone (nu_dot = 0).
             let f0 = (w.cross(&v) + w.cross(&w.cross(&r_g))) * m;
             let mo0 = w.cross(&(i_b * w)) + r_g.cross(&w.cross(&v)) * m;
@@ -484,22 +449,14 @@ mod tests {
         let v_c = Vector3::new(0.3, -0.25, 0.05);
         let tau = Vector6::new(20.0, -5.0, 10.0, 1.0, -2.0, 3.0);
         for (k, nu) in velocities().iter().enumerate() {
-            let eta = Vector6::new(
-                1.0,
-                -2.0,
-                3.0,
-                0.2 - 0.1 * k as f64,
-                -0.15 + 0.05 * k as f64,
-                0.5 * k as f64,
-            );
+            let eta = Vector6::new(1.0, -2.0, 3.0, 0.2 - 0.1 * k as f64, -0.15 + 0.05 * k as f64, 0.5 * k as f64);
             let x = state(&eta, nu);
             let xd = plant.state_derivative(&x, &tau, &v_c);
             let h = 1e-6;
             let (ep, np) = eta_nu(&(x + xd * h));
             let (em, nm) = eta_nu(&(x - xd * h));
-            let nu_r_dot = (plant.relative_velocity(&ep, &np, &v_c)
-                - plant.relative_velocity(&em, &nm, &v_c))
-                / (2.0 * h);
+            let nu_r_dot =
+                (plant.relative_velocity(&ep, &np, &v_c) - plant.relative_velocity(&em, &nm, &v_c)) / (2.0 * h);
             let nu_dot = xd.fixed_rows::<6>(6).into_owned();
             let nu_r = plant.relative_velocity(&eta, nu, &v_c);
             let residual = plant.rigid_body_mass_matrix() * nu_dot
@@ -533,12 +490,7 @@ mod tests {
         // 1e-11 relative, two orders inside 1e-9 (measured once: 9e-13 at dt = 0.005, 1e-10 at 0.02, and 7e-9
         // at 0.05, where the bound would fail).
         let plant = Plant::new(&conservative_params()).unwrap();
-        assert!(
-            plant
-                .restoring(&Vector6::new(0.0, 0.0, 0.0, 0.4, -0.3, 1.0))
-                .norm()
-                < 1e-12
-        );
+        assert!(plant.restoring(&Vector6::new(0.0, 0.0, 0.0, 0.4, -0.3, 1.0)).norm() < 1e-12);
         let nu0 = Vector6::new(0.5, 0.2, -0.1, 0.3, -0.2, 0.4);
         let x0 = state(&Vector6::new(0.0, 0.0, 0.0, 0.1, 0.2, 0.3), &nu0);
         let e0 = plant.kinetic_energy(&nu0);
@@ -546,11 +498,7 @@ mod tests {
         let x = simulate(&plant, x0, &u, 0.01, 20.0);
         let (_, nu) = eta_nu(&x);
         let e = plant.kinetic_energy(&nu);
-        assert!(
-            ((e - e0) / e0).abs() < 1e-9,
-            "relative energy error {}",
-            (e - e0) / e0
-        );
+        assert!(((e - e0) / e0).abs() < 1e-9, "relative energy error {}", (e - e0) / e0);
         // The motion must actually have exchanged energy between the degrees of freedom.
         assert!((nu - nu0).norm() > 0.1, "{nu}");
     }
@@ -565,18 +513,11 @@ mod tests {
         let nu0 = Vector6::new(0.5, 0.2, -0.1, 0.3, -0.2, 0.4);
         let eta0 = Vector6::new(0.0, 0.0, 0.0, 0.1, 0.2, 0.3);
         let e0 = plant.relative_kinetic_energy(&eta0, &nu0, &v_c);
-        let u = PlantInput {
-            tau: Vector6::zeros(),
-            current: v_c,
-        };
+        let u = PlantInput { tau: Vector6::zeros(), current: v_c };
         let x = simulate(&plant, state(&eta0, &nu0), &u, 0.005, 20.0);
         let (eta, nu) = eta_nu(&x);
         let e = plant.relative_kinetic_energy(&eta, &nu, &v_c);
-        assert!(
-            ((e - e0) / e0).abs() < 1e-9,
-            "relative energy error {}",
-            (e - e0) / e0
-        );
+        assert!(((e - e0) / e0).abs() < 1e-9, "relative energy error {}", (e - e0) / e0);
         // The absolute kinetic energy is not conserved here (the current does work in the NED frame).
         assert!(((plant.kinetic_energy(&nu) - plant.kinetic_energy(&nu0)) / e0).abs() > 1e-4);
     }
@@ -596,11 +537,7 @@ mod tests {
             let vc_b = rotation(0.0, 0.0, psi).transpose() * v_c;
             let nu = join(&vc_b, &Vector3::zeros());
             let xd = plant.state_derivative(&state(&eta, &nu), &Vector6::zeros(), &v_c);
-            assert!(
-                xd.fixed_rows::<6>(6).norm() < 1e-12,
-                "nu_dot {}",
-                xd.fixed_rows::<6>(6)
-            );
+            assert!(xd.fixed_rows::<6>(6).norm() < 1e-12, "nu_dot {}", xd.fixed_rows::<6>(6));
             // ... and it drifts with the current in NED.
             assert!((xd.fixed_rows::<3>(0) - v_c).norm() < 1e-12);
             assert!(xd.fixed_rows::<3>(3).norm() < 1e-15);
@@ -611,10 +548,7 @@ mod tests {
     fn without_thrust_the_vehicle_drifts_with_the_current() {
         let plant = Plant::new(&neutral_params()).unwrap();
         let v_c = Vector3::new(0.3, -0.2, 0.0);
-        let u = PlantInput {
-            tau: Vector6::zeros(),
-            current: v_c,
-        };
+        let u = PlantInput { tau: Vector6::zeros(), current: v_c };
         // Start at rest in NED, i.e. with the full current as relative velocity.
         let eta0 = Vector6::new(0.0, 0.0, 5.0, 0.0, 0.0, 0.5);
         let nu0 = Vector6::zeros();
@@ -624,10 +558,7 @@ mod tests {
         assert!(plant.relative_velocity(&eta0, &nu0, &v_c).norm() > 0.3);
         assert!(nu_r.norm() < 1e-3, "nu_r {nu_r}");
         // Ground velocity equals the current.
-        let p_dot = plant
-            .state_derivative(&x, &Vector6::zeros(), &v_c)
-            .fixed_rows::<3>(0)
-            .into_owned();
+        let p_dot = plant.state_derivative(&x, &Vector6::zeros(), &v_c).fixed_rows::<3>(0).into_owned();
         assert!((p_dot - v_c).norm() < 1e-3, "{p_dot}");
     }
 
@@ -671,12 +602,7 @@ mod tests {
         let x0 = state(&Vector6::new(0.0, 0.0, 5.0, a0, a0, 0.3), &Vector6::zeros());
         let x = simulate(&plant, x0, &PlantInput::default(), 0.05, 60.0);
         let lim = 0.5f64.to_radians();
-        assert!(
-            x[3].abs() < lim && x[4].abs() < lim,
-            "phi {} theta {}",
-            x[3].to_degrees(),
-            x[4].to_degrees()
-        );
+        assert!(x[3].abs() < lim && x[4].abs() < lim, "phi {} theta {}", x[3].to_degrees(), x[4].to_degrees());
         // The restoring moment opposes a tilt: positive roll gives positive g_K (on the left-hand side).
         let g = plant.restoring(&Vector6::new(0.0, 0.0, 0.0, 0.1, 0.0, 0.0));
         assert!(g[3] > 0.0 && (g[3] - plant.weight() * 0.05 * crate::math::sin(0.1)).abs() < 1e-12);
@@ -692,18 +618,11 @@ mod tests {
         assert!(net > 4.0);
         let (dl, dq) = (p.linear_damping[2], p.quadratic_damping[2]);
         let w_t = (-dl + crate::math::sqrt(dl * dl + 4.0 * dq * net)) / (2.0 * dq);
-        let x0 = state(
-            &Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0),
-            &Vector6::zeros(),
-        );
+        let x0 = state(&Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0), &Vector6::zeros());
         let x = simulate(&plant, x0, &PlantInput::default(), 0.05, 60.0);
         let w = x[8];
         assert!(w < 0.0, "must rise, w = {w}");
-        assert!(
-            ((-w) - w_t).abs() / w_t < 0.01,
-            "w = {w}, expected {}",
-            -w_t
-        );
+        assert!(((-w) - w_t).abs() / w_t < 0.01, "w = {w}, expected {}", -w_t);
         assert!(x[2] < 20.0 - 3.0, "depth {}", x[2]);
     }
 
@@ -720,10 +639,7 @@ mod tests {
         let nu = velocities()[2];
         let eta = Vector6::new(0.0, 0.0, 0.0, 0.3, 0.2, 0.1);
         assert!(
-            (plant.relative_kinetic_energy(&eta, &nu, &Vector3::zeros())
-                - plant.kinetic_energy(&nu))
-            .abs()
-                < 1e-12
+            (plant.relative_kinetic_energy(&eta, &nu, &Vector3::zeros()) - plant.kinetic_energy(&nu)).abs() < 1e-12
         );
     }
 
