@@ -19,11 +19,23 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
+// No panic on the control path (issue 6): everything fallible happens at construction and returns
+// `Result`; per-step code uses `.get()`, iterators and fixed-size types. Tests are exempt.
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::indexing_slicing,
+        clippy::unreachable,
+        clippy::todo,
+        clippy::unimplemented
+    )
+)]
 
 #[cfg(not(any(feature = "std", feature = "libm")))]
-compile_error!(
-    "blucy-core needs either the `std` feature or the `libm` feature for floating-point maths"
-);
+compile_error!("blucy-core needs either the `std` feature or the `libm` feature for floating-point maths");
 
 pub mod actuators;
 pub mod control;
