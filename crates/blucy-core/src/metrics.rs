@@ -161,7 +161,8 @@ impl Metrics {
         let mut err = [Acc::default(); 3];
         let mut err_straight = [Acc::default(); 3];
         let (mut peak_rpm, mut peak_thrust, mut sat, mut energy, mut drpm) = (0.0f64, 0.0f64, 0usize, 0.0, 0.0);
-        let (mut wmax, mut dmax, mut vmax, mut rollmax, mut pitchmax, mut smax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let (mut wmax, mut dmax, mut vmax, mut rollmax, mut pitchmax, mut smax) =
+            (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
         // A log built by `Simulation` has every column at its full length; a hand-made, inconsistent log
         // reads NaN where a value is missing instead of panicking.
         let at = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(f64::NAN);

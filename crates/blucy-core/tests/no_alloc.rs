@@ -129,8 +129,8 @@ fn fly(kind: ControllerKind) -> (usize, Flight) {
 
 /// The simulator's own per-step calls (what `Simulation::run` does between log rows), Case 2.
 fn simulation_steps() -> (usize, bool) {
-    let mut sim = Simulation::new(&SURVEY, &VehicleParams::blucy_default(), &RunConfig::case2())
-        .expect("Case 2 is valid");
+    let mut sim =
+        Simulation::new(&SURVEY, &VehicleParams::blucy_default(), &RunConfig::case2()).expect("Case 2 is valid");
     allocations_during(move || {
         for _ in 0..STEPS / 4 {
             sim.control_update();

@@ -141,20 +141,14 @@ impl GuidanceConfig {
         positive("guidance.w_max", self.w_max)?;
         positive("guidance.r_max", self.r_max)?;
         if self.u_d > self.u_max {
-            return Err(Error::param(
-                "guidance.u_d",
-                "must not exceed guidance.u_max",
-            ));
+            return Err(Error::param("guidance.u_d", "must not exceed guidance.u_max"));
         }
         positive("guidance.cos_min", self.cos_min)?;
         if self.cos_min > 1.0 {
             return Err(Error::param("guidance.cos_min", "must be at most 1"));
         }
         non_negative("guidance.acceptance_radius", self.acceptance_radius)?;
-        non_negative(
-            "guidance.derivative_time_constant",
-            self.derivative_time_constant,
-        )?;
+        non_negative("guidance.derivative_time_constant", self.derivative_time_constant)?;
         positive("guidance.max_target_lead", self.max_target_lead)?;
         crate::error::each("guidance.rate_limits", &self.rate_limits, non_negative)
     }
@@ -288,13 +282,7 @@ impl LosGuidance {
     ///
     /// A non-positive or non-finite `dt` is treated as no time elapsed (the target does not move and
     /// the derivative filter holds).
-    pub fn update(
-        &mut self,
-        t: f64,
-        dt: f64,
-        eta: &Vector6<f64>,
-        nu: &Vector6<f64>,
-    ) -> GuidanceOutput {
+    pub fn update(&mut self, t: f64, dt: f64, eta: &Vector6<f64>, nu: &Vector6<f64>) -> GuidanceOutput {
         let _ = t;
         let cfg = &self.config;
         // eta = [x, y, z, phi, theta, psi], nu = [u, v, w, p, q, r] (nalgebra names the 6th element `b`).
@@ -315,8 +303,7 @@ impl LosGuidance {
             GuidanceMode::Target => {
                 if first {
                     // The target starts at the vehicle's projection on the first segment, clamped to it.
-                    self.s_d =
-                        self.path.arclength(self.segment) + loc.along.clamp(0.0, seg.length_xy);
+                    self.s_d = self.path.arclength(self.segment) + loc.along.clamp(0.0, seg.length_xy);
                 } else if dt_ok {
                     // The target moves at U_d (eq 10: U_d = sqrt(x_d_dot^2 + y_d_dot^2)), but waits when it
                     // is `max_target_lead` ahead of the vehicle's projection (never moving back).
@@ -336,8 +323,7 @@ impl LosGuidance {
                 if switched {
                     loc = local(&seg, x, y);
                 }
-                let sigma =
-                    (self.s_d - self.path.arclength(self.segment)).clamp(0.0, seg.length_xy);
+                let sigma = (self.s_d - self.path.arclength(self.segment)).clamp(0.0, seg.length_xy);
                 // w_d = z_d_dot = U_d dz / length_xy along the segment; 0 once the target is parked at
                 // the final waypoint.
                 let parked = self.s_d >= self.path.total_length();
@@ -345,9 +331,7 @@ impl LosGuidance {
             }
             GuidanceMode::Projection => {
                 // Switch on the vehicle's along-track progress or its entering the circle of acceptance.
-                while self.segment < last
-                    && (loc.along >= seg.length_xy || loc.dist_end < cfg.acceptance_radius)
-                {
+                while self.segment < last && (loc.along >= seg.length_xy || loc.dist_end < cfg.acceptance_radius) {
                     let Some(next) = self.path.segment(self.segment + 1) else {
                         break;
                     };
@@ -360,10 +344,7 @@ impl LosGuidance {
                 // moves with the vehicle's along-track speed, nominally U_d, so w_d = U_d dz / length_xy
                 // inside the segment (0 where the clamped depth does not change).
                 let inside = loc.along >= 0.0 && loc.along <= seg.length_xy;
-                (
-                    loc.along.clamp(0.0, seg.length_xy),
-                    if inside { cfg.u_d * seg.slope() } else { 0.0 },
-                )
+                (loc.along.clamp(0.0, seg.length_xy), if inside { cfg.u_d * seg.slope() } else { 0.0 })
             }
         };
 
@@ -381,9 +362,7 @@ impl LosGuidance {
 
         // --- End of the mission: the vehicle passes the final waypoint on the last segment or enters its
         // circle of acceptance. Afterwards the last segment's line keeps being followed.
-        if self.segment == last
-            && (loc.along >= seg.length_xy || loc.dist_end < cfg.acceptance_radius)
-        {
+        if self.segment == last && (loc.along >= seg.length_xy || loc.dist_end < cfg.acceptance_radius) {
             self.finished = true;
         }
 
@@ -408,11 +387,7 @@ impl LosGuidance {
             SpeedLaw::Paper => cfg.u_d / cos_rel - cfg.gamma1 * x_e,
         };
         let u_big_r = sat(u_big_r, 0.0, cfg.u_max);
-        let u_r = if cfg.subtract_sway {
-            sqrt((u_big_r * u_big_r - v * v).max(0.0))
-        } else {
-            u_big_r
-        };
+        let u_r = if cfg.subtract_sway { sqrt((u_big_r * u_big_r - v * v).max(0.0)) } else { u_big_r };
 
         // --- Depth rate (eq 14) and yaw rate (eq 20), saturated.
         let w_r = sat(w_d - cfg.gamma2 * z_e, -cfg.w_max, cfg.w_max);
@@ -482,14 +457,7 @@ mod tests {
     }
 
     fn guidance(mode: GuidanceMode, path: Path) -> LosGuidance {
-        LosGuidance::new(
-            GuidanceConfig {
-                mode,
-                ..raw()
-            },
-            path,
-        )
-        .unwrap()
+        LosGuidance::new(GuidanceConfig { mode, ..raw() }, path).unwrap()
     }
 
     fn eta(x: f64, y: f64, z: f64, psi: f64) -> Vector6<f64> {
@@ -507,137 +475,35 @@ mod tests {
     fn config_validation_names_the_field() {
         assert!(GuidanceConfig::default().validate().is_ok());
         let d = GuidanceConfig::default;
+        assert_eq!(field_of(GuidanceConfig { u_d: 0.0, ..d() }.validate()), "guidance.u_d");
+        assert_eq!(field_of(GuidanceConfig { u_d: 0.9, ..d() }.validate()), "guidance.u_d");
+        assert_eq!(field_of(GuidanceConfig { lookahead: -1.0, ..d() }.validate()), "guidance.lookahead");
+        assert_eq!(field_of(GuidanceConfig { gamma1: 0.0, ..d() }.validate()), "guidance.gamma1");
+        assert_eq!(field_of(GuidanceConfig { gamma2: f64::NAN, ..d() }.validate()), "guidance.gamma2");
+        assert_eq!(field_of(GuidanceConfig { gamma3: -0.1, ..d() }.validate()), "guidance.gamma3");
+        assert_eq!(field_of(GuidanceConfig { r_max: 0.0, ..d() }.validate()), "guidance.r_max");
+        assert_eq!(field_of(GuidanceConfig { w_max: f64::INFINITY, ..d() }.validate()), "guidance.w_max");
+        assert_eq!(field_of(GuidanceConfig { cos_min: 0.0, ..d() }.validate()), "guidance.cos_min");
+        assert_eq!(field_of(GuidanceConfig { cos_min: 1.01, ..d() }.validate()), "guidance.cos_min");
+        assert!(GuidanceConfig { cos_min: 1.0, ..d() }.validate().is_ok());
         assert_eq!(
-            field_of(GuidanceConfig { u_d: 0.0, ..d() }.validate()),
-            "guidance.u_d"
-        );
-        assert_eq!(
-            field_of(GuidanceConfig { u_d: 0.9, ..d() }.validate()),
-            "guidance.u_d"
-        );
-        assert_eq!(
-            field_of(
-                GuidanceConfig {
-                    lookahead: -1.0,
-                    ..d()
-                }
-                .validate()
-            ),
-            "guidance.lookahead"
-        );
-        assert_eq!(
-            field_of(GuidanceConfig { gamma1: 0.0, ..d() }.validate()),
-            "guidance.gamma1"
-        );
-        assert_eq!(
-            field_of(
-                GuidanceConfig {
-                    gamma2: f64::NAN,
-                    ..d()
-                }
-                .validate()
-            ),
-            "guidance.gamma2"
-        );
-        assert_eq!(
-            field_of(
-                GuidanceConfig {
-                    gamma3: -0.1,
-                    ..d()
-                }
-                .validate()
-            ),
-            "guidance.gamma3"
-        );
-        assert_eq!(
-            field_of(GuidanceConfig { r_max: 0.0, ..d() }.validate()),
-            "guidance.r_max"
-        );
-        assert_eq!(
-            field_of(
-                GuidanceConfig {
-                    w_max: f64::INFINITY,
-                    ..d()
-                }
-                .validate()
-            ),
-            "guidance.w_max"
-        );
-        assert_eq!(
-            field_of(
-                GuidanceConfig {
-                    cos_min: 0.0,
-                    ..d()
-                }
-                .validate()
-            ),
-            "guidance.cos_min"
-        );
-        assert_eq!(
-            field_of(
-                GuidanceConfig {
-                    cos_min: 1.01,
-                    ..d()
-                }
-                .validate()
-            ),
-            "guidance.cos_min"
-        );
-        assert!(GuidanceConfig {
-            cos_min: 1.0,
-            ..d()
-        }
-        .validate()
-        .is_ok());
-        assert_eq!(
-            field_of(
-                GuidanceConfig {
-                    acceptance_radius: -1.0,
-                    ..d()
-                }
-                .validate()
-            ),
+            field_of(GuidanceConfig { acceptance_radius: -1.0, ..d() }.validate()),
             "guidance.acceptance_radius"
         );
-        assert!(GuidanceConfig {
-            acceptance_radius: 0.0,
-            derivative_time_constant: 0.0,
-            ..d()
-        }
-        .validate()
-        .is_ok());
+        assert!(GuidanceConfig { acceptance_radius: 0.0, derivative_time_constant: 0.0, ..d() }.validate().is_ok());
         assert_eq!(
-            field_of(
-                GuidanceConfig {
-                    derivative_time_constant: -0.1,
-                    ..d()
-                }
-                .validate()
-            ),
+            field_of(GuidanceConfig { derivative_time_constant: -0.1, ..d() }.validate()),
             "guidance.derivative_time_constant"
         );
-        assert_eq!(
-            field_of(
-                GuidanceConfig {
-                    max_target_lead: 0.0,
-                    ..d()
-                }
-                .validate()
-            ),
-            "guidance.max_target_lead"
-        );
-        let bad = GuidanceConfig {
-            lookahead: 0.0,
-            ..d()
-        };
+        assert_eq!(field_of(GuidanceConfig { max_target_lead: 0.0, ..d() }.validate()), "guidance.max_target_lead");
+        let bad = GuidanceConfig { lookahead: 0.0, ..d() };
         assert!(LosGuidance::new(bad, straight(0.0)).is_err());
     }
 
     #[cfg(feature = "std")]
     #[test]
     fn config_toml_lowercase_enums_and_unknown_keys() {
-        let c: GuidanceConfig =
-            toml::from_str("mode = \"projection\"\nspeed_law = \"paper\"\nu_d = 0.4\n").unwrap();
+        let c: GuidanceConfig = toml::from_str("mode = \"projection\"\nspeed_law = \"paper\"\nu_d = 0.4\n").unwrap();
         assert_eq!(c.mode, GuidanceMode::Projection);
         assert_eq!(c.speed_law, SpeedLaw::Paper);
         assert_eq!(c.u_d, 0.4);
@@ -658,12 +524,7 @@ mod tests {
         let (along, cross) = (20.0, 3.0);
         let (x, y) = (along * h - cross * h, along * h + cross * h);
         let z_path = 2.0 + along * 10.0 / (100.0 * 2.0_f64.sqrt());
-        let o = g.update(
-            0.0,
-            0.05,
-            &eta(x, y, z_path + 1.0, FRAC_PI_4),
-            &Vector6::zeros(),
-        );
+        let o = g.update(0.0, 0.05, &eta(x, y, z_path + 1.0, FRAC_PI_4), &Vector6::zeros());
         assert!((o.psi_p - FRAC_PI_4).abs() < 1e-12);
         assert_eq!(o.x_e, 0.0);
         assert!((o.y_e - cross).abs() < 1e-9);
@@ -709,11 +570,7 @@ mod tests {
                 // 30 m along, 2 m to starboard (side = 1) or port (side = -1), 1 m too deep; heading on path.
                 let (x, y) = (30.0 * c - side * 2.0 * s, 30.0 * s + side * 2.0 * c);
                 let o = g.update(0.0, 0.05, &eta(x, y, 6.0, psi_p), &Vector6::zeros());
-                assert!(
-                    o.y_e * side > 0.0,
-                    "psi_p {psi_p}, side {side}: y_e {}",
-                    o.y_e
-                );
+                assert!(o.y_e * side > 0.0, "psi_p {psi_p}, side {side}: y_e {}", o.y_e);
                 // Starboard: desired heading turns to port, so the yaw-rate reference is negative.
                 assert!(ssa(o.psi_d - psi_p) * side < 0.0);
                 assert!(o.psi_e * side > 0.0);
@@ -729,12 +586,7 @@ mod tests {
         for k in -200..=200 {
             let cross = f64::from(k) * f64::from(k).abs() * 0.05; // up to 2 km either side
             let (c, s) = (cos(0.3), sin(0.3));
-            let o = g.update(
-                0.0,
-                0.05,
-                &eta(50.0 * c - cross * s, 50.0 * s + cross * c, 5.0, 0.0),
-                &Vector6::zeros(),
-            );
+            let o = g.update(0.0, 0.05, &eta(50.0 * c - cross * s, 50.0 * s + cross * c, 5.0, 0.0), &Vector6::zeros());
             let rel = ssa(o.psi_d - 0.3);
             assert!(rel.abs() < FRAC_PI_2);
             // Eq 16 exactly.
@@ -748,41 +600,25 @@ mod tests {
     fn speed_laws_eq13() {
         let path = straight(0.0);
         for law in [SpeedLaw::Corrected, SpeedLaw::Paper] {
-            let cfg = GuidanceConfig {
-                mode: GuidanceMode::Target,
-                speed_law: law,
-                u_max: 2.0,
-                ..raw()
-            };
+            let cfg = GuidanceConfig { mode: GuidanceMode::Target, speed_law: law, u_max: 2.0, ..raw() };
             // y_e = 1 m: cos(psi_d - psi_p) = 3 / sqrt(10) ~ 0.949 (above cos_min).
             let mut g = LosGuidance::new(cfg.clone(), path.clone()).unwrap();
             let e = eta(20.0, 1.0, 5.0, 0.0);
             let o = g.update(0.0, 1.0, &e, &Vector6::zeros());
             let c = 3.0 / sqrt(10.0);
-            assert!(
-                (o.u_r - 0.5 / c).abs() < 1e-12,
-                "x_e = 0: both laws give U_d / cos"
-            );
+            assert!((o.u_r - 0.5 / c).abs() < 1e-12, "x_e = 0: both laws give U_d / cos");
             let o = g.update(1.0, 1.0, &e, &Vector6::zeros()); // target 0.5 m ahead: x_e = -0.5
             let expected = match law {
                 SpeedLaw::Corrected => (0.5 + 0.1 * 0.5) / c,
                 SpeedLaw::Paper => 0.5 / c + 0.1 * 0.5,
             };
-            assert!(
-                (o.u_r - expected).abs() < 1e-12,
-                "{law:?}: {} vs {expected}",
-                o.u_r
-            );
+            assert!((o.u_r - expected).abs() < 1e-12, "{law:?}: {} vs {expected}", o.u_r);
         }
         // Far off the path the cosine is clamped at cos_min; far behind the target U_r saturates at u_max.
         let mut g = guidance(GuidanceMode::Projection, path.clone());
         let o = g.update(0.0, 0.05, &eta(20.0, 40.0, 5.0, 0.0), &Vector6::zeros());
         assert!((o.u_r - 0.5 / 0.8).abs() < 1e-12);
-        let cfg = GuidanceConfig {
-            mode: GuidanceMode::Target,
-            max_target_lead: 50.0,
-            ..raw()
-        };
+        let cfg = GuidanceConfig { mode: GuidanceMode::Target, max_target_lead: 50.0, ..raw() };
         let mut g = LosGuidance::new(cfg, path).unwrap();
         let e = eta(1.0, 0.0, 5.0, 0.0);
         let mut o = g.update(0.0, 1.0, &e, &Vector6::zeros());
@@ -795,21 +631,14 @@ mod tests {
 
     #[test]
     fn subtract_sway_keeps_horizontal_speed() {
-        let cfg = GuidanceConfig {
-            subtract_sway: true,
-            mode: GuidanceMode::Projection,
-            ..raw()
-        };
+        let cfg = GuidanceConfig { subtract_sway: true, mode: GuidanceMode::Projection, ..raw() };
         let mut g = LosGuidance::new(cfg, straight(0.0)).unwrap();
         let nu = Vector6::new(0.4, 0.3, 0.0, 0.0, 0.0, 0.0);
         let o = g.update(0.0, 0.05, &eta(10.0, 0.0, 5.0, 0.0), &nu);
         // U_r = U_d on the path; u_r^2 + v^2 = U_r^2.
         assert!((o.u_r * o.u_r + 0.09 - 0.25).abs() < 1e-12);
         let nu = Vector6::new(0.4, 0.9, 0.0, 0.0, 0.0, 0.0);
-        assert_eq!(
-            g.update(0.05, 0.05, &eta(10.0, 0.0, 5.0, 0.0), &nu).u_r,
-            0.0
-        );
+        assert_eq!(g.update(0.05, 0.05, &eta(10.0, 0.0, 5.0, 0.0), &nu).u_r, 0.0);
     }
 
     #[test]
@@ -820,59 +649,34 @@ mod tests {
         let mut g = guidance(GuidanceMode::Projection, straight(psi_p));
         let (u, v, psi) = (0.5, 0.1, psi_p + 0.4);
         let nu = Vector6::new(u, v, 0.0, 0.0, 0.0, 0.0);
-        let (x0, y0) = (
-            30.0 * cos(psi_p) + 2.0 * sin(psi_p),
-            30.0 * sin(psi_p) - 2.0 * cos(psi_p),
-        );
+        let (x0, y0) = (30.0 * cos(psi_p) + 2.0 * sin(psi_p), 30.0 * sin(psi_p) - 2.0 * cos(psi_p));
         let h = 1e-5;
         let (xd, yd) = (u * cos(psi) - v * sin(psi), u * sin(psi) + v * cos(psi));
         let o0 = g.update(0.0, h, &eta(x0 - xd * h, y0 - yd * h, 5.0, psi), &nu);
-        let o2 = g.update(
-            2.0 * h,
-            2.0 * h,
-            &eta(x0 + xd * h, y0 + yd * h, 5.0, psi),
-            &nu,
-        );
+        let o2 = g.update(2.0 * h, 2.0 * h, &eta(x0 + xd * h, y0 + yd * h, 5.0, psi), &nu);
         let o1 = g.update(h, h, &eta(x0, y0, 5.0, psi), &nu);
         let numeric = ssa(o2.psi_d - o0.psi_d) / (2.0 * h);
         assert!(o1.r_r.abs() < 0.45, "not saturated");
         let feed_forward = o1.r_r + 0.8 * o1.psi_e;
-        assert!(
-            (feed_forward - numeric).abs() < 1e-6,
-            "{feed_forward} vs {numeric}"
-        );
-        assert!(
-            numeric.abs() > 1e-3,
-            "the test geometry must make psi_d move"
-        );
+        assert!((feed_forward - numeric).abs() < 1e-6, "{feed_forward} vs {numeric}");
+        assert!(numeric.abs() > 1e-3, "the test geometry must make psi_d move");
     }
 
     #[test]
     fn projection_switching_finish_and_reset() {
         let path = Path::new(&[[0.0, 0.0, 0.0], [20.0, 0.0, 0.0], [20.0, 20.0, 0.0]]).unwrap();
-        let cfg = GuidanceConfig {
-            mode: GuidanceMode::Projection,
-            acceptance_radius: 0.0,
-            ..raw()
-        };
+        let cfg = GuidanceConfig { mode: GuidanceMode::Projection, acceptance_radius: 0.0, ..raw() };
         let mut g = LosGuidance::new(cfg, path.clone()).unwrap();
         let nu = Vector6::new(0.5, 0.0, 0.0, 0.0, 0.0, 0.0);
         let o = g.update(0.0, 0.05, &eta(19.9, -1.0, 0.0, 0.0), &nu);
         assert_eq!((o.segment, o.switched), (0, false));
-        assert_eq!(
-            o.x_r_dot,
-            Vector3::zeros(),
-            "first update resets the derivative"
-        );
+        assert_eq!(o.x_r_dot, Vector3::zeros(), "first update resets the derivative");
         // Passing the end of segment 0 along-track switches, resetting the derivative.
         let o = g.update(0.05, 0.05, &eta(20.1, -1.0, 0.0, 0.0), &nu);
         assert_eq!((o.segment, o.switched), (1, true));
         assert!((o.psi_p - FRAC_PI_2).abs() < 1e-12);
         assert_eq!(o.x_r_dot, Vector3::zeros());
-        assert!(
-            (o.s - (20.0 - 1.0)).abs() < 1e-12,
-            "s = arclength(1) + along on segment 1"
-        );
+        assert!((o.s - (20.0 - 1.0)).abs() < 1e-12, "s = arclength(1) + along on segment 1");
         assert!(!o.finished);
         // The vehicle never goes back to segment 0.
         let o = g.update(0.1, 0.05, &eta(10.0, -1.0, 0.0, 0.0), &nu);
@@ -887,16 +691,9 @@ mod tests {
         assert!(!o.finished && o.segment == 0);
 
         // With a circle of acceptance, entering it switches before the end is passed.
-        let cfg = GuidanceConfig {
-            mode: GuidanceMode::Projection,
-            acceptance_radius: 2.0,
-            ..raw()
-        };
+        let cfg = GuidanceConfig { mode: GuidanceMode::Projection, acceptance_radius: 2.0, ..raw() };
         let mut g = LosGuidance::new(cfg, path).unwrap();
-        assert_eq!(
-            g.update(0.0, 0.05, &eta(17.5, 0.0, 0.0, 0.0), &nu).segment,
-            0
-        );
+        assert_eq!(g.update(0.0, 0.05, &eta(17.5, 0.0, 0.0, 0.0), &nu).segment, 0);
         let o = g.update(0.05, 0.05, &eta(18.5, 0.5, 0.0, 0.0), &nu);
         assert_eq!((o.segment, o.switched), (1, true));
         // ...and the final circle finishes the mission.

@@ -31,14 +31,7 @@ impl EulerTrig {
     /// Evaluates the six trigonometric functions of `(phi, theta, psi)`.
     #[inline]
     pub fn new(phi: f64, theta: f64, psi: f64) -> Self {
-        Self {
-            sphi: sin(phi),
-            cphi: cos(phi),
-            sth: sin(theta),
-            cth: cos(theta),
-            spsi: sin(psi),
-            cpsi: cos(psi),
-        }
+        Self { sphi: sin(phi), cphi: cos(phi), sth: sin(theta), cth: cos(theta), spsi: sin(psi), cpsi: cos(psi) }
     }
 
     /// The trigonometric functions of the attitude part `eta[3..6]` of `eta = [x, y, z, phi, theta, psi]`.
@@ -51,14 +44,7 @@ impl EulerTrig {
     /// `R(Theta)`, body to NED, ZYX (Fossen 2021, eq 2.18).
     #[inline]
     pub fn rotation(&self) -> Matrix3<f64> {
-        let Self {
-            sphi,
-            cphi,
-            sth,
-            cth,
-            spsi,
-            cpsi,
-        } = *self;
+        let Self { sphi, cphi, sth, cth, spsi, cpsi } = *self;
         Matrix3::new(
             cpsi * cth,
             -spsi * cphi + cpsi * sth * sphi,
@@ -75,25 +61,9 @@ impl EulerTrig {
     /// `T(Theta)` with `Theta_dot = T(Theta) omega` (Fossen 2021, eq 2.28); singular at `cos(theta) = 0`.
     #[inline]
     pub fn t_theta(&self) -> Matrix3<f64> {
-        let Self {
-            sphi,
-            cphi,
-            sth,
-            cth,
-            ..
-        } = *self;
+        let Self { sphi, cphi, sth, cth, .. } = *self;
         let tth = sth / cth;
-        Matrix3::new(
-            1.0,
-            sphi * tth,
-            cphi * tth,
-            0.0,
-            cphi,
-            -sphi,
-            0.0,
-            sphi / cth,
-            cphi / cth,
-        )
+        Matrix3::new(1.0, sphi * tth, cphi * tth, 0.0, cphi, -sphi, 0.0, sphi / cth, cphi / cth)
     }
 
     /// The NED down axis in body coordinates, `R^T e_z = [-s theta, c theta s phi, c theta c phi]` (the third
@@ -144,13 +114,7 @@ mod tests {
     use crate::math::smtrx;
 
     fn attitudes() -> [(f64, f64, f64); 5] {
-        [
-            (0.0, 0.0, 0.0),
-            (0.3, -0.2, 1.1),
-            (-1.2, 0.9, -2.8),
-            (3.0, 1.4, 3.1),
-            (0.01, -1.5, 0.7),
-        ]
+        [(0.0, 0.0, 0.0), (0.3, -0.2, 1.1), (-1.2, 0.9, -2.8), (3.0, 1.4, 3.1), (0.01, -1.5, 0.7)]
     }
 
     #[test]
@@ -163,10 +127,7 @@ mod tests {
     fn rotation_is_orthonormal_with_unit_determinant() {
         for (phi, theta, psi) in attitudes() {
             let r = rotation(phi, theta, psi);
-            assert!(
-                (r.transpose() * r - Matrix3::identity()).norm() < 1e-14,
-                "{phi} {theta} {psi}"
-            );
+            assert!((r.transpose() * r - Matrix3::identity()).norm() < 1e-14, "{phi} {theta} {psi}");
             assert!((r.determinant() - 1.0).abs() < 1e-14);
         }
     }
@@ -175,45 +136,12 @@ mod tests {
     fn rotation_is_the_zyx_product() {
         // R = Rz(psi) Ry(theta) Rx(phi) (Fossen 2021, eq 2.18), built from elementary rotations.
         for (phi, theta, psi) in attitudes() {
-            let rx = Matrix3::new(
-                1.0,
-                0.0,
-                0.0,
-                0.0,
-                cos(phi),
-                -sin(phi),
-                0.0,
-                sin(phi),
-                cos(phi),
-            );
-            let ry = Matrix3::new(
-                cos(theta),
-                0.0,
-                sin(theta),
-                0.0,
-                1.0,
-                0.0,
-                -sin(theta),
-                0.0,
-                cos(theta),
-            );
-            let rz = Matrix3::new(
-                cos(psi),
-                -sin(psi),
-                0.0,
-                sin(psi),
-                cos(psi),
-                0.0,
-                0.0,
-                0.0,
-                1.0,
-            );
+            let rx = Matrix3::new(1.0, 0.0, 0.0, 0.0, cos(phi), -sin(phi), 0.0, sin(phi), cos(phi));
+            let ry = Matrix3::new(cos(theta), 0.0, sin(theta), 0.0, 1.0, 0.0, -sin(theta), 0.0, cos(theta));
+            let rz = Matrix3::new(cos(psi), -sin(psi), 0.0, sin(psi), cos(psi), 0.0, 0.0, 0.0, 1.0);
             assert!((rotation(phi, theta, psi) - rz * ry * rx).norm() < 1e-14);
             let trig = EulerTrig::new(phi, theta, psi);
-            assert!(
-                (trig.down_in_body() - rotation(phi, theta, psi).transpose() * Vector3::z()).norm()
-                    < 1e-15
-            );
+            assert!((trig.down_in_body() - rotation(phi, theta, psi).transpose() * Vector3::z()).norm() < 1e-15);
         }
     }
 
@@ -229,11 +157,7 @@ mod tests {
             let rm = rotation(phi - h * th_dot.x, theta - h * th_dot.y, psi - h * th_dot.z);
             let r_dot = (rp - rm) / (2.0 * h);
             let expected = rotation(phi, theta, psi) * smtrx(&omega);
-            assert!(
-                (r_dot - expected).norm() < 1e-7,
-                "{phi} {theta} {psi}: {}",
-                (r_dot - expected).norm()
-            );
+            assert!((r_dot - expected).norm() < 1e-7, "{phi} {theta} {psi}: {}", (r_dot - expected).norm());
         }
     }
 

@@ -134,11 +134,7 @@ impl ThrusterParams {
             .map_err(|_| Error::param_at("thrusters.direction", i, "must be finite numbers"))?;
         let n = Vector3::from(self.direction).norm();
         if n < 1e-9 {
-            return Err(Error::param_at(
-                "thrusters.direction",
-                i,
-                "must not be the zero vector",
-            ));
+            return Err(Error::param_at("thrusters.direction", i, "must not be the zero vector"));
         }
         positive("thrusters.diameter", self.diameter).map_err(at)?;
         finite("thrusters.pitch_ratio", self.pitch_ratio).map_err(at)?;
@@ -158,19 +154,11 @@ impl ThrusterParams {
         }
         finite("thrusters.wake_fraction", self.wake_fraction).map_err(at)?;
         if !(0.0..1.0).contains(&self.wake_fraction) {
-            return Err(Error::param_at(
-                "thrusters.wake_fraction",
-                i,
-                "must lie in [0, 1)",
-            ));
+            return Err(Error::param_at("thrusters.wake_fraction", i, "must lie in [0, 1)"));
         }
         finite("thrusters.reverse_efficiency", self.reverse_efficiency).map_err(at)?;
         if !(self.reverse_efficiency > 0.0 && self.reverse_efficiency <= 1.0) {
-            return Err(Error::param_at(
-                "thrusters.reverse_efficiency",
-                i,
-                "must lie in (0, 1]",
-            ));
+            return Err(Error::param_at("thrusters.reverse_efficiency", i, "must lie in (0, 1]"));
         }
         Ok(())
     }
@@ -192,60 +180,12 @@ impl VehicleParams {
             linear_damping: [10.0, 40.0, 40.0, 8.0, 15.0, 8.0],
             quadratic_damping: [40.0, 250.0, 300.0, 10.0, 20.0, 15.0],
             thrusters: [
-                ThrusterParams::ka470(
-                    Surge,
-                    [-0.60, 0.20, 0.0],
-                    [1.0, 0.0, 0.0],
-                    0.10,
-                    40.0,
-                    1.0,
-                    true,
-                ),
-                ThrusterParams::ka470(
-                    Surge,
-                    [-0.60, -0.20, 0.0],
-                    [1.0, 0.0, 0.0],
-                    0.10,
-                    40.0,
-                    -1.0,
-                    true,
-                ),
-                ThrusterParams::ka470(
-                    Vertical,
-                    [0.45, 0.0, 0.0],
-                    [0.0, 0.0, 1.0],
-                    0.09,
-                    25.0,
-                    1.0,
-                    true,
-                ),
-                ThrusterParams::ka470(
-                    Vertical,
-                    [-0.45, 0.0, 0.0],
-                    [0.0, 0.0, 1.0],
-                    0.09,
-                    25.0,
-                    -1.0,
-                    true,
-                ),
-                ThrusterParams::ka470(
-                    Lateral,
-                    [0.50, 0.0, 0.0],
-                    [0.0, 1.0, 0.0],
-                    0.09,
-                    25.0,
-                    1.0,
-                    false,
-                ),
-                ThrusterParams::ka470(
-                    Lateral,
-                    [-0.50, 0.0, 0.0],
-                    [0.0, 1.0, 0.0],
-                    0.09,
-                    25.0,
-                    -1.0,
-                    false,
-                ),
+                ThrusterParams::ka470(Surge, [-0.60, 0.20, 0.0], [1.0, 0.0, 0.0], 0.10, 40.0, 1.0, true),
+                ThrusterParams::ka470(Surge, [-0.60, -0.20, 0.0], [1.0, 0.0, 0.0], 0.10, 40.0, -1.0, true),
+                ThrusterParams::ka470(Vertical, [0.45, 0.0, 0.0], [0.0, 0.0, 1.0], 0.09, 25.0, 1.0, true),
+                ThrusterParams::ka470(Vertical, [-0.45, 0.0, 0.0], [0.0, 0.0, 1.0], 0.09, 25.0, -1.0, true),
+                ThrusterParams::ka470(Lateral, [0.50, 0.0, 0.0], [0.0, 1.0, 0.0], 0.09, 25.0, 1.0, false),
+                ThrusterParams::ka470(Lateral, [-0.50, 0.0, 0.0], [0.0, 1.0, 0.0], 0.09, 25.0, -1.0, false),
             ],
         }
     }
@@ -253,9 +193,7 @@ impl VehicleParams {
     /// Parses and validates a vehicle from TOML text (unknown keys are rejected).
     #[cfg(feature = "std")]
     pub fn from_toml_str(text: &str) -> Result<Self> {
-        let p: Self = toml::from_str(text).map_err(|e| Error::Parse {
-            message: e.to_string(),
-        })?;
+        let p: Self = toml::from_str(text).map_err(|e| Error::Parse { message: e.to_string() })?;
         p.validate()?;
         Ok(p)
     }
@@ -279,8 +217,7 @@ impl VehicleParams {
         let i_g = Matrix3::from_diagonal(&Vector3::from(self.inertia));
         let i_b = i_g - s * s * m;
         let mut mrb = Matrix6::zeros();
-        mrb.fixed_view_mut::<3, 3>(0, 0)
-            .copy_from(&(Matrix3::identity() * m));
+        mrb.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * m));
         mrb.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-s * m));
         mrb.fixed_view_mut::<3, 3>(3, 0).copy_from(&(s * m));
         mrb.fixed_view_mut::<3, 3>(3, 3).copy_from(&i_b);
@@ -320,10 +257,7 @@ impl VehicleParams {
         each("quadratic_damping", &self.quadratic_damping, non_negative)?;
         let m = self.m_rb() + self.m_a();
         if nalgebra::Cholesky::new(m).is_none() {
-            return Err(Error::param(
-                "added_mass",
-                "the inertia matrix M = M_RB + M_A is not positive definite",
-            ));
+            return Err(Error::param("added_mass", "the inertia matrix M = M_RB + M_A is not positive definite"));
         }
         for (i, t) in self.thrusters.iter().enumerate() {
             t.validate(i)?;
@@ -343,7 +277,10 @@ impl VehicleParams {
         // A zero matrix (no allocated thruster at all) gives 0 / 0 = NaN: refused too.
         let conditioning = gram.determinant().abs() / (scale * scale * scale);
         if conditioning.is_nan() || conditioning < 1e-9 {
-            return Err(Error::param("thrusters", "the allocated thrusters cannot produce surge force X, heave force Z and yaw moment N independently"));
+            return Err(Error::param(
+                "thrusters",
+                "the allocated thrusters cannot produce surge force X, heave force Z and yaw moment N independently",
+            ));
         }
         Ok(())
     }
@@ -360,10 +297,7 @@ mod tests {
         let f = VehicleParams::from_toml_str(DEFAULT_VEHICLE_TOML).unwrap();
         assert_eq!(p, f);
         // Round trip through TOML.
-        assert_eq!(
-            VehicleParams::from_toml_str(&p.to_toml_string()).unwrap(),
-            p
-        );
+        assert_eq!(VehicleParams::from_toml_str(&p.to_toml_string()).unwrap(), p);
     }
 
     #[test]
@@ -381,10 +315,7 @@ mod tests {
 
         let mut p = VehicleParams::blucy_default();
         p.inertia[1] = 0.0;
-        assert_eq!(
-            p.validate().unwrap_err(),
-            Error::param_at("inertia", 1, "must be positive")
-        );
+        assert_eq!(p.validate().unwrap_err(), Error::param_at("inertia", 1, "must be positive"));
 
         let mut p = VehicleParams::blucy_default();
         p.added_mass[2] = 1000.0; // M_33 = 100 - 1000 < 0
@@ -394,11 +325,7 @@ mod tests {
         p.thrusters[3].direction = [0.0; 3];
         assert!(matches!(
             p.validate().unwrap_err(),
-            Error::InvalidParameter {
-                field: "thrusters.direction",
-                index: Some(3),
-                ..
-            }
+            Error::InvalidParameter { field: "thrusters.direction", index: Some(3), .. }
         ));
 
         let mut p = VehicleParams::blucy_default();
@@ -410,23 +337,12 @@ mod tests {
         p.thrusters[0].time_constant = 0.0;
         assert!(matches!(
             p.validate().unwrap_err(),
-            Error::InvalidParameter {
-                field: "thrusters.time_constant",
-                index: Some(0),
-                ..
-            }
+            Error::InvalidParameter { field: "thrusters.time_constant", index: Some(0), .. }
         ));
 
         let mut p = VehicleParams::blucy_default();
         p.r_g[0] = f64::NAN;
-        assert!(matches!(
-            p.validate().unwrap_err(),
-            Error::InvalidParameter {
-                field: "r_g",
-                index: Some(0),
-                ..
-            }
-        ));
+        assert!(matches!(p.validate().unwrap_err(), Error::InvalidParameter { field: "r_g", index: Some(0), .. }));
     }
 
     #[test]
