@@ -48,20 +48,12 @@ pub enum Error {
 impl Error {
     /// Shorthand for [`Error::InvalidParameter`] without an index.
     pub const fn param(field: &'static str, reason: &'static str) -> Self {
-        Self::InvalidParameter {
-            field,
-            index: None,
-            reason,
-        }
+        Self::InvalidParameter { field, index: None, reason }
     }
 
     /// Shorthand for [`Error::InvalidParameter`] for element `index` of an array of tables.
     pub const fn param_at(field: &'static str, index: usize, reason: &'static str) -> Self {
-        Self::InvalidParameter {
-            field,
-            index: Some(index),
-            reason,
-        }
+        Self::InvalidParameter { field, index: Some(index), reason }
     }
 
     /// The field the error is about, if any.
@@ -78,22 +70,10 @@ impl Error {
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Self::InvalidParameter {
-                field,
-                index: Some(i),
-                reason,
-            } => write!(f, "{field}[{i}]: {reason}"),
-            Self::InvalidParameter {
-                field,
-                index: None,
-                reason,
-            } => write!(f, "{field}: {reason}"),
+            Self::InvalidParameter { field, index: Some(i), reason } => write!(f, "{field}[{i}]: {reason}"),
+            Self::InvalidParameter { field, index: None, reason } => write!(f, "{field}: {reason}"),
             Self::InvalidPath { index, reason } => write!(f, "waypoints[{index}]: {reason}"),
-            Self::Dimension {
-                field,
-                expected,
-                got,
-            } => {
+            Self::Dimension { field, expected, got } => {
                 write!(f, "{field}: expected {expected} values, got {got}")
             }
             #[cfg(feature = "std")]
@@ -135,11 +115,7 @@ pub(crate) fn non_negative(field: &'static str, x: f64) -> Result<()> {
 }
 
 /// Checks every element of `xs` with `check`, tagging a failure with the element's index.
-pub(crate) fn each(
-    field: &'static str,
-    xs: &[f64],
-    check: fn(&'static str, f64) -> Result<()>,
-) -> Result<()> {
+pub(crate) fn each(field: &'static str, xs: &[f64], check: fn(&'static str, f64) -> Result<()>) -> Result<()> {
     for (i, &x) in xs.iter().enumerate() {
         if let Err(Error::InvalidParameter { reason, .. }) = check(field, x) {
             return Err(Error::param_at(field, i, reason));

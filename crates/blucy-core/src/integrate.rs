@@ -16,13 +16,7 @@ pub trait System<const N: usize> {
 
 /// One classical RK4 step of length `dt` from `(t, x)` with the input `u` held over the step.
 #[inline]
-pub fn rk4_step<S, const N: usize>(
-    sys: &S,
-    t: f64,
-    x: &SVector<f64, N>,
-    u: &S::Input,
-    dt: f64,
-) -> SVector<f64, N>
+pub fn rk4_step<S, const N: usize>(sys: &S, t: f64, x: &SVector<f64, N>, u: &S::Input, dt: f64) -> SVector<f64, N>
 where
     S: System<N> + ?Sized,
 {

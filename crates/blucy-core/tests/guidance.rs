@@ -59,11 +59,7 @@ impl Rng {
 }
 
 fn config(mode: GuidanceMode) -> GuidanceConfig {
-    GuidanceConfig {
-        mode,
-        rate_limits: [0.0; 3],
-        ..GuidanceConfig::default()
-    }
+    GuidanceConfig { mode, rate_limits: [0.0; 3], ..GuidanceConfig::default() }
 }
 
 /// A vehicle at `along`, `cross` (starboard positive), `dz` below the straight path's profile.
@@ -71,15 +67,7 @@ fn place(path: &Path, along: f64, cross: f64, dz: f64, psi: f64) -> Kin {
     let seg = path.segment(0).unwrap();
     let (c, s) = seg.tangent();
     let p = seg.point_at(along);
-    Kin {
-        x: p.x - cross * s,
-        y: p.y + cross * c,
-        z: p.z + dz,
-        psi,
-        u: 0.0,
-        w: 0.0,
-        r: 0.0,
-    }
+    Kin { x: p.x - cross * s, y: p.y + cross * c, z: p.z + dz, psi, u: 0.0, w: 0.0, r: 0.0 }
 }
 
 fn sloped_line() -> Path {
@@ -107,26 +95,13 @@ fn projection_mode_lyapunov_v1_decreases_and_cross_track_converges() {
             assert_eq!(o.x_e, 0.0);
             // Eq 11 with x_e = 0; non-increasing (eq 17) up to the discretisation of the heading loop.
             let v1 = 0.5 * (o.y_e * o.y_e + o.z_e * o.z_e);
-            assert!(
-                v1 <= v1_prev + 1e-9,
-                "step {k}: V1 {v1} > {v1_prev} (y_e {}, z_e {})",
-                o.y_e,
-                o.z_e
-            );
+            assert!(v1 <= v1_prev + 1e-9, "step {k}: V1 {v1} > {v1_prev} (y_e {}, z_e {})", o.y_e, o.z_e);
             v1_prev = v1;
             kin.follow(&o, DT);
             last = o;
         }
-        assert!(
-            last.y_e.abs() < 1e-3,
-            "cross-track error did not converge: {}",
-            last.y_e
-        );
-        assert!(
-            last.z_e.abs() < 1e-3,
-            "vertical error did not converge: {}",
-            last.z_e
-        );
+        assert!(last.y_e.abs() < 1e-3, "cross-track error did not converge: {}", last.y_e);
+        assert!(last.z_e.abs() < 1e-3, "vertical error did not converge: {}", last.z_e);
         assert!(last.psi_e.abs() < 1e-3);
     }
 }
@@ -137,13 +112,7 @@ fn heading_lyapunov_v2_decreases_from_any_heading() {
     let mut rng = Rng(12345);
     for _ in 0..20 {
         let psi = rng.uniform(-3.1, 3.1);
-        let mut kin = place(
-            &path,
-            rng.uniform(5.0, 20.0),
-            rng.uniform(-5.0, 5.0),
-            0.0,
-            psi,
-        );
+        let mut kin = place(&path, rng.uniform(5.0, 20.0), rng.uniform(-5.0, 5.0), 0.0, psi);
         let mut g = LosGuidance::new(config(GuidanceMode::Projection), path.clone()).unwrap();
         let mut v2_prev = f64::INFINITY;
         let mut last = GuidanceOutput::default();
@@ -156,12 +125,7 @@ fn heading_lyapunov_v2_decreases_from_any_heading() {
             kin.follow(&o, DT);
             last = o;
         }
-        assert!(
-            last.psi_e.abs() < 1e-3 && last.y_e.abs() < 1e-2,
-            "psi_e {}, y_e {}",
-            last.psi_e,
-            last.y_e
-        );
+        assert!(last.psi_e.abs() < 1e-3 && last.y_e.abs() < 1e-2, "psi_e {}, y_e {}", last.psi_e, last.y_e);
     }
 }
 
@@ -187,10 +151,7 @@ fn target_mode_converges_on_a_straight_line() {
             kin.follow(&o, DT);
             last = o;
         }
-        assert!(
-            last.x_e.abs() < 0.05 && last.y_e.abs() < 1e-3 && last.z_e.abs() < 1e-3,
-            "{last:?}"
-        );
+        assert!(last.x_e.abs() < 0.05 && last.y_e.abs() < 1e-3 && last.z_e.abs() < 1e-3, "{last:?}");
         // On the path and level with the target, the vehicle goes at U_d.
         assert!((last.u_r - 0.5).abs() < 0.01);
     }
@@ -227,17 +188,8 @@ fn survey_is_completed_in_both_modes() {
     assert!((total - 440.0).abs() < 1.0, "about 440 m of path: {total}");
     for mode in [GuidanceMode::Target, GuidanceMode::Projection] {
         let mut g = LosGuidance::new(config(mode), path.clone()).unwrap();
-        let mut kin = Kin {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-            psi: 0.0,
-            u: 0.0,
-            w: 0.0,
-            r: 0.0,
-        };
-        let (mut max_straight, mut max_r_dot, mut max_u_dot, mut max_w_dot) =
-            (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
+        let mut kin = Kin { x: 0.0, y: 0.0, z: 0.0, psi: 0.0, u: 0.0, w: 0.0, r: 0.0 };
+        let (mut max_straight, mut max_r_dot, mut max_u_dot, mut max_w_dot) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
         let mut max_depth_error_deep = 0.0_f64;
         let (mut segment, mut switches) = (0, 0);
         let mut t_finish = None;
@@ -271,26 +223,13 @@ fn survey_is_completed_in_both_modes() {
              max |z_e| on the lawnmower {max_depth_error_deep:.4} m, max |x_r_dot| = ({max_u_dot:.3}, {max_w_dot:.3}, {max_r_dot:.3})"
         );
         assert_eq!(segment, path.num_segments() - 1);
-        assert_eq!(
-            switches,
-            path.num_segments() - 1,
-            "every waypoint visited once"
-        );
+        assert_eq!(switches, path.num_segments() - 1, "every waypoint visited once");
         // About 440 m at 0.5 m/s (turns cut or widened change this by a few tens of seconds).
-        assert!(
-            t_finish > 0.85 * total / 0.5 && t_finish < 1.15 * total / 0.5,
-            "{t_finish}"
-        );
+        assert!(t_finish > 0.85 * total / 0.5 && t_finish < 1.15 * total / 0.5, "{t_finish}");
         // The cross-track error decays as exp(-U s / Delta) after a turn: small on the straight legs.
-        assert!(
-            max_straight < 0.3,
-            "{mode:?}: max |y_e| on straight parts {max_straight}"
-        );
+        assert!(max_straight < 0.3, "{mode:?}: max |y_e| on straight parts {max_straight}");
         // Depth reached during the dive and then held (the lawnmower is level).
-        assert!(
-            max_depth_error_deep < 0.5,
-            "{mode:?}: {max_depth_error_deep}"
-        );
+        assert!(max_depth_error_deep < 0.5, "{mode:?}: {max_depth_error_deep}");
         // No derivative spike at switches: r_r in [-0.45, 0.45], filter reset at a switch.
         // Away from switches r_r changes at most at about gamma3 |r - psi_d_dot| + |psi_d_ddot| < 1 rad/s^2;
         // a filtered step at a switch would reach |Delta r_r| / (T_f + dt), up to 3.6 rad/s^2.
@@ -306,27 +245,14 @@ fn segment_heading_near_180_degrees_keeps_psi_e_continuous() {
     let path = Path::new(&[[0.0, 0.0, 0.0], [-200.0, 0.0, 0.0]]).unwrap();
     for mode in [GuidanceMode::Projection, GuidanceMode::Target] {
         let mut g = LosGuidance::new(config(mode), path.clone()).unwrap();
-        let mut kin = Kin {
-            x: -5.0,
-            y: -1.5,
-            z: 0.0,
-            psi: -core::f64::consts::PI + 0.05,
-            u: 0.5,
-            w: 0.0,
-            r: 0.0,
-        };
+        let mut kin = Kin { x: -5.0, y: -1.5, z: 0.0, psi: -core::f64::consts::PI + 0.05, u: 0.5, w: 0.0, r: 0.0 };
         let mut prev: Option<GuidanceOutput> = None;
         let (mut crossed_cut, mut psi_prev) = (false, kin.psi);
         for k in 0..3000 {
             let o = g.update(f64::from(k) * DT, DT, &kin.eta(), &kin.nu());
             assert!(o.psi_d > -core::f64::consts::PI && o.psi_d <= core::f64::consts::PI);
             if let Some(p) = prev {
-                assert!(
-                    (o.psi_e - p.psi_e).abs() < 0.05,
-                    "psi_e jumped: {} -> {}",
-                    p.psi_e,
-                    o.psi_e
-                );
+                assert!((o.psi_e - p.psi_e).abs() < 0.05, "psi_e jumped: {} -> {}", p.psi_e, o.psi_e);
                 assert!(ssa(o.psi_d - p.psi_d).abs() < 0.05);
                 assert!((o.r_r - p.r_r).abs() < 0.05);
             }

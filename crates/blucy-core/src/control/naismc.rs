@@ -176,14 +176,14 @@ impl NaismcConfig {
     /// discrete-time chattering. Channels with `d_max = 0` (unbounded `D_hat`) contribute no third term.
     pub fn chattering_number(&self, dt: f64) -> f64 {
         let mut worst = 0.0_f64;
-        for i in 0..3 {
-            let (l1, k1, l2, k0) = (self.lambda1[i], self.k1[i], self.lambda2[i], self.k0[i]);
+        let gains = self.lambda1.iter().zip(&self.k1).zip(self.lambda2.iter().zip(&self.k0));
+        for (((&l1, &k1), (&l2, &k0)), (&d_max, &eps)) in gains.zip(self.d_max.iter().zip(&self.epsilon)) {
             worst = worst.max((l1 + k1) * dt);
             if self.use_composite {
                 worst = worst.max((l2 + k0) * dt);
             }
             if self.use_observer {
-                worst = worst.max(self.d_max[i] / self.epsilon[i] * dt);
+                worst = worst.max(d_max / eps * dt);
             }
         }
         worst

@@ -113,8 +113,9 @@ impl RbfBasis {
     /// Builds the grid from a validated configuration.
     pub fn new(cfg: &RbfConfig) -> Result<Self> {
         cfg.validate()?;
-        let ax = |a: usize| Axis::new(cfg.nodes[a], cfg.lower[a], cfg.upper[a], cfg.width_scale);
-        Ok(Self { axes: [ax(0), ax(1), ax(2)] })
+        let ([n_u, n_w, n_r], [lo_u, lo_w, lo_r], [up_u, up_w, up_r]) = (cfg.nodes, cfg.lower, cfg.upper);
+        let s = cfg.width_scale;
+        Ok(Self { axes: [Axis::new(n_u, lo_u, up_u, s), Axis::new(n_w, lo_w, up_w, s), Axis::new(n_r, lo_r, up_r, s)] })
     }
 
     /// Number of nodes `L = n_u n_w n_r`.

@@ -746,7 +746,7 @@ mod tests {
         let mut switched = false;
         for k in 0..2000 {
             let nu = Vector6::new(0.5, 0.0, 0.0, 0.0, 0.0, 0.0);
-            let out = g.update(k as f64 * dt, dt, &eta(x, y, 5.0, psi), &nu);
+            let out = g.update(f64::from(k) * dt, dt, &eta(x, y, 5.0, psi), &nu);
             switched |= out.switched;
             let xr = Vector3::new(out.u_r, out.w_r, out.r_r);
             if let Some(p) = prev {

@@ -40,10 +40,7 @@ impl Segment {
     /// `(dx, dy) / length_xy`.
     #[inline]
     pub fn tangent(&self) -> (f64, f64) {
-        (
-            (self.end.x - self.start.x) / self.length_xy,
-            (self.end.y - self.start.y) / self.length_xy,
-        )
+        ((self.end.x - self.start.x) / self.length_xy, (self.end.y - self.start.y) / self.length_xy)
     }
 
     /// Slope `dz / length_xy` of the vertical profile (depth per metre of horizontal arclength).
@@ -57,11 +54,7 @@ impl Segment {
     #[inline]
     pub fn point_at(&self, sigma: f64) -> Vector3<f64> {
         let (c, s) = self.tangent();
-        Vector3::new(
-            self.start.x + sigma * c,
-            self.start.y + sigma * s,
-            self.start.z + sigma * self.slope(),
-        )
+        Vector3::new(self.start.x + sigma * c, self.start.y + sigma * s, self.start.z + sigma * self.slope())
     }
 }
 
@@ -88,16 +81,10 @@ impl Path {
     pub fn new(waypoints: &[[f64; 3]]) -> Result<Self> {
         let n = waypoints.len();
         if n < 2 {
-            return Err(Error::InvalidPath {
-                index: n,
-                reason: "a path needs at least two waypoints",
-            });
+            return Err(Error::InvalidPath { index: n, reason: "a path needs at least two waypoints" });
         }
         if n > MAX_WAYPOINTS {
-            return Err(Error::InvalidPath {
-                index: MAX_WAYPOINTS,
-                reason: "too many waypoints (at most 256)",
-            });
+            return Err(Error::InvalidPath { index: MAX_WAYPOINTS, reason: "too many waypoints (at most 256)" });
         }
         let mut path = Self {
             waypoints: [[0.0; 3]; MAX_WAYPOINTS],
@@ -108,10 +95,7 @@ impl Path {
         };
         for (k, (wp, slot)) in waypoints.iter().zip(path.waypoints.iter_mut()).enumerate() {
             if !wp.iter().all(|c| c.is_finite()) {
-                return Err(Error::InvalidPath {
-                    index: k,
-                    reason: "waypoint coordinates must be finite numbers",
-                });
+                return Err(Error::InvalidPath { index: k, reason: "waypoint coordinates must be finite numbers" });
             }
             *slot = *wp;
         }
@@ -171,9 +155,7 @@ impl Path {
     /// Waypoint `k`, or `None` past the end.
     #[inline]
     pub fn waypoint(&self, k: usize) -> Option<Vector3<f64>> {
-        self.waypoints()
-            .get(k)
-            .map(|w| Vector3::new(w[0], w[1], w[2]))
+        self.waypoints().get(k).map(|w| Vector3::new(w[0], w[1], w[2]))
     }
 
     /// Segment `k` (`WP_k -> WP_k+1`), or `None` if `k >= num_segments()`.
@@ -237,34 +219,18 @@ mod tests {
 
     #[test]
     fn rejects_non_finite_coordinates() {
-        let (i, _) = err_index(Path::new(&[
-            [0.0, 0.0, 0.0],
-            [1.0, f64::NAN, 0.0],
-            [2.0, 0.0, 0.0],
-        ]));
+        let (i, _) = err_index(Path::new(&[[0.0, 0.0, 0.0], [1.0, f64::NAN, 0.0], [2.0, 0.0, 0.0]]));
         assert_eq!(i, 1);
-        let (i, _) = err_index(Path::new(&[
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [2.0, 0.0, f64::INFINITY],
-        ]));
+        let (i, _) = err_index(Path::new(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, f64::INFINITY]]));
         assert_eq!(i, 2);
     }
 
     #[test]
     fn rejects_repeated_waypoint_and_vertical_segment() {
-        let (i, reason) = err_index(Path::new(&[
-            [0.0, 0.0, 0.0],
-            [5.0, 1.0, 2.0],
-            [5.0, 1.0, 2.0],
-        ]));
+        let (i, reason) = err_index(Path::new(&[[0.0, 0.0, 0.0], [5.0, 1.0, 2.0], [5.0, 1.0, 2.0]]));
         assert_eq!(i, 1);
         assert!(reason.contains("zero-length"));
-        let (i, reason) = err_index(Path::new(&[
-            [0.0, 0.0, 0.0],
-            [0.0, 0.0, 5.0],
-            [10.0, 0.0, 5.0],
-        ]));
+        let (i, reason) = err_index(Path::new(&[[0.0, 0.0, 0.0], [0.0, 0.0, 5.0], [10.0, 0.0, 5.0]]));
         assert_eq!(i, 0);
         assert!(reason.contains("vertical"));
         // A steep but not vertical segment is fine.
@@ -273,13 +239,7 @@ mod tests {
 
     #[test]
     fn geometry_of_segments() {
-        let p = Path::new(&[
-            [0.0, 0.0, 0.0],
-            [3.0, 4.0, 1.0],
-            [3.0, -6.0, 1.0],
-            [-7.0, -6.0, 0.0],
-        ])
-        .unwrap();
+        let p = Path::new(&[[0.0, 0.0, 0.0], [3.0, 4.0, 1.0], [3.0, -6.0, 1.0], [-7.0, -6.0, 0.0]]).unwrap();
         assert_eq!(p.len(), 4);
         assert_eq!(p.num_segments(), 3);
         assert!(!p.is_empty());

@@ -41,11 +41,7 @@ pub struct Perturbation {
 /// `fraction` is clamped to `[0, MAX_FRACTION]`; a non-finite `fraction` is treated as 0 (no perturbation).
 /// Validating the fraction for the user is the configuration's job.
 pub fn perturbation(params: &VehicleParams, fraction: f64, seed: u64) -> Perturbation {
-    let f = if fraction.is_finite() {
-        fraction.clamp(0.0, MAX_FRACTION)
-    } else {
-        0.0
-    };
+    let f = if fraction.is_finite() { fraction.clamp(0.0, MAX_FRACTION) } else { 0.0 };
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut factor = || {
         let u: f64 = rng.random();
@@ -74,10 +70,7 @@ pub fn perturbation(params: &VehicleParams, fraction: f64, seed: u64) -> Perturb
     }
     // Keep B - W: B' - m' g = B - m g.
     p.buoyancy = params.buoyancy + (p.mass - params.mass) * params.gravity;
-    Perturbation {
-        params: p,
-        thrust_factor,
-    }
+    Perturbation { params: p, thrust_factor }
 }
 
 /// The perturbed vehicle parameters of [`perturbation`] (without the thrust factors).
@@ -136,22 +129,13 @@ impl Default for Disturbance {
 impl Disturbance {
     /// The Case 2 disturbance of the paper (the defaults, enabled).
     pub fn case2() -> Self {
-        Self {
-            enabled: true,
-            ..Self::default()
-        }
+        Self { enabled: true, ..Self::default() }
     }
 
     /// Checks that every number is finite and `omega` is not negative.
     pub fn validate(&self) -> Result<()> {
-        finite(
-            "disturbance.translational_amplitude",
-            self.translational_amplitude,
-        )?;
-        finite(
-            "disturbance.rotational_amplitude",
-            self.rotational_amplitude,
-        )?;
+        finite("disturbance.translational_amplitude", self.translational_amplitude)?;
+        finite("disturbance.rotational_amplitude", self.rotational_amplitude)?;
         non_negative("disturbance.omega", self.omega)?;
         finite("disturbance.phase", self.phase)?;
         Ok(())
@@ -260,10 +244,7 @@ mod tests {
         }
         // m11 = 110 kg: 5.5 N in surge.
         assert!((tau[0] - 5.5).abs() < 1e-9);
-        let f = Disturbance {
-            reading: DisturbanceReading::Force,
-            ..Disturbance::case2()
-        };
+        let f = Disturbance { reading: DisturbanceReading::Force, ..Disturbance::case2() };
         let tau = f.tau(t, &plant);
         assert!((tau[0] - 0.05).abs() < 1e-12 && (tau[5] - 1.0).abs() < 1e-12);
         // Zero at t = 0 with zero phase, and periodic.
@@ -275,31 +256,12 @@ mod tests {
     #[cfg(feature = "std")]
     #[test]
     fn disturbance_config_validates_and_parses() {
-        let bad = Disturbance {
-            omega: -1.0,
-            ..Disturbance::default()
-        };
-        assert_eq!(
-            bad.validate().unwrap_err().field(),
-            Some("disturbance.omega")
-        );
-        let bad = Disturbance {
-            phase: f64::INFINITY,
-            ..Disturbance::default()
-        };
-        assert_eq!(
-            bad.validate().unwrap_err().field(),
-            Some("disturbance.phase")
-        );
+        let bad = Disturbance { omega: -1.0, ..Disturbance::default() };
+        assert_eq!(bad.validate().unwrap_err().field(), Some("disturbance.omega"));
+        let bad = Disturbance { phase: f64::INFINITY, ..Disturbance::default() };
+        assert_eq!(bad.validate().unwrap_err().field(), Some("disturbance.phase"));
         let d: Disturbance = toml::from_str("enabled = true\nreading = \"force\"\n").unwrap();
-        assert_eq!(
-            d,
-            Disturbance {
-                enabled: true,
-                reading: DisturbanceReading::Force,
-                ..Disturbance::default()
-            }
-        );
+        assert_eq!(d, Disturbance { enabled: true, reading: DisturbanceReading::Force, ..Disturbance::default() });
         assert!(toml::from_str::<Disturbance>("amplitude = 1.0\n").is_err());
     }
 }
