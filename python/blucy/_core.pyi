@@ -75,6 +75,15 @@ def simulate(
 ) -> dict[str, Any]:
     """Run one closed loop in Rust (GIL released); returns {"columns", "status", "metrics"}."""
 
+def montecarlo_run_config(
+    config: Config, seed: int, random_phase: bool = True, random_current: float = 0.0
+) -> Config:
+    """The configuration of one Monte Carlo run.
+
+    ``config`` with ``sim.seed = seed`` and the disturbance phase and current the study drew for that seed;
+    simulating it reproduces the run exactly.
+    """
+
 def montecarlo(
     waypoints: npt.NDArray[np.float64] | Sequence[Sequence[float]],
     vehicle: Vehicle,

@@ -136,7 +136,6 @@ def montecarlo(
                 written.append(out / "worst_path.png")
                 summary["worst_resimulated"] = {
                     "seed": worst_seed,
-                    "exact": mc.resimulation_is_exact,
                     "status": worst.status.kind,
                     worst_by: worst.metrics().get(worst_by, math.nan),
                 }
@@ -152,11 +151,6 @@ def montecarlo(
                 seed_txt = "-" if s.worst_seed is None else str(s.worst_seed)
                 table.add_row(name, _fmt(s.median), _fmt(s.p95), _fmt(s.worst), seed_txt)
             _out.print(table)
-            if worst is not None and not mc.resimulation_is_exact:
-                _out.print(
-                    f"worst_path.png: seed {worst_seed} re-simulated with its parameter uncertainty; its "
-                    "random disturbance phase/current are not reproduced (--fixed-phase: exact runs)"
-                )
             _out.print(f"wrote {len(written)} files to [bold]{out}[/]")
         if mc.interrupted:
             _err.print(f"[bold red]interrupted[/] after {len(mc)} of {mc.requested} runs (results written)")

@@ -23,7 +23,7 @@ import numpy.typing as npt
 
 from blucy import _core
 from blucy._io import atomic_write_text
-from blucy.config import Config, apply_overrides, case_config
+from blucy.config import Config, case_config
 from blucy.errors import ParameterError
 from blucy.mission import Mission
 from blucy.simulation import _as_config, as_mission, as_vehicle, run
@@ -376,17 +376,6 @@ class MonteCarloResult:
         return fig
 
     # ------------------------------------------------------------------ re-simulation
-    @property
-    def resimulation_is_exact(self) -> bool:
-        """Whether :meth:`resimulate` reproduces a run exactly.
-
-        It does when the study drew only the parameter uncertainty from the seed. A random disturbance
-        phase or current is drawn inside the core's Monte Carlo loop and is not exposed, so with
-        ``random_phase`` or ``random_current`` the re-simulation has the run's uncertainty but the base
-        configuration's phase and current.
-        """
-        return not self.random_phase and self.random_current == 0.0
-
     def resimulate(self, seed: int | None = None, metric: str = "xte_rms_straight") -> SimulationResult:
         """Re-run one run of the study with its full log (``blucy.simulate(..., seed=seed)``).
 
@@ -400,7 +389,8 @@ class MonteCarloResult:
         Returns
         -------
         SimulationResult
-            The run, labelled ``"seed N"``; see :attr:`resimulation_is_exact`.
+            The run, labelled ``"seed N"``: the same parameter uncertainty, disturbance phase and current as
+            in the study (``blucy._core.montecarlo_run_config``), so its metrics equal the study's.
 
         Raises
         ------
@@ -413,9 +403,10 @@ class MonteCarloResult:
             seed = self.worst_seed(metric)
             if seed is None:
                 raise ParameterError(f"no run has a finite {metric}", field="metric")
-        cfg = apply_overrides(self.config, seed=int(seed))
-        label = f"seed {seed}" if self.resimulation_is_exact else f"seed {seed} (nominal phase/current)"
-        return run(self.mission, self.vehicle, cfg, label=label)
+        cfg = _core.montecarlo_run_config(
+            self.config, int(seed), random_phase=self.random_phase, random_current=self.random_current
+        )
+        return run(self.mission, self.vehicle, cfg, label=f"seed {seed}")
 
 
 def montecarlo(

@@ -112,9 +112,17 @@ def test_histograms_png(one_thread, tmp_path):
     assert (tmp_path / "h.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_resimulation_reproduces_a_run_with_random_phase_and_current():
+    mc = blucy.montecarlo(runs=3, seed=5, threads=2, random_phase=True, random_current=0.2)
+    seed = mc.worst_seed("xte_rms_straight")
+    res = mc.resimulate(seed)
+    i = int(np.flatnonzero(mc.seeds == seed)[0])
+    for name, value in res.metrics().items():
+        np.testing.assert_equal(value, mc[name][i], err_msg=name)
+
+
 def test_resimulation_is_exact_without_random_phase_or_current():
     mc = blucy.montecarlo(runs=3, seed=5, threads=2, random_phase=False)
-    assert mc.resimulation_is_exact
     seed = mc.worst_seed("xte_rms_straight")
     res = mc.resimulate(seed)
     i = int(np.flatnonzero(mc.seeds == seed)[0])

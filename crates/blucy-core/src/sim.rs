@@ -527,6 +527,27 @@ pub struct MonteCarloOptions {
     pub random_current: f64,
 }
 
+impl MonteCarloOptions {
+    /// The configuration of the run with `seed`: `config` with `sim.seed = seed` and, where enabled, the
+    /// disturbance phase and the horizontal current drawn from a ChaCha8 stream of that seed. A function of
+    /// `(config, seed)` only, so any run of a study can be re-simulated with its full log.
+    pub fn run_config(&self, config: &RunConfig, seed: u64) -> RunConfig {
+        use rand::{RngExt, SeedableRng};
+        let mut cfg = config.clone();
+        cfg.sim.seed = seed;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
+        if self.random_phase {
+            cfg.scenario.disturbance.phase = rng.random_range(0.0..core::f64::consts::TAU);
+        }
+        if self.random_current > 0.0 {
+            let speed: f64 = rng.random_range(0.0..self.random_current);
+            let dir: f64 = rng.random_range(0.0..core::f64::consts::TAU);
+            cfg.scenario.current = [speed * dir.cos(), speed * dir.sin(), 0.0];
+        }
+        cfg
+    }
+}
+
 /// Runs `options.runs` seeded variants of `config` in parallel (rayon). Each run's result depends only
 /// on its seed, so the outcome is the same whatever the thread count. `progress(done)` is called from
 /// the workers as runs finish; returning `false` stops the remaining runs (they are left out).
@@ -538,7 +559,6 @@ pub fn montecarlo(
     progress: &(dyn Fn(usize) -> bool + Sync),
 ) -> Result<Vec<MonteCarloRun>> {
     use core::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-    use rand::{RngExt, SeedableRng};
     config.validate()?;
     // Validate once up front so that every worker can build its run infallibly.
     Simulation::new(waypoints, vehicle, config)?;
@@ -549,17 +569,7 @@ pub fn montecarlo(
             return None;
         }
         let seed = options.seed0.wrapping_add(i as u64);
-        let mut cfg = config.clone();
-        cfg.sim.seed = seed;
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
-        if options.random_phase {
-            cfg.scenario.disturbance.phase = rng.random_range(0.0..core::f64::consts::TAU);
-        }
-        if options.random_current > 0.0 {
-            let speed: f64 = rng.random_range(0.0..options.random_current);
-            let dir: f64 = rng.random_range(0.0..core::f64::consts::TAU);
-            cfg.scenario.current = [speed * dir.cos(), speed * dir.sin(), 0.0];
-        }
+        let cfg = options.run_config(config, seed);
         let r = simulate(waypoints, vehicle, &cfg, &mut |_| !stop.load(Ordering::Relaxed));
         let n = done.fetch_add(1, Ordering::Relaxed) + 1;
         if !progress(n) {

@@ -34,6 +34,16 @@ enum StopReason {
     Error(PyErr),
 }
 
+/// The configuration of one Monte Carlo run (`MonteCarloOptions::run_config` in the core): `config` with
+/// `sim.seed = seed` and the disturbance phase and current that the study drew for that seed. Simulating it
+/// reproduces the run exactly, with its full log.
+#[pyfunction]
+#[pyo3(signature = (config, seed, random_phase=true, random_current=0.0))]
+pub fn montecarlo_run_config(config: &Config, seed: u64, random_phase: bool, random_current: f64) -> Config {
+    let options = MonteCarloOptions { runs: 1, seed0: seed, threads: 1, random_phase, random_current };
+    Config { inner: options.run_config(&config.inner, seed) }
+}
+
 /// Runs `runs` seeded variants of `config` in parallel with the GIL released.
 ///
 /// Run `i` uses seed `seed0 + i` for the parameter uncertainty and (with `random_phase`, `random_current`)
