@@ -406,11 +406,21 @@ class Mission:
         if origin is None:
             raise MissionError("a geodetic origin is needed", file=self.source, field="origin")
         wp = self._waypoints
+        depth = wp[:, 2]
+        # Depth is the local "down" (see from_geodetic), so the inverse must find the point at height
+        # h = -depth whose tangent-plane north and east are (n, e): solve for the tangent-plane down d by a
+        # fixed-point iteration on the height error (the curvature term is ~r^2 / 2R, so it converges at
+        # once; three steps reach 1e-10 m at 5 km from the origin).
+        d = depth.astype(np.float64)
+        for _ in range(3):
+            lat, lon, h = pymap3d.ned2geodetic(
+                wp[:, 0], wp[:, 1], d, origin.latitude, origin.longitude, 0.0, deg=True
+            )
+            d = d + (np.asarray(h) + depth)
         lat, lon, _h = pymap3d.ned2geodetic(
-            wp[:, 0], wp[:, 1], wp[:, 2], origin.latitude, origin.longitude, 0.0, deg=True
+            wp[:, 0], wp[:, 1], d, origin.latitude, origin.longitude, 0.0, deg=True
         )
-        # Depth is the local "down" (see from_geodetic), not -_h.
-        return np.column_stack([lat, lon, wp[:, 2]]).astype(np.float64)
+        return np.column_stack([lat, lon, depth]).astype(np.float64)
 
     # ------------------------------------------------------------------ output
     def to_toml(self, frame: str = "local") -> str:

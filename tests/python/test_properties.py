@@ -338,33 +338,18 @@ def _check_geodetic_round_trip(origin: Origin, pts: npt.NDArray[np.float64]) -> 
     np.testing.assert_array_equal(back[:, 2], pts[:, 2])
 
 
-@given(data=geodetic_points(radius=3000.0))
-def test_geodetic_to_local_and_back_within_a_millimetre_at_3_km(data):
-    """Round trip: geodetic -> local NED (Mission.from_geodetic) -> geodetic (Mission.geodetic) within 1 mm.
-
-    Random origins (latitude within ±80°, any longitude, so the antimeridian is crossed) and points within
-    3 km of them, 0-300 m deep (the 5 km range of issue 5 is the xfail test below).
-    """
-    _check_geodetic_round_trip(*data)
-
-
-#: Shrunk counterexample: 4.34 km due north of (0, 0) at the surface comes back 1.0001 mm off.
+#: Regression example: 4.34 km due north of (0, 0) at the surface came back 1.0001 mm off (fixed).
 _FAR_NORTH = (Origin(0.0, 0.0), np.array([[0.03901449, 0.0, 0.0], [0.0, 0.0, 0.0]]))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="Mission keeps local down = depth, not the tangent-plane down; Mission.geodetic() then maps "
-    "(n, e, depth) through ned2geodetic, which moves a point r from the origin horizontally by about "
-    "(r^2 / 2R) (r / R) = r^3 / 2R^2: 1 mm at 4.3 km, 1.6 mm at 5 km (fix in blucy.mission: solve for the "
-    "tangent-plane down whose ellipsoidal height is -depth, two fixed-point iterations)",
-)
 @example(data=_FAR_NORTH)
 @given(data=geodetic_points(radius=5000.0))
 def test_geodetic_to_local_and_back_within_a_millimetre_at_5_km(data):
     """Round trip (issue 5): geodetic -> local -> geodetic within 1 mm for points within 5 km of the origin.
 
-    Ranges as the 3 km test, with points up to 5 km from random origins.
+    Random origins (latitude within ±80°, any longitude, so the antimeridian is crossed) and points within
+    5 km of them, 0-300 m deep. The example is the counterexample that found the bug in Mission.geodetic()
+    (the local down is the depth, so the inverse must solve for the tangent-plane down).
     """
     _check_geodetic_round_trip(*data)
 
