@@ -2,8 +2,8 @@
 //!
 //! This example is the pattern a flight computer follows: build the guidance, the NAISMC and the
 //! allocator once (everything fallible happens here and returns [`blucy_core::Result`]), then, at a fixed
-//! rate of 20 Hz, read a navigation solution, run [`LosGuidance::update`], [`Naismc`]'s
-//! [`Controller::update`] and [`Allocator::allocate_with_inflow`], and write the rpm commands to the
+//! rate of 20 Hz, read a navigation solution, run [`Autopilot::update`] (which runs
+//! [`LosGuidance::update`], [`Naismc`]'s `Controller::update` and [`Allocator::allocate_with_inflow`]), and write the rpm commands to the
 //! thrusters. Here the navigation solution comes from the simulated plant
 //! ([`blucy_core::sim::ClosedLoopPlant`], integrated by RK4) and the "thruster driver" stores the
 //! commands for it; on the vehicle both are the host's own.
@@ -15,7 +15,7 @@
 //! Only the `std`-free part of the crate: [`blucy_core::guidance`], [`blucy_core::control`],
 //! [`blucy_core::actuators`] and [`blucy_core::model`] (for the vehicle parameters and the design
 //! model). Depend on it with `blucy-core = { default-features = false, features = ["libm"] }` on a
-//! target without `std`. Everything under `Autopilot` below compiles there; the host side (`main`, the
+//! target without `std`. [`Autopilot`] and everything it holds compile there; the host side (`main`, the
 //! simulated vehicle, timing and printing) uses `std`.
 //!
 //! ## Frames and units
@@ -43,7 +43,7 @@
 //!    assumes a first-order rpm response, DESIGN §3.6).
 //!
 //! ## Guarantees
-//! * **No heap allocation** after construction: `Autopilot::tick` only touches fixed-size values
+//! * **No heap allocation** after construction: [`Autopilot::update`] only touches fixed-size values
 //!   (checked with a counting global allocator over a whole mission in `tests/no_alloc.rs`).
 //! * **No panic**: the library is linted with `clippy::{unwrap_used, expect_used, panic, indexing_slicing,
 //!   unreachable, todo, unimplemented}` (see `lib.rs`); non-finite inputs give non-finite or idle outputs
@@ -53,10 +53,11 @@
 
 use std::time::{Duration, Instant};
 
-use blucy_core::actuators::allocation::{Allocation, Allocator};
+use blucy_core::actuators::allocation::Allocator;
 use blucy_core::actuators::thruster::ThrusterSet;
+use blucy_core::autopilot::Autopilot;
 use blucy_core::config::PAPER_SURVEY;
-use blucy_core::control::{ControlInput, Controller, Naismc, NaismcConfig};
+use blucy_core::control::{Naismc, NaismcConfig};
 use blucy_core::guidance::los::{GuidanceConfig, GuidanceOutput, LosGuidance};
 use blucy_core::guidance::path::Path;
 use blucy_core::integrate::rk4_step;
@@ -79,47 +80,23 @@ struct NavSolution {
     nu: Vector6<f64>,
 }
 
-/// The onboard part: guidance, controller and allocator with the feedback they share. `no_std`-ready.
-struct Autopilot {
-    guidance: LosGuidance,
-    controller: Naismc,
-    allocator: Allocator,
-    /// The previous allocation: what was achieved and which channels saturated (anti-windup feedback).
-    last: Allocation,
-    period: f64,
+/// Builds the onboard part, [`Autopilot`] (guidance, NAISMC and allocator with the feedback they share;
+/// `no_std`-ready): the only place that can fail (invalid path, parameters or gains).
+fn build_autopilot(waypoints: &[[f64; 3]], vehicle: &VehicleParams) -> blucy_core::Result<Autopilot<Naismc>> {
+    vehicle.validate()?;
+    let guidance = LosGuidance::new(GuidanceConfig::default(), Path::new(waypoints)?)?;
+    let controller = Naismc::new(NaismcConfig::default(), DesignModel::from_params(vehicle))?;
+    let allocator = Allocator::new(vehicle)?;
+    Ok(Autopilot::new(guidance, controller, allocator))
 }
 
-impl Autopilot {
-    /// Builds everything; the only place that can fail (invalid path, parameters or gains).
-    fn new(waypoints: &[[f64; 3]], vehicle: &VehicleParams, period: f64) -> blucy_core::Result<Self> {
-        vehicle.validate()?;
-        let guidance = LosGuidance::new(GuidanceConfig::default(), Path::new(waypoints)?)?;
-        let controller = Naismc::new(NaismcConfig::default(), DesignModel::from_params(vehicle))?;
-        let allocator = Allocator::new(vehicle)?;
-        let last = allocator.allocate(&Vector3::zeros());
-        Ok(Self { guidance, controller, allocator, last, period })
-    }
-
-    /// One period: navigation solution in, rpm commands out. No allocation, no panic.
-    fn tick(&mut self, t: f64, nav: &NavSolution) -> ([f64; N_THRUSTERS], GuidanceOutput) {
-        // LOS guidance (eqs 8-20): references X_r = [u_r, w_r, r_r] and their derivatives.
-        let g = self.guidance.update(t, self.period, &nav.eta, &nav.nu);
-        let input = ControlInput {
-            nu: nav.nu,
-            x_r: Vector3::new(g.u_r, g.w_r, g.r_r),
-            x_r_dot: g.x_r_dot,
-            psi_e: g.psi_e,
-            z_e: g.z_e,
-            tau_applied: self.last.tau,
-            saturated: self.last.channel_saturated,
-            dt: self.period,
-        };
-        // NAISMC (eqs 24-34): tau = [X, Z, N].
-        let c = self.controller.update(&input);
-        // Allocation of [X, Z, N] to six thrusters, rpm through the current-J characteristic.
-        self.last = self.allocator.allocate_with_inflow(&c.tau, &nav.nu);
-        (self.last.rpm, g)
-    }
+/// One period: navigation solution in, rpm commands out. No allocation, no panic. Inside
+/// [`Autopilot::update`]: LOS guidance (eqs 8-20) gives `X_r = [u_r, w_r, r_r]` and `X_r_dot`; NAISMC
+/// (eqs 24-34) gives `tau = [X, Z, N]`; the allocator turns it into six rpm through the current-J
+/// characteristic, and its result is fed back to the controller at the next period (anti-windup).
+fn tick(autopilot: &mut Autopilot<Naismc>, t: f64, nav: &NavSolution) -> ([f64; N_THRUSTERS], GuidanceOutput) {
+    let out = autopilot.update(t, PERIOD, &nav.eta, &nav.nu);
+    (out.allocation.rpm, out.guidance)
 }
 
 /// Host side: the simulated vehicle standing in for the real one (navigation sensors and thrusters).
@@ -172,7 +149,7 @@ fn main() -> blucy_core::Result<()> {
     let path = Path::new(&waypoints)?;
     let heading = path.segment(0).map_or(0.0, |s| s.psi_p);
 
-    let mut autopilot = Autopilot::new(&waypoints, &vehicle, PERIOD)?;
+    let mut autopilot = build_autopilot(&waypoints, &vehicle)?;
     let mut vehicle_sim = SimulatedVehicle::new(&vehicle, waypoints[0], heading)?;
     println!(
         "onboard loop at {:.0} Hz: {} waypoints, {:.0} m of path, {} thrusters",
@@ -191,7 +168,7 @@ fn main() -> blucy_core::Result<()> {
         let t = k as f64 * PERIOD;
         let nav = vehicle_sim.navigation();
         let t0 = Instant::now();
-        let (rpm, g) = autopilot.tick(t, &nav);
+        let (rpm, g) = tick(&mut autopilot, t, &nav);
         busy.push(t0.elapsed());
         vehicle_sim.write_rpm(&rpm);
 

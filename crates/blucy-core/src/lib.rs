@@ -38,6 +38,7 @@
 compile_error!("blucy-core needs either the `std` feature or the `libm` feature for floating-point maths");
 
 pub mod actuators;
+pub mod autopilot;
 pub mod control;
 pub mod error;
 pub mod guidance;

@@ -9,10 +9,11 @@
 use nalgebra::{SVector, Vector3, Vector6};
 use rayon::prelude::*;
 
-use crate::actuators::allocation::{Allocation, Allocator};
+use crate::actuators::allocation::Allocator;
 use crate::actuators::thruster::ThrusterSet;
+use crate::autopilot::Autopilot;
 use crate::config::{FailureMode, RunConfig, ThrusterFailure};
-use crate::control::{AnyController, ControlInput, ControlOutput, Controller};
+use crate::control::{AnyController, ControlOutput};
 use crate::error::Result;
 use crate::guidance::los::{GuidanceOutput, LosGuidance};
 use crate::guidance::path::Path;
@@ -267,12 +268,9 @@ pub struct SimResult {
 pub struct Simulation {
     /// The plant side (truth).
     pub world: ClosedLoopPlant,
-    /// LOS guidance.
-    pub guidance: LosGuidance,
-    /// The controller.
-    pub controller: AnyController,
-    /// The allocator (built on the nominal vehicle: the controller side never sees the truth).
-    pub allocator: Allocator,
+    /// Guidance, controller and allocator (built on the nominal vehicle: the control side never sees the
+    /// truth).
+    pub autopilot: Autopilot,
     /// The configuration.
     pub config: RunConfig,
     /// The state `[eta; nu; rpm]`.
@@ -282,9 +280,7 @@ pub struct Simulation {
     /// Plant steps taken.
     pub step: usize,
     rpm_cmd: RpmCommand,
-    last_guidance: Option<GuidanceOutput>,
     last_control: ControlOutput,
-    last_alloc: Allocation,
 }
 
 impl Simulation {
@@ -324,20 +320,15 @@ impl Simulation {
             current: Vector3::from(config.scenario.current),
             failure: config.scenario.thruster_failure.clone(),
         };
-        let last_alloc = allocator.allocate(&Vector3::zeros());
         Ok(Self {
             world,
-            guidance,
-            controller,
-            allocator,
+            autopilot: Autopilot::new(guidance, controller, allocator),
             config: config.clone(),
             x,
             t: 0.0,
             step: 0,
             rpm_cmd: [0.0; N_THRUSTERS],
-            last_guidance: None,
             last_control: ControlOutput::default(),
-            last_alloc,
         })
     }
 
@@ -355,25 +346,10 @@ impl Simulation {
     pub fn control_update(&mut self) -> GuidanceOutput {
         let eta = self.eta();
         let nu = self.nu();
-        let tc = self.config.sim.control_period;
-        let g = self.guidance.update(self.t, tc, &eta, &nu);
-        let input = ControlInput {
-            nu,
-            x_r: Vector3::new(g.u_r, g.w_r, g.r_r),
-            x_r_dot: g.x_r_dot,
-            psi_e: g.psi_e,
-            z_e: g.z_e,
-            tau_applied: self.last_alloc.tau,
-            saturated: self.last_alloc.channel_saturated,
-            dt: tc,
-        };
-        let c = self.controller.update(&input);
-        let a = self.allocator.allocate_with_inflow(&c.tau, &nu);
-        self.rpm_cmd = a.rpm;
-        self.last_control = c;
-        self.last_alloc = a;
-        self.last_guidance = Some(g);
-        g
+        let out = self.autopilot.update(self.t, self.config.sim.control_period, &eta, &nu);
+        self.rpm_cmd = out.allocation.rpm;
+        self.last_control = out.control;
+        out.guidance
     }
 
     /// One RK4 plant step with the rpm commands held.
@@ -418,7 +394,7 @@ impl Simulation {
         let nu = self.nu();
         let w = self.world.thruster_wrench(&self.x);
         let c = &self.last_control;
-        let a = &self.last_alloc;
+        let a = self.autopilot.last_allocation();
         log.n += 1;
         log.t.push(self.t);
         log.eta.extend(eta.iter());
@@ -485,7 +461,7 @@ impl Simulation {
                 self.record(&mut log, &g);
             }
         };
-        let path = self.guidance.path().clone();
+        let path = self.autopilot.guidance.path().clone();
         let metrics = Metrics::from_log(&log, &path, &self.config.metrics);
         SimResult { status: Status { kind: status.0, step: self.step, time: self.t, reason: status.1 }, log, metrics }
     }

@@ -16,10 +16,11 @@
 
 use std::alloc::System;
 
-use blucy_core::actuators::allocation::{Allocation, Allocator};
+use blucy_core::actuators::allocation::Allocator;
 use blucy_core::actuators::thruster::ThrusterSet;
+use blucy_core::autopilot::Autopilot;
 use blucy_core::config::RunConfig;
-use blucy_core::control::{AnyController, ControlInput, Controller, ControllerConfig, ControllerKind};
+use blucy_core::control::{AnyController, ControllerConfig, ControllerKind};
 use blucy_core::guidance::los::{GuidanceConfig, LosGuidance};
 use blucy_core::guidance::path::Path;
 use blucy_core::integrate::rk4_step;
@@ -42,24 +43,7 @@ fn allocations_during<R>(f: impl FnOnce() -> R) -> (usize, R) {
     (change.allocations + change.reallocations, r)
 }
 
-/// DESIGN §5: WP0 at the surface, dive to WP1, then a lawnmower at 5 m depth (as in `tests/survey.rs`).
-const SURVEY: [[f64; 3]; 15] = [
-    [0.0, 0.0, 0.0],
-    [30.0, 0.0, 5.0],
-    [80.0, 0.0, 5.0],
-    [80.0, 10.0, 5.0],
-    [30.0, 10.0, 5.0],
-    [30.0, 20.0, 5.0],
-    [80.0, 20.0, 5.0],
-    [80.0, 30.0, 5.0],
-    [30.0, 30.0, 5.0],
-    [30.0, 40.0, 5.0],
-    [80.0, 40.0, 5.0],
-    [80.0, 50.0, 5.0],
-    [30.0, 50.0, 5.0],
-    [30.0, 60.0, 5.0],
-    [80.0, 60.0, 5.0],
-];
+use blucy_core::config::PAPER_SURVEY as SURVEY;
 
 /// A whole mission's worth of control periods at 0.05 s (1000 s; the survey takes about half of it).
 const STEPS: usize = 20_000;
@@ -78,11 +62,11 @@ fn fly(kind: ControllerKind) -> (usize, Flight) {
     let vehicle = VehicleParams::blucy_default();
     let path = Path::new(&SURVEY).expect("the survey is a valid path");
     let psi0 = path.segment(0).map_or(0.0, |s| s.psi_p);
-    let mut guidance = LosGuidance::new(GuidanceConfig::default(), path).expect("default guidance is valid");
+    let guidance = LosGuidance::new(GuidanceConfig::default(), path).expect("default guidance is valid");
     let config = ControllerConfig { kind, ..ControllerConfig::default() };
-    let mut controller =
-        AnyController::new(&config, DesignModel::from_params(&vehicle)).expect("default gains are valid");
+    let controller = AnyController::new(&config, DesignModel::from_params(&vehicle)).expect("default gains are valid");
     let allocator = Allocator::new(&vehicle).expect("default vehicle is valid");
+    let mut autopilot = Autopilot::new(guidance, controller, allocator);
     // The truth: the Case 2 disturbance and a weak current exercise every term of the plant.
     let world = ClosedLoopPlant {
         plant: Plant::new(&vehicle).expect("default vehicle is valid"),
@@ -95,7 +79,6 @@ fn fly(kind: ControllerKind) -> (usize, Flight) {
     if let Some(e) = x.get_mut(5) {
         *e = psi0;
     }
-    let mut last: Allocation = allocator.allocate(&Vector3::zeros());
 
     allocations_during(move || {
         let mut flight = Flight { finished: false, last_segment: 0, finite: true, max_abs_rpm: 0.0 };
@@ -103,25 +86,13 @@ fn fly(kind: ControllerKind) -> (usize, Flight) {
             let t = k as f64 * DT;
             let eta: Vector6<f64> = x.fixed_rows::<6>(0).into_owned();
             let nu: Vector6<f64> = x.fixed_rows::<6>(6).into_owned();
-            let g = guidance.update(t, DT, &eta, &nu);
-            let input = ControlInput {
-                nu,
-                x_r: Vector3::new(g.u_r, g.w_r, g.r_r),
-                x_r_dot: g.x_r_dot,
-                psi_e: g.psi_e,
-                z_e: g.z_e,
-                tau_applied: last.tau,
-                saturated: last.channel_saturated,
-                dt: DT,
-            };
-            let c = controller.update(&input);
-            let a = allocator.allocate_with_inflow(&c.tau, &nu);
+            let out = autopilot.update(t, DT, &eta, &nu);
+            let (g, a) = (out.guidance, out.allocation);
             x = rk4_step(&world, t, &x, &a.rpm, DT);
             flight.finished |= g.finished;
             flight.last_segment = g.segment;
             flight.finite &= x.iter().all(|v| v.is_finite());
             flight.max_abs_rpm = a.rpm.iter().fold(flight.max_abs_rpm, |m, r| m.max(r.abs()));
-            last = a;
         }
         flight
     })

@@ -9,6 +9,7 @@
 #![allow(dead_code)]
 
 use blucy_core::actuators::allocation::{Allocation, Allocator};
+use blucy_core::autopilot::control_input;
 use blucy_core::config::RunConfig;
 use blucy_core::control::{AnyController, ControlInput, Controller};
 use blucy_core::guidance::los::LosGuidance;
@@ -17,24 +18,8 @@ use blucy_core::model::VehicleParams;
 use blucy_core::sim::{ClosedLoopPlant, RpmCommand, Simulation, STATE_DIM};
 use nalgebra::{SVector, Vector3, Vector6};
 
-/// DESIGN §5: WP0 at the surface, dive to WP1, then a lawnmower at 5 m depth (as in `tests/survey.rs`).
-pub const SURVEY: [[f64; 3]; 15] = [
-    [0.0, 0.0, 0.0],
-    [30.0, 0.0, 5.0],
-    [80.0, 0.0, 5.0],
-    [80.0, 10.0, 5.0],
-    [30.0, 10.0, 5.0],
-    [30.0, 20.0, 5.0],
-    [80.0, 20.0, 5.0],
-    [80.0, 30.0, 5.0],
-    [30.0, 30.0, 5.0],
-    [30.0, 40.0, 5.0],
-    [80.0, 40.0, 5.0],
-    [80.0, 50.0, 5.0],
-    [30.0, 50.0, 5.0],
-    [30.0, 60.0, 5.0],
-    [80.0, 60.0, 5.0],
-];
+/// DESIGN §5: the paper's survey.
+pub use blucy_core::config::PAPER_SURVEY as SURVEY;
 
 /// Control steps recorded before the replay window starts (20 s: the dive is under way).
 pub const WARMUP_STEPS: usize = 400;
@@ -94,9 +79,9 @@ pub fn record() -> Recording {
         sim.plant_step();
     }
     // The same loop spelled out, so that every component's inputs can be recorded.
-    let mut guidance = sim0.guidance.clone();
-    let mut controller = sim0.controller.clone();
-    let allocator = sim0.allocator.clone();
+    let mut guidance = sim0.autopilot.guidance.clone();
+    let mut controller = sim0.autopilot.controller.clone();
+    let allocator = sim0.autopilot.allocator.clone();
     let world = sim0.world.clone();
     let mut last: Allocation = allocator.allocate(&Vector3::zeros());
     let mut x = sim0.x;
@@ -111,16 +96,7 @@ pub fn record() -> Recording {
         let eta: Vector6<f64> = x.fixed_rows::<6>(0).into_owned();
         let nu: Vector6<f64> = x.fixed_rows::<6>(6).into_owned();
         let g = guidance.update(t, dt, &eta, &nu);
-        let input = ControlInput {
-            nu,
-            x_r: Vector3::new(g.u_r, g.w_r, g.r_r),
-            x_r_dot: g.x_r_dot,
-            psi_e: g.psi_e,
-            z_e: g.z_e,
-            tau_applied: last.tau,
-            saturated: last.channel_saturated,
-            dt,
-        };
+        let input = control_input(&g, &nu, &last, dt);
         let c = controller.update(&input);
         let a = allocator.allocate_with_inflow(&c.tau, &nu);
         if k >= WARMUP_STEPS {
