@@ -119,19 +119,20 @@ fn step_interval(
     (a_min <= a_max).then_some((a_min, a_max))
 }
 
-/// Largest `s` in `[0, 1]` such that `s prio` fits together with *some* share `a in [0, 1]` of `free`.
-/// The feasible `(s, a)` form a convex set containing `(0, 0)`, so the feasible `s` are an interval
-/// `[0, s_max]`, found by bisection (40 halvings: below 1e-12).
-fn max_priority_scale(
-    prio: &[f64; N_THRUSTERS],
+/// Largest `k` in `[0, 1]` such that `base + k dir` fits together with *some* share `a in [0, 1]` of
+/// `free`. The feasible `(k, a)` form a convex set that contains `(0, a0)` when `base` fits with some
+/// `a0`, so the feasible `k` are an interval `[0, k_max]`, found by bisection (40 halvings: below 1e-12).
+fn max_scale_with_free(
+    base: &[f64; N_THRUSTERS],
+    dir: &[f64; N_THRUSTERS],
     free: &[f64; N_THRUSTERS],
     lo: &[f64; N_THRUSTERS],
     hi: &[f64; N_THRUSTERS],
 ) -> f64 {
-    let fits = |s: f64| {
-        let mut base = [0.0; N_THRUSTERS];
-        add_scaled(&mut base, prio, s);
-        step_interval(&base, free, lo, hi).is_some()
+    let fits = |k: f64| {
+        let mut t = *base;
+        add_scaled(&mut t, dir, k);
+        step_interval(&t, free, lo, hi).is_some()
     };
     if fits(1.0) {
         return 1.0;
@@ -293,8 +294,8 @@ impl Allocator {
         // share of its command (surge may be reduced to make room for yaw, never the other way round).
         let mut t_zn = t_z;
         add_scaled(&mut t_zn, &t_n, 1.0);
-        let s = max_priority_scale(&t_zn, &t_x, lo, hi);
         let mut t = [0.0; N_THRUSTERS];
+        let s = max_scale_with_free(&t, &t_zn, &t_x, lo, hi);
         add_scaled(&mut t, &t_zn, s);
         // Stage 2: where stage 1 had to scale, restore yaw, then heave, towards their full command, each as far
         // as it fits with surge still free.
@@ -304,30 +305,7 @@ impl Allocator {
                 for v in &mut rest {
                     *v *= 1.0 - s;
                 }
-                let k = {
-                    let mut shifted = [0.0; N_THRUSTERS];
-                    add_scaled(&mut shifted, &t, 1.0);
-                    // Largest k with shifted + k rest fitting together with some share of surge.
-                    let fits = |k: f64| {
-                        let mut base = shifted;
-                        add_scaled(&mut base, &rest, k);
-                        step_interval(&base, &t_x, lo, hi).is_some()
-                    };
-                    if fits(1.0) {
-                        1.0
-                    } else {
-                        let (mut a, mut b) = (0.0_f64, 1.0_f64);
-                        for _ in 0..40 {
-                            let m = 0.5 * (a + b);
-                            if fits(m) {
-                                a = m;
-                            } else {
-                                b = m;
-                            }
-                        }
-                        a
-                    }
-                };
+                let k = max_scale_with_free(&t, &rest, &t_x, lo, hi);
                 add_scaled(&mut t, &rest, k);
             }
         }
