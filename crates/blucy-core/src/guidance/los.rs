@@ -102,6 +102,12 @@ pub struct GuidanceConfig {
     /// tracking errors. Rate-limiting them gives references the vehicle can follow, with a bounded
     /// `X_r_dot` and no reset needed at switches. A rate of 0 disables shaping for that channel.
     pub rate_limits: [f64; 3],
+    /// Integral LOS (ILOS; Borhaug, Pavlov and Pettersen 2008; Fossen 2021, §12.4): gain `kappa` of the
+    /// cross-track integral, `psi_d = psi_p + atan(-(y_e + kappa y_int) / Delta)` with
+    /// `y_int_dot = Delta y_e / (Delta^2 + (y_e + kappa y_int)^2)`. It removes the standing cross-track offset
+    /// that a current or a sway disturbance leaves with plain LOS (the sideslip pitfall of DESIGN §7). 0 (the
+    /// default) is the paper's eq 16. The integral restarts at every waypoint switch.
+    pub integral_gain: f64,
 }
 
 impl Default for GuidanceConfig {
@@ -123,6 +129,7 @@ impl Default for GuidanceConfig {
             derivative_time_constant: 0.2,
             max_target_lead: 5.0,
             rate_limits: [0.05, 0.05, 0.15],
+            integral_gain: 0.0,
         }
     }
 }
@@ -150,7 +157,8 @@ impl GuidanceConfig {
         non_negative("guidance.acceptance_radius", self.acceptance_radius)?;
         non_negative("guidance.derivative_time_constant", self.derivative_time_constant)?;
         positive("guidance.max_target_lead", self.max_target_lead)?;
-        crate::error::each("guidance.rate_limits", &self.rate_limits, non_negative)
+        crate::error::each("guidance.rate_limits", &self.rate_limits, non_negative)?;
+        non_negative("guidance.integral_gain", self.integral_gain)
     }
 }
 
@@ -202,6 +210,8 @@ pub struct LosGuidance {
     finished: bool,
     /// Previous references, for the filtered derivative.
     x_r_prev: Vector3<f64>,
+    /// ILOS cross-track integral `y_int` [m].
+    y_int: f64,
     /// Filtered derivative state.
     x_r_dot: Vector3<f64>,
 }
@@ -241,6 +251,7 @@ impl LosGuidance {
             started: false,
             finished: false,
             x_r_prev: Vector3::zeros(),
+            y_int: 0.0,
             x_r_dot: Vector3::zeros(),
         })
     }
@@ -253,6 +264,7 @@ impl LosGuidance {
         self.started = false;
         self.finished = false;
         self.x_r_prev = Vector3::zeros();
+        self.y_int = 0.0;
         self.x_r_dot = Vector3::zeros();
     }
 
@@ -371,17 +383,28 @@ impl LosGuidance {
         // the desired point moves along the tangent, so y_e_dot = -x_dot sin(psi_p) + y_dot cos(psi_p) with
         // the horizontal kinematics of eq 6.
         let delta = cfg.lookahead;
-        let chi_rel = atan(-y_e / delta); // psi_d - psi_p, in (-pi/2, pi/2)
+        // ILOS (`integral_gain` > 0): the steering error is y_e + kappa y_int instead of y_e; the integral
+        // restarts at a switch and advances by explicit Euler over the guidance period.
+        let kappa = cfg.integral_gain;
+        if first || switched {
+            self.y_int = 0.0;
+        }
+        let y_s = y_e + kappa * self.y_int;
+        let y_int_dot = if kappa > 0.0 { delta * y_e / (delta * delta + y_s * y_s) } else { 0.0 };
+        let chi_rel = atan(-y_s / delta); // psi_d - psi_p, in (-pi/2, pi/2)
         let psi_d = ssa(psi_p + chi_rel);
         let psi_e = ssa(psi - psi_d);
         let (cpsi, spsi) = (cos(psi), sin(psi));
         let x_dot = u * cpsi - v * spsi; // eq 6
         let y_dot = u * spsi + v * cpsi; // eq 6
         let y_e_dot = -x_dot * s_p + y_dot * c_p;
-        let psi_d_dot = -delta * y_e_dot / (delta * delta + y_e * y_e);
+        let psi_d_dot = -delta * (y_e_dot + kappa * y_int_dot) / (delta * delta + y_s * y_s);
+        if dt_ok {
+            self.y_int += y_int_dot * dt;
+        }
 
         // --- Speed (eq 13). cos(atan(a)) = 1/sqrt(1 + a^2) exactly, clamped to >= cos_min.
-        let cos_rel = (delta / sqrt(delta * delta + y_e * y_e)).max(cfg.cos_min);
+        let cos_rel = (delta / sqrt(delta * delta + y_s * y_s)).max(cfg.cos_min);
         let u_big_r = match cfg.speed_law {
             SpeedLaw::Corrected => (cfg.u_d - cfg.gamma1 * x_e) / cos_rel,
             SpeedLaw::Paper => cfg.u_d / cos_rel - cfg.gamma1 * x_e,
@@ -762,5 +785,38 @@ mod tests {
             y += 0.5 * sin(psi) * dt;
         }
         assert!(switched, "the corner was never reached");
+    }
+
+    /// Ideal inner loop (the vehicle follows `U_r` and `r_r` exactly) with a constant sideslip `v`: plain
+    /// LOS (eq 16) settles at the cross-track offset where `U sin(psi_d - psi_p) + v cos(...) = 0`, i.e.
+    /// `y_e = Delta v / U` to first order; ILOS drives it to zero (DESIGN §7, sideslip).
+    fn settle_with_sideslip(kappa: f64, v: f64) -> f64 {
+        let path = Path::new(&[[0.0, 0.0, 5.0], [2000.0, 0.0, 5.0]]).unwrap();
+        let cfg = GuidanceConfig { integral_gain: kappa, ..raw() };
+        let mut g = LosGuidance::new(cfg, path).unwrap();
+        let dt = 0.05;
+        let (mut x, mut y, mut psi, mut u) = (0.0f64, 0.0f64, 0.0f64, 0.5f64);
+        let mut y_e = 0.0;
+        for k in 0..12_000 {
+            let nu = Vector6::new(u, v, 0.0, 0.0, 0.0, 0.0);
+            let out = g.update(f64::from(k) * dt, dt, &eta(x, y, 5.0, psi), &nu);
+            y_e = out.y_e;
+            u = out.u_r;
+            psi += out.r_r * dt;
+            x += (u * cos(psi) - v * sin(psi)) * dt;
+            y += (u * sin(psi) + v * cos(psi)) * dt;
+        }
+        y_e
+    }
+
+    #[test]
+    fn ilos_removes_the_sideslip_offset_that_los_leaves() {
+        let v = 0.05; // a steady sway of 0.05 m/s to starboard, 10 % of U_d
+        let los = settle_with_sideslip(0.0, v);
+        let ilos = settle_with_sideslip(1.0, v);
+        // LOS: the offset of y_e = Delta tan(asin(v / U)) ~ 3 * 0.1 = 0.3 m to starboard.
+        let expected = 3.0 * (v / 0.5) / (1.0 - (v / 0.5) * (v / 0.5)).sqrt();
+        assert!((los - expected).abs() < 0.05 * expected, "LOS offset {los}, expected {expected}");
+        assert!(ilos.abs() < 1e-3, "ILOS should remove the offset, left {ilos}");
     }
 }
