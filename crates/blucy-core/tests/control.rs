@@ -1,34 +1,20 @@
 //! Closed-loop tests of the controllers on the 4-DOF design model (eq 21): the plant integrates with RK4 at
 //! 0.01 s, the controller runs at 0.05 s with zero-order hold, no thruster saturation.
 
+use core::convert::Infallible;
+
 use blucy_core::control::{
-    AnyController, ControlInput, ControlOutput, Controller, ControllerConfig, ControllerKind, Ismc, IsmcConfig, Naismc,
-    NaismcConfig,
+    AnyController, ControlOutput, Controller, ControllerConfig, ControllerKind, Ismc, IsmcConfig, Naismc, NaismcConfig,
 };
-use blucy_core::integrate::rk4_step;
-use blucy_core::model::design::{DesignInput, DesignModel};
-use blucy_core::model::params::VehicleParams;
-use nalgebra::{Vector3, Vector4, Vector6};
+use blucy_core::model::design::DesignModel;
+use nalgebra::{Vector3, Vector4};
 
-const DT_PLANT: f64 = 0.01;
-const SUBSTEPS: usize = 5;
-const DT_CTRL: f64 = DT_PLANT * SUBSTEPS as f64;
-
-fn nominal() -> DesignModel {
-    DesignModel::from_params(&VehicleParams::blucy_default())
-}
+mod common;
+use common::{nominal, scaled, TAU_MAX};
 
 /// The plant with every mass and damping coefficient off by up to 20 % (in both directions).
 fn mismatched() -> DesignModel {
-    let m = nominal();
-    DesignModel {
-        m11: m.m11 * 1.2,
-        m22: m.m22 * 0.8,
-        m33: m.m33 * 0.8,
-        m66: m.m66 * 1.2,
-        d_lin: [m.d_lin[0] * 0.8, m.d_lin[1] * 1.2, m.d_lin[2] * 1.2, m.d_lin[3] * 0.8],
-        d_quad: [m.d_quad[0] * 1.2, m.d_quad[1] * 0.8, m.d_quad[2] * 0.8, m.d_quad[3] * 1.2],
-    }
+    scaled(&nominal(), &[1.2, 0.8, 0.8, 1.2, 0.8, 1.2, 1.2, 0.8, 1.2, 0.8, 0.8, 1.2])
 }
 
 /// The paper's Case 2 disturbance read as accelerations (DESIGN §5): 0.05 sin(0.1 t) m/s^2 on the
@@ -45,7 +31,8 @@ fn varying_reference(t: f64) -> (Vector3<f64>, Vector3<f64>) {
     (x_r, x_r_dot)
 }
 
-/// Runs the loop for `t_end` seconds; calls `each(t, x, x_r, out)` after every control update.
+/// Runs the loop from rest for `t_end` seconds ([`common::closed_loop`], commands applied unclipped);
+/// calls `each(t, x, x_r, out)` after every control update.
 fn closed_loop<C: Controller>(
     ctrl: &mut C,
     plant: &DesignModel,
@@ -54,34 +41,15 @@ fn closed_loop<C: Controller>(
     disturbance: impl Fn(f64) -> [f64; 4],
     mut each: impl FnMut(f64, &Vector4<f64>, &Vector3<f64>, &ControlOutput),
 ) -> Vector4<f64> {
-    let mut x = Vector4::zeros();
-    let mut tau = Vector3::zeros();
-    let steps = (t_end / DT_CTRL).round() as usize;
-    for k in 0..steps {
-        let t = k as f64 * DT_CTRL;
-        let (x_r, x_r_dot) = reference(t);
-        let input = ControlInput {
-            nu: Vector6::new(x.x, x.y, x.z, 0.0, 0.0, x.w),
-            x_r,
-            x_r_dot,
-            tau_applied: tau,
-            dt: DT_CTRL,
-            ..ControlInput::default()
-        };
-        let out = ctrl.update(&input);
-        each(t, &x, &x_r, &out);
-        tau = out.tau;
-        for i in 0..SUBSTEPS {
-            let ti = t + i as f64 * DT_PLANT;
-            x = rk4_step(plant, ti, &x, &DesignInput { tau, d: disturbance(ti) }, DT_PLANT);
-        }
+    let run = common::closed_loop(ctrl, plant, Vector4::zeros(), t_end, reference, disturbance, None, |_, s| {
+        each(s.t, &s.x, &s.x_r, &s.out);
+        Ok::<_, Infallible>(())
+    });
+    match run {
+        Ok(x) => x,
+        Err(never) => match never {},
     }
-    x
 }
-
-/// Thrust limits of the default vehicle in `X`, `Z`, `N` (two 40 N surge, two 25 N vertical thrusters,
-/// differential surge thrust at +-0.2 m).
-const TAU_MAX: [f64; 3] = [80.0, 50.0, 16.0];
 
 /// A step from rest to `x_r` with the commands clipped at [`TAU_MAX`]; the controller sees the applied
 /// force and the saturation flags as from the allocator. Returns the largest overshoot per channel after
@@ -92,31 +60,10 @@ fn saturated_step<C: Controller>(
     x_r: Vector3<f64>,
     t_end: f64,
 ) -> ([f64; 3], Vector3<f64>) {
-    let mut x = Vector4::zeros();
-    let mut applied = Vector3::zeros();
-    let mut saturated = [false; 3];
     let mut crossed = [false; 3];
     let mut overshoot = [0.0_f64; 3];
-    let steps = (t_end / DT_CTRL).round() as usize;
-    for k in 0..steps {
-        let t = k as f64 * DT_CTRL;
-        let input = ControlInput {
-            nu: Vector6::new(x.x, x.y, x.z, 0.0, 0.0, x.w),
-            x_r,
-            tau_applied: applied,
-            saturated,
-            dt: DT_CTRL,
-            ..ControlInput::default()
-        };
-        let cmd = ctrl.update(&input).tau;
-        for i in 0..3 {
-            applied[i] = cmd[i].clamp(-TAU_MAX[i], TAU_MAX[i]);
-            saturated[i] = cmd[i].abs() > TAU_MAX[i];
-        }
-        for i in 0..SUBSTEPS {
-            x = rk4_step(plant, t + i as f64 * DT_PLANT, &x, &DesignInput { tau: applied, d: [0.0; 4] }, DT_PLANT);
-        }
-        let e = tracking_error(&x, &x_r);
+    let mut track = |x: &Vector4<f64>| {
+        let e = tracking_error(x, &x_r);
         for i in 0..3 {
             // Steps are positive: overshoot is e > 0 after the first crossing.
             crossed[i] |= e[i] >= 0.0;
@@ -124,7 +71,28 @@ fn saturated_step<C: Controller>(
                 overshoot[i] = overshoot[i].max(e[i]);
             }
         }
-    }
+    };
+    let limit = Some(Vector3::from(TAU_MAX));
+    let run = common::closed_loop(
+        ctrl,
+        plant,
+        Vector4::zeros(),
+        t_end,
+        |_| (x_r, Vector3::zeros()),
+        |_| [0.0; 4],
+        limit,
+        |_, s| {
+            // The state the controller sees; from rest it is below every (positive) step, so the first
+            // sample counts for nothing and the final state is added below.
+            track(&s.x);
+            Ok::<_, Infallible>(())
+        },
+    );
+    let x = match run {
+        Ok(x) => x,
+        Err(never) => match never {},
+    };
+    track(&x);
     (overshoot, tracking_error(&x, &x_r))
 }
 

@@ -4,47 +4,12 @@
 
 use blucy_core::guidance::los::{GuidanceConfig, GuidanceMode, GuidanceOutput, LosGuidance};
 use blucy_core::guidance::path::Path;
-use blucy_core::math::{atan, cos, sin, ssa};
-use nalgebra::Vector6;
+use blucy_core::math::{atan, ssa};
+
+mod common;
+use common::Kin;
 
 const DT: f64 = 0.05;
-
-/// Ideal kinematic vehicle, eq 6 with v = 0.
-#[derive(Clone, Copy, Debug)]
-struct Kin {
-    x: f64,
-    y: f64,
-    z: f64,
-    psi: f64,
-    u: f64,
-    w: f64,
-    r: f64,
-}
-
-impl Kin {
-    fn eta(&self) -> Vector6<f64> {
-        Vector6::new(self.x, self.y, self.z, 0.0, 0.0, self.psi)
-    }
-    fn nu(&self) -> Vector6<f64> {
-        Vector6::new(self.u, 0.0, self.w, 0.0, 0.0, self.r)
-    }
-    /// Follows the references exactly for one period: exact integral of eq 6 for constant u, w, r.
-    fn follow(&mut self, o: &GuidanceOutput, dt: f64) {
-        self.u = o.u_r;
-        self.w = o.w_r;
-        self.r = o.r_r;
-        let psi1 = self.psi + self.r * dt;
-        if self.r.abs() > 1e-9 {
-            self.x += self.u / self.r * (sin(psi1) - sin(self.psi));
-            self.y += self.u / self.r * (cos(self.psi) - cos(psi1));
-        } else {
-            self.x += self.u * dt * cos(self.psi);
-            self.y += self.u * dt * sin(self.psi);
-        }
-        self.z += self.w * dt;
-        self.psi = psi1;
-    }
-}
 
 /// Small deterministic generator (xorshift64*) for random initial offsets.
 struct Rng(u64);
@@ -64,10 +29,7 @@ fn config(mode: GuidanceMode) -> GuidanceConfig {
 
 /// A vehicle at `along`, `cross` (starboard positive), `dz` below the straight path's profile.
 fn place(path: &Path, along: f64, cross: f64, dz: f64, psi: f64) -> Kin {
-    let seg = path.segment(0).unwrap();
-    let (c, s) = seg.tangent();
-    let p = seg.point_at(along);
-    Kin { x: p.x - cross * s, y: p.y + cross * c, z: p.z + dz, psi, u: 0.0, w: 0.0, r: 0.0 }
+    Kin::place(&path.segment(0).unwrap(), along, cross, dz, psi)
 }
 
 fn sloped_line() -> Path {

@@ -14,18 +14,9 @@ use blucy_core::actuators::allocation::{Allocation, Allocator};
 use blucy_core::model::{VehicleParams, N_THRUSTERS};
 use nalgebra::{SVector, Vector3, Vector6};
 use proptest::prelude::*;
-use proptest::test_runner::FileFailurePersistence;
 
-/// The fixed CI configuration: `BLUCY_PROPTEST_CASES` cases (default `default`), failures persisted to
-/// `file` (the default `SourceParallel` persistence needs a `lib.rs` beside the test file).
-fn config(default: u32, file: &'static str) -> ProptestConfig {
-    let cases = std::env::var("BLUCY_PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(default);
-    ProptestConfig {
-        cases,
-        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(file))),
-        ..ProptestConfig::default()
-    }
-}
+mod common;
+use common::config;
 
 const REGRESSIONS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/proptest-regressions/prop_allocation.txt");
 

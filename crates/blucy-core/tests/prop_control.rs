@@ -17,39 +17,20 @@
 
 use core::f64::consts::PI;
 
-use blucy_core::control::{ControlInput, ControlOutput, Controller, Naismc, NaismcConfig};
-use blucy_core::integrate::rk4_step;
+use blucy_core::control::{ControlOutput, Naismc, NaismcConfig};
 use blucy_core::math::sin;
-use blucy_core::model::design::{DesignInput, DesignModel};
-use blucy_core::model::VehicleParams;
-use nalgebra::{Vector3, Vector4, Vector6};
+use blucy_core::model::design::DesignModel;
+use nalgebra::{Vector3, Vector4};
 use proptest::prelude::*;
-use proptest::test_runner::FileFailurePersistence;
 
-/// The fixed CI configuration: `BLUCY_PROPTEST_CASES` cases (default `default`), failures persisted to
-/// `file` (the default `SourceParallel` persistence needs a `lib.rs` beside the test file).
-fn config(default: u32, file: &'static str) -> ProptestConfig {
-    let cases = std::env::var("BLUCY_PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(default);
-    ProptestConfig {
-        cases,
-        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(file))),
-        ..ProptestConfig::default()
-    }
-}
+mod common;
+use common::{config, nominal, scaled, Sample, TAU_MAX};
 
 const REGRESSIONS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/proptest-regressions/prop_control.txt");
-
-const DT_PLANT: f64 = 0.01;
-const SUBSTEPS: usize = 5;
-const DT_CTRL: f64 = DT_PLANT * SUBSTEPS as f64;
 
 /// `E_x tanh(E_x / eps) >= |E_x| - C eps` per channel, with `C = max_x x (1 - tanh x) = 0.2785`
 /// (paper §4.2 smoothing; the residual of the `V_3` bound, see `control/naismc.rs`).
 const TANH_RESIDUAL: f64 = 0.2785;
-
-fn nominal() -> DesignModel {
-    DesignModel::from_params(&VehicleParams::blucy_default())
-}
 
 /// Sinusoidal disturbance accelerations of `(u, v, w, r)` (eq 21's `d_1..d_4`).
 #[derive(Clone, Debug)]
@@ -104,15 +85,9 @@ fn initial() -> impl Strategy<Value = Vector4<f64>> {
     (0.0..1.0_f64, -0.2..0.2_f64, -0.3..0.3_f64, -0.3..0.3_f64).prop_map(|(u, v, w, r)| Vector4::new(u, v, w, r))
 }
 
-/// What one control sample shows.
-struct Sample {
-    t: f64,
-    x: Vector4<f64>,
-    out: ControlOutput,
-}
-
-/// Runs the loop for `t_end` s; `limit` clips the command per channel (saturation flags set as the
-/// allocator would), `None` applies it unclipped. Calls `each` after every control update.
+/// Runs the loop from `x0` towards the constant `x_r` for `t_end` s under `dist` ([`common::closed_loop`]);
+/// `limit` clips the command per channel, `None` applies it unclipped. Checks that every command is
+/// finite and calls `each` after every control update.
 fn closed_loop(
     ctrl: &mut Naismc,
     plant: &DesignModel,
@@ -123,35 +98,19 @@ fn closed_loop(
     t_end: f64,
     mut each: impl FnMut(&Naismc, &Sample) -> Result<(), TestCaseError>,
 ) -> Result<(), TestCaseError> {
-    let mut x = x0;
-    let mut applied = Vector3::zeros();
-    let mut saturated = [false; 3];
-    let steps = (t_end / DT_CTRL).round() as usize;
-    for k in 0..steps {
-        let t = k as f64 * DT_CTRL;
-        let input = ControlInput {
-            nu: Vector6::new(x.x, x.y, x.z, 0.0, 0.0, x.w),
-            x_r,
-            tau_applied: applied,
-            saturated,
-            dt: DT_CTRL,
-            ..ControlInput::default()
-        };
-        let out = ctrl.update(&input);
-        prop_assert!(out.tau.iter().all(|v| v.is_finite()), "t {t}: non-finite command {}", out.tau);
-        each(ctrl, &Sample { t, x, out })?;
-        applied = out.tau;
-        if let Some(lim) = limit {
-            for i in 0..3 {
-                saturated[i] = applied[i].abs() > lim[i];
-                applied[i] = applied[i].clamp(-lim[i], lim[i]);
-            }
-        }
-        for i in 0..SUBSTEPS {
-            let ti = t + i as f64 * DT_PLANT;
-            x = rk4_step(plant, ti, &x, &DesignInput { tau: applied, d: dist.at(ti) }, DT_PLANT);
-        }
-    }
+    common::closed_loop(
+        ctrl,
+        plant,
+        x0,
+        t_end,
+        |_| (x_r, Vector3::zeros()),
+        |t| dist.at(t),
+        limit,
+        |c, s| {
+            prop_assert!(s.out.tau.iter().all(|v| v.is_finite()), "t {}: non-finite command {}", s.t, s.out.tau);
+            each(c, s)
+        },
+    )?;
     Ok(())
 }
 
@@ -239,19 +198,11 @@ proptest! {
         limit in proptest::array::uniform3(0.2..1.0_f64),
     ) {
         let n = nominal();
-        let f = &mismatch;
-        let plant = DesignModel {
-            m11: n.m11 * f[0],
-            m22: n.m22 * f[1],
-            m33: n.m33 * f[2],
-            m66: n.m66 * f[3],
-            d_lin: [n.d_lin[0] * f[4], n.d_lin[1] * f[5], n.d_lin[2] * f[6], n.d_lin[3] * f[7]],
-            d_quad: [n.d_quad[0] * f[8], n.d_quad[1] * f[9], n.d_quad[2] * f[10], n.d_quad[3] * f[11]],
-        };
+        let plant = scaled(&n, &mismatch);
         let cfg = NaismcConfig { w_max, d_max, freeze_on_saturation: freeze, ..cfg };
         let mut ctrl = Naismc::new(cfg, n).map_err(|e| TestCaseError::fail(e.to_string()))?;
         // Default vehicle: two 40 N surge thrusters at y = ±0.2 m, two 25 N vertical thrusters.
-        let tau_max = Vector3::new(80.0 * limit[0], 50.0 * limit[1], 16.0 * limit[2]);
+        let tau_max = Vector3::new(TAU_MAX[0] * limit[0], TAU_MAX[1] * limit[1], TAU_MAX[2] * limit[2]);
         closed_loop(&mut ctrl, &plant, x0, x_r, &dist, Some(tau_max), 60.0, |c, s| {
             let o = &s.out;
             let exact = c.weight_norm();

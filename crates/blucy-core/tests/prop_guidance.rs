@@ -18,22 +18,13 @@
 use core::f64::consts::{FRAC_PI_2, PI};
 
 use blucy_core::guidance::los::{GuidanceConfig, GuidanceMode, GuidanceOutput, LosGuidance};
-use blucy_core::guidance::path::{Path, Segment};
+use blucy_core::guidance::path::Path;
 use blucy_core::math::{atan, cos, sin, ssa};
 use nalgebra::Vector6;
 use proptest::prelude::*;
-use proptest::test_runner::FileFailurePersistence;
 
-/// The fixed CI configuration: `BLUCY_PROPTEST_CASES` cases (default `default`), failures persisted to
-/// `file` (the default `SourceParallel` persistence needs a `lib.rs` beside the test file).
-fn config(default: u32, file: &'static str) -> ProptestConfig {
-    let cases = std::env::var("BLUCY_PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(default);
-    ProptestConfig {
-        cases,
-        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(file))),
-        ..ProptestConfig::default()
-    }
-}
+mod common;
+use common::{config, Kin};
 
 const REGRESSIONS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/proptest-regressions/prop_guidance.txt");
 
@@ -88,47 +79,6 @@ fn guidance_config(mode: GuidanceMode) -> impl Strategy<Value = GuidanceConfig> 
 
 fn mode() -> impl Strategy<Value = GuidanceMode> {
     prop_oneof![Just(GuidanceMode::Projection), Just(GuidanceMode::Target)]
-}
-
-/// Ideal kinematic vehicle, eq 6 with `v = 0`.
-#[derive(Clone, Copy, Debug)]
-struct Kin {
-    x: f64,
-    y: f64,
-    z: f64,
-    psi: f64,
-    u: f64,
-    w: f64,
-    r: f64,
-}
-
-impl Kin {
-    /// A vehicle at `along` metres along `seg`, `cross` metres to starboard, `dz` metres below the profile.
-    fn place(seg: &Segment, along: f64, cross: f64, dz: f64, psi: f64) -> Self {
-        let (c, s) = seg.tangent();
-        let p = seg.point_at(along);
-        Self { x: p.x - cross * s, y: p.y + cross * c, z: p.z + dz, psi, u: 0.0, w: 0.0, r: 0.0 }
-    }
-    fn eta(&self) -> Vector6<f64> {
-        Vector6::new(self.x, self.y, self.z, 0.0, 0.0, self.psi)
-    }
-    fn nu(&self) -> Vector6<f64> {
-        Vector6::new(self.u, 0.0, self.w, 0.0, 0.0, self.r)
-    }
-    /// Follows the references exactly for one period: exact integral of eq 6 for constant `u`, `w`, `r`.
-    fn follow(&mut self, o: &GuidanceOutput, dt: f64) {
-        (self.u, self.w, self.r) = (o.u_r, o.w_r, o.r_r);
-        let psi1 = self.psi + self.r * dt;
-        if self.r.abs() > 1e-9 {
-            self.x += self.u / self.r * (sin(psi1) - sin(self.psi));
-            self.y += self.u / self.r * (cos(self.psi) - cos(psi1));
-        } else {
-            self.x += self.u * dt * cos(self.psi);
-            self.y += self.u * dt * sin(self.psi);
-        }
-        self.z += self.w * dt;
-        self.psi = psi1;
-    }
 }
 
 fn guidance(cfg: &GuidanceConfig, path: Path) -> Result<LosGuidance, TestCaseError> {

@@ -15,19 +15,9 @@ use blucy_core::model::uncertainty::perturbation;
 use blucy_core::model::{ThrusterRole, VehicleParams};
 use blucy_core::sim::{simulate, Log};
 use proptest::prelude::*;
-use proptest::test_runner::FileFailurePersistence;
 
-/// The fixed CI configuration: `BLUCY_PROPTEST_CASES` cases (default `default`), failures persisted to
-/// `proptest-regressions/<file>.txt` under the crate root (the default `SourceParallel` persistence
-/// needs a `lib.rs` beside the test and would write next to `tests/` instead).
-fn config(default: u32, file: &'static str) -> ProptestConfig {
-    let cases = std::env::var("BLUCY_PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(default);
-    ProptestConfig {
-        cases,
-        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(file))),
-        ..ProptestConfig::default()
-    }
-}
+mod common;
+use common::config;
 
 const REGRESSIONS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/proptest-regressions/prop_misc.txt");
 
