@@ -7,7 +7,7 @@ work headless and never touch the global pyplot state; save them with ``fig.save
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -44,6 +44,47 @@ def _figure(width: float, height: float) -> Figure:
 
 def _label(res: SimulationResult, i: int) -> str:
     return res.label or f"run {i + 1}"
+
+
+def _style(i: int) -> str:
+    return _STYLES[i % len(_STYLES)]
+
+
+def _plan_axes(ax, title: str) -> None:
+    """Label ``ax`` as a plan view: east on the horizontal axis, north up, equal scales."""
+    ax.set_xlabel("east [m]")
+    ax.set_ylabel("north [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(title)
+
+
+def _time_grid(
+    results: Sequence[SimulationResult],
+    shape: tuple[int, int],
+    size: tuple[float, float],
+    panels: Sequence[tuple[str, Callable[[SimulationResult], np.ndarray | None]]],
+    lw: float,
+    ylabel_size: float | None = None,
+) -> tuple[Figure, np.ndarray]:
+    """A grid of time histories with a shared time axis, ``panels`` row by row.
+
+    Each panel is ``(ylabel, series)``; ``series(res)`` is what to plot against ``res.t`` for every run
+    (``None`` to skip that run). The bottom row gets the time label, the first panel the legend.
+    """
+    fig = _figure(*size)
+    axes = fig.subplots(*shape, sharex=True)
+    label_kw = {} if ylabel_size is None else {"fontsize": ylabel_size}
+    for ax, (name, series) in zip(axes.flat, panels, strict=True):
+        for i, res in enumerate(results):
+            y = series(res)
+            if y is not None:
+                ax.plot(res.t, y, _style(i), lw=lw, label=_label(res, i))
+        ax.set_ylabel(name, **label_kw)
+        ax.grid(True, lw=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=7)
+    return fig, axes
 
 
 def save(fig: Figure, file: str | Path, dpi: int = 120) -> Path:
@@ -104,7 +145,7 @@ def path(results: Sequence[SimulationResult], mission: Mission | None = None) ->
     _waypoints(ax, mission, ax3)
     for i, res in enumerate(results):
         eta = res.eta
-        ls = _STYLES[i % len(_STYLES)]
+        ls = _style(i)
         ax3.plot(eta[:, 1], eta[:, 0], eta[:, 2], ls, lw=1.2, label=_label(res, i))
         ax.plot(eta[:, 1], eta[:, 0], ls, lw=1.2, label=_label(res, i))
     ax3.set_xlabel("east [m]")
@@ -113,11 +154,8 @@ def path(results: Sequence[SimulationResult], mission: Mission | None = None) ->
     ax3.invert_zaxis()
     ax3.set_title("path (3D)")
     ax3.legend(fontsize=7)
-    ax.set_xlabel("east [m]")
-    ax.set_ylabel("north [m]")
-    ax.set_aspect("equal", adjustable="datalim")
+    _plan_axes(ax, "path (plan view)")
     ax.grid(True, lw=0.3)
-    ax.set_title("path (plan view)")
     ax.legend(fontsize=7)
     return fig
 
@@ -138,11 +176,8 @@ def mission_plan(mission: Mission) -> Figure:
     fig = _figure(11, 4.5)
     ax = fig.add_subplot(1, 2, 1)
     _waypoints(ax, mission)
-    ax.set_xlabel("east [m]")
-    ax.set_ylabel("north [m]")
-    ax.set_aspect("equal", adjustable="datalim")
+    _plan_axes(ax, f"{mission.name}: plan view")
     ax.grid(True, lw=0.3)
-    ax.set_title(f"{mission.name}: plan view")
     ax2 = fig.add_subplot(1, 2, 2)
     s = np.concatenate([[0.0], np.cumsum([leg.length_xy for leg in mission.legs()])])
     ax2.plot(s, mission.waypoints[:, 2], "ko-", ms=3)
@@ -167,28 +202,22 @@ def states(results: Sequence[SimulationResult]) -> Figure:
     matplotlib.figure.Figure
         A 3 x 3 grid.
     """
-    fig = _figure(12, 8)
-    axes = fig.subplots(3, 3, sharex=True)
+    deg = 180 / math.pi
     specs = [
         ("nu", 0, "u [m/s]", 1.0),
         ("nu", 1, "v [m/s]", 1.0),
         ("nu", 2, "w [m/s]", 1.0),
-        ("nu", 3, "p [deg/s]", 180 / math.pi),
-        ("nu", 4, "q [deg/s]", 180 / math.pi),
-        ("nu", 5, "r [deg/s]", 180 / math.pi),
-        ("eta", 3, "phi [deg]", 180 / math.pi),
-        ("eta", 4, "theta [deg]", 180 / math.pi),
-        ("eta", 5, "psi [deg]", 180 / math.pi),
+        ("nu", 3, "p [deg/s]", deg),
+        ("nu", 4, "q [deg/s]", deg),
+        ("nu", 5, "r [deg/s]", deg),
+        ("eta", 3, "phi [deg]", deg),
+        ("eta", 4, "theta [deg]", deg),
+        ("eta", 5, "psi [deg]", deg),
     ]
-    for ax, (col, j, name, scale) in zip(axes.flat, specs, strict=True):
-        for i, res in enumerate(results):
-            ax.plot(res.t, res[col][:, j] * scale, _STYLES[i % len(_STYLES)], lw=0.9, label=_label(res, i))
-        ax.set_ylabel(name)
-        ax.grid(True, lw=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel("t [s]")
-    axes[0, 0].legend(fontsize=7)
-    return fig
+    panels = [
+        (name, lambda res, col=col, j=j, scale=scale: res[col][:, j] * scale) for col, j, name, scale in specs
+    ]
+    return _time_grid(results, (3, 3), (12, 8), panels, lw=0.9)[0]
 
 
 def rpm(results: Sequence[SimulationResult]) -> Figure:
@@ -204,19 +233,12 @@ def rpm(results: Sequence[SimulationResult]) -> Figure:
     matplotlib.figure.Figure
         A 3 x 2 grid.
     """
-    fig = _figure(12, 7)
-    axes = fig.subplots(3, 2, sharex=True)
     names = ("surge stbd", "surge port", "vertical fore", "vertical aft", "lateral fore", "lateral aft")
-    for k, ax in enumerate(axes.flat):
-        for i, res in enumerate(results):
-            if res.rpm.shape[1] > k:
-                ax.plot(res.t, res.rpm[:, k], _STYLES[i % len(_STYLES)], lw=0.8, label=_label(res, i))
-        ax.set_ylabel(f"T{k + 1} {names[k]} [rpm]", fontsize=8)
-        ax.grid(True, lw=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel("t [s]")
-    axes[0, 0].legend(fontsize=7)
-    return fig
+    panels = [
+        (f"T{k + 1} {name} [rpm]", lambda res, k=k: res.rpm[:, k] if res.rpm.shape[1] > k else None)
+        for k, name in enumerate(names)
+    ]
+    return _time_grid(results, (3, 2), (12, 7), panels, lw=0.8, ylabel_size=8)[0]
 
 
 def tracking(results: Sequence[SimulationResult]) -> Figure:
@@ -236,7 +258,7 @@ def tracking(results: Sequence[SimulationResult]) -> Figure:
     axes = fig.subplots(4, 1, sharex=True)
     deg = 180 / math.pi
     for i, res in enumerate(results):
-        ls = _STYLES[i % len(_STYLES)]
+        ls = _style(i)
         lab = _label(res, i)
         axes[0].plot(res.t, res.nu[:, 0], ls, lw=1.0, label=f"u ({lab})")
         axes[0].plot(res.t, res.x_r[:, 0], ls, lw=0.7, color="k", alpha=0.6, label=f"u_r ({lab})")
@@ -277,7 +299,7 @@ def weights(results: Sequence[SimulationResult]) -> Figure:
     fig = _figure(10, 4)
     ax = fig.add_subplot(1, 1, 1)
     for i, res in enumerate(results):
-        ax.plot(res.t, res.w_norm, _STYLES[i % len(_STYLES)], lw=1.0, label=_label(res, i))
+        ax.plot(res.t, res.w_norm, _style(i), lw=1.0, label=_label(res, i))
     ax.set_xlabel("t [s]")
     ax.set_ylabel("||W_hat||")
     ax.grid(True, lw=0.3)
@@ -299,20 +321,12 @@ def estimate(results: Sequence[SimulationResult]) -> Figure:
     matplotlib.figure.Figure
         Three rows (u, w, r), two columns (estimate, D_hat).
     """
-    fig = _figure(12, 7)
-    axes = fig.subplots(3, 2, sharex=True)
+    panels = []
     for j, ch in enumerate(("u", "w", "r")):
-        for i, res in enumerate(results):
-            ls = _STYLES[i % len(_STYLES)]
-            axes[j, 0].plot(res.t, res.estimate[:, j], ls, lw=0.9, label=_label(res, i))
-            axes[j, 1].plot(res.t, res.d_hat[:, j], ls, lw=0.9, label=_label(res, i))
-        axes[j, 0].set_ylabel(f"estimate {ch} [{'rad/s^2' if ch == 'r' else 'm/s^2'}]", fontsize=8)
-        axes[j, 1].set_ylabel(f"D_hat {ch}", fontsize=8)
-        for ax in axes[j]:
-            ax.grid(True, lw=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel("t [s]")
-    axes[0, 0].legend(fontsize=7)
+        unit = "rad/s^2" if ch == "r" else "m/s^2"
+        panels.append((f"estimate {ch} [{unit}]", lambda res, j=j: res.estimate[:, j]))
+        panels.append((f"D_hat {ch}", lambda res, j=j: res.d_hat[:, j]))
+    fig, axes = _time_grid(results, (3, 2), (12, 7), panels, lw=0.9, ylabel_size=8)
     axes[0, 0].set_title("network + observer estimate of the uncertainty")
     axes[0, 1].set_title("observer bound D_hat")
     return fig
@@ -338,14 +352,11 @@ def comparison(results: Sequence[SimulationResult], mission: Mission | None = No
     ax0, ax1, ax2 = fig.subplots(1, 3)
     _waypoints(ax0, mission)
     for i, res in enumerate(results):
-        ls = _STYLES[i % len(_STYLES)]
+        ls = _style(i)
         ax0.plot(res.eta[:, 1], res.eta[:, 0], ls, lw=1.0, label=_label(res, i))
         ax1.plot(res.t, res.y_e, ls, lw=0.9, label=_label(res, i))
         ax2.plot(res.t, res.nu[:, 0] - res.x_r[:, 0], ls, lw=0.9, label=_label(res, i))
-    ax0.set_xlabel("east [m]")
-    ax0.set_ylabel("north [m]")
-    ax0.set_aspect("equal", adjustable="datalim")
-    ax0.set_title("path")
+    _plan_axes(ax0, "path")
     ax1.set_xlabel("t [s]")
     ax1.set_ylabel("cross-track error y_e [m]")
     ax2.set_xlabel("t [s]")
