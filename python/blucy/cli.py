@@ -362,6 +362,63 @@ FailThrusterOpt = Annotated[
 ]
 
 
+def _overrides(
+    guidance_mode: GuidanceChoice | None,
+    dt: float | None,
+    duration: float | None,
+    seed: int | None,
+    fail_thruster: str | None,
+) -> dict[str, Any]:
+    """The options ``simulate`` and ``compare`` share, as keyword arguments of ``apply_overrides``.
+
+    A bad ``--fail-thruster`` is refused here, before anything is run or written.
+    """
+    return {
+        "guidance_mode": guidance_mode.value if guidance_mode else None,
+        "dt": dt,
+        "duration": duration,
+        "seed": seed,
+        "thruster_failure": parse_thruster_failure(fail_thruster) if fail_thruster is not None else None,
+    }
+
+
+#: Figures to write: ``(file stem, make figure)``.
+_Figures = list[tuple[str, Callable[[], Any]]]
+
+
+def _run_and_write(
+    jobs: Sequence[tuple[str, Any]],
+    mis: Mission,
+    veh: _core.Vehicle,
+    *,
+    out: Path,
+    overwrite: bool,
+    figures: Callable[[list[SimulationResult]], _Figures] | None,
+    json_out: bool,
+    title: str,
+) -> None:
+    """Run ``jobs`` and write their files, figures and table (or JSON); exit with the command's status.
+
+    The output directory is checked before anything runs. After a Ctrl-C what finished is still written
+    (see :func:`_run_all`); ``figures(results)`` lists the figures to write (``None``: no figures).
+    """
+    _prepare_out(out, overwrite)
+    with _CtrlC() as ctrl_c:
+        results = _run_all(jobs, mis, veh, quiet=json_out, ctrl_c=ctrl_c)
+        _note_interrupt(ctrl_c, results)
+        if results:
+            figs = [] if figures is None else figures(results)
+            written = _write_outputs(out, results, mis, veh, figs)
+            if json_out:
+                sys.stdout.write(_summary_json(results) + "\n")
+            else:
+                _out.print(_metrics_table(results, title))
+                _out.print(f"wrote {len(written)} files to [bold]{out}[/]")
+        code = _report_endings(results, jobs, out, ctrl_c.requested)
+    if code:
+        raise typer.Exit(code)
+
+
 def _base_configs(config: Path | None, case: CaseChoice | None) -> list[tuple[str, Any]]:
     if config is None:
         cases = [1, 2] if case in (None, CaseChoice.both) else [int(case.value)]
@@ -401,46 +458,17 @@ def simulate(
     with _handle_errors(debug):
         mis = as_mission(mission)
         veh = as_vehicle(vehicle)
-        failure = parse_thruster_failure(fail_thruster) if fail_thruster is not None else None
+        overrides = _overrides(guidance_mode, dt, duration, seed, fail_thruster)
+        controller_kind = controller.value if controller else None
         jobs = [
-            (
-                label,
-                apply_overrides(
-                    cfg,
-                    controller=controller.value if controller else None,
-                    guidance_mode=guidance_mode.value if guidance_mode else None,
-                    dt=dt,
-                    duration=duration,
-                    seed=seed,
-                    thruster_failure=failure,
-                ),
-            )
+            (label, apply_overrides(cfg, controller=controller_kind, **overrides))
             for label, cfg in _base_configs(config, case)
         ]
-        _prepare_out(out, overwrite)
-        with _CtrlC() as ctrl_c:
-            results = _run_all(jobs, mis, veh, quiet=json_out, ctrl_c=ctrl_c)
-            _note_interrupt(ctrl_c, results)
-            _simulate_outputs(results, jobs, mis, veh, out, no_plots, json_out, ctrl_c.requested)
 
+        def figures(results: list[SimulationResult]) -> _Figures:
+            from blucy import plots
 
-def _simulate_outputs(
-    results: list[SimulationResult],
-    jobs: Sequence[tuple[str, Any]],
-    mis: Mission,
-    veh: _core.Vehicle,
-    out: Path,
-    no_plots: bool,
-    json_out: bool,
-    interrupted: bool,
-) -> None:
-    """Files, table and exit status of ``blucy simulate``."""
-    if results:
-        from blucy import plots
-
-        figs: list[tuple[str, Callable[[], Any]]] = []
-        if not no_plots:
-            figs = [
+            return [
                 ("path", lambda: plots.path(results, mis)),
                 ("states", lambda: plots.states(results)),
                 ("rpm", lambda: plots.rpm(results)),
@@ -448,15 +476,17 @@ def _simulate_outputs(
                 ("weights", lambda: plots.weights(results)),
                 ("estimate", lambda: plots.estimate(results)),
             ]
-        written = _write_outputs(out, results, mis, veh, figs)
-        if json_out:
-            sys.stdout.write(_summary_json(results) + "\n")
-        else:
-            _out.print(_metrics_table(results, f"{mis.name}: metrics"))
-            _out.print(f"wrote {len(written)} files to [bold]{out}[/]")
-    code = _report_endings(results, jobs, out, interrupted)
-    if code:
-        raise typer.Exit(code)
+
+        _run_and_write(
+            jobs,
+            mis,
+            veh,
+            out=out,
+            overwrite=overwrite,
+            figures=None if no_plots else figures,
+            json_out=json_out,
+            title=f"{mis.name}: metrics",
+        )
 
 
 @app.command()
@@ -491,44 +521,27 @@ def compare(
             raise BlucyError("no controller given", field="--controllers")
         mis = as_mission(mission)
         veh = as_vehicle(vehicle)
-        failure = parse_thruster_failure(fail_thruster) if fail_thruster is not None else None
+        overrides = _overrides(guidance_mode, dt, duration, seed, fail_thruster)
         base = load_config(config) if config else case_config(int(case.value))
         if config:
             base = with_case_scenario(base, int(case.value))
-        jobs = [
-            (
-                kind,
-                apply_overrides(
-                    base,
-                    controller=kind,
-                    guidance_mode=guidance_mode.value if guidance_mode else None,
-                    dt=dt,
-                    duration=duration,
-                    seed=seed,
-                    thruster_failure=failure,
-                ),
-            )
-            for kind in kinds
-        ]
-        _prepare_out(out, overwrite)
-        with _CtrlC() as ctrl_c:
-            results = _run_all(jobs, mis, veh, quiet=json_out, ctrl_c=ctrl_c)
-            _note_interrupt(ctrl_c, results)
-            if results:
-                from blucy import plots
+        jobs = [(kind, apply_overrides(base, controller=kind, **overrides)) for kind in kinds]
 
-                figs: list[tuple[str, Callable[[], Any]]] = (
-                    [] if no_plots else [("comparison", lambda: plots.comparison(results, mis))]
-                )
-                written = _write_outputs(out, results, mis, veh, figs)
-                if json_out:
-                    sys.stdout.write(_summary_json(results) + "\n")
-                else:
-                    _out.print(_metrics_table(results, f"{mis.name}, Case {case.value}: controllers"))
-                    _out.print(f"wrote {len(written)} files to [bold]{out}[/]")
-            code = _report_endings(results, jobs, out, ctrl_c.requested)
-        if code:
-            raise typer.Exit(code)
+        def figures(results: list[SimulationResult]) -> _Figures:
+            from blucy import plots
+
+            return [("comparison", lambda: plots.comparison(results, mis))]
+
+        _run_and_write(
+            jobs,
+            mis,
+            veh,
+            out=out,
+            overwrite=overwrite,
+            figures=None if no_plots else figures,
+            json_out=json_out,
+            title=f"{mis.name}, Case {case.value}: controllers",
+        )
 
 
 @mission_app.command("show")
