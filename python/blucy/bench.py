@@ -71,6 +71,16 @@ def _log_nbytes(result: Any) -> int:
     return int(sum(a.nbytes for a in result.columns.values()))
 
 
+def _per_step(steps: int, t: float) -> dict[str, Any]:
+    """``steps``, ``time_s`` and ``us_per_step`` of ``steps`` steps that took ``t`` seconds."""
+    return {"steps": steps, "time_s": t, "us_per_step": t / max(steps, 1) * 1e6}
+
+
+def _run_row(t: float, res: Any) -> dict[str, Any]:
+    """:func:`_per_step` of a simulation result timed at ``t`` s, with its log size and status."""
+    return {**_per_step(int(res.status.step), t), "log_nbytes": _log_nbytes(res), "status": res.status.kind}
+
+
 class NumpyPlant:
     """The core's 6-DOF plant written in plain Python + numpy: the baseline of the plain-Python loop.
 
@@ -187,14 +197,7 @@ def bench_case1(repeat: int = 5) -> dict[str, Any]:
     import blucy
 
     t, res = _best(lambda: blucy.simulate(case=1), repeat)
-    steps = int(res.status.step)
-    return {
-        "steps": steps,
-        "time_s": t,
-        "us_per_step": t / max(steps, 1) * 1e6,
-        "log_nbytes": _log_nbytes(res),
-        "status": res.status.kind,
-    }
+    return _run_row(t, res)
 
 
 def scaling_config(steps: int, decimation: int = 1) -> Any:
@@ -259,15 +262,11 @@ def _point(steps: int, decimation: int, repeat: int) -> dict[str, Any]:
     t, res = _best(lambda: blucy.simulate(mission, vehicle, cfg), repeat)
     rss1 = _peak_rss()
     return {
-        "steps": int(res.status.step),
+        **_run_row(t, res),
         "decimation": decimation,
-        "time_s": t,
-        "us_per_step": t / max(int(res.status.step), 1) * 1e6,
         "log_rows": len(res),
-        "log_nbytes": _log_nbytes(res),
         "peak_rss_mb": rss1 / 1e6,
         "peak_rss_delta_mb": max(rss1 - rss0, 0) / 1e6,
-        "status": res.status.kind,
     }
 
 
@@ -383,7 +382,7 @@ def bench_python_loop(steps: int = 5000, numpy_steps: int = 1000) -> dict[str, A
         t = time.perf_counter() - t0
         if not np.all(np.isfinite(x)):
             raise RuntimeError(f"the plain-Python loop ({name}) diverged")
-        out[name] = {"steps": n, "time_s": t, "us_per_step": t / n * 1e6}
+        out[name] = _per_step(n, t)
     return out
 
 
