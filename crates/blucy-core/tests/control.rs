@@ -100,23 +100,26 @@ fn tracking_error(x: &Vector4<f64>, x_r: &Vector3<f64>) -> Vector3<f64> {
     Vector3::new(x.x, x.z, x.w) - x_r
 }
 
+/// [`closed_loop`] on the varying reference under the Case 2 disturbance (scaled by `plant`'s `m66`).
+fn case2_loop<C: Controller>(
+    ctrl: &mut C,
+    plant: &DesignModel,
+    t_end: f64,
+    each: impl FnMut(f64, &Vector4<f64>, &Vector3<f64>, &ControlOutput),
+) -> Vector4<f64> {
+    let m66 = plant.m66;
+    closed_loop(ctrl, plant, t_end, varying_reference, |t| case2_disturbance(t, m66), each)
+}
+
 /// RMS of the tracking error over `[t_from, t_end)`.
 fn rms_error<C: Controller>(ctrl: &mut C, plant: &DesignModel, t_end: f64, t_from: f64) -> f64 {
-    let m66 = plant.m66;
     let (mut sum, mut n) = (0.0, 0usize);
-    closed_loop(
-        ctrl,
-        plant,
-        t_end,
-        varying_reference,
-        |t| case2_disturbance(t, m66),
-        |t, x, x_r, _| {
-            if t >= t_from {
-                sum += tracking_error(x, x_r).norm_squared();
-                n += 1;
-            }
-        },
-    );
+    case2_loop(ctrl, plant, t_end, |t, x, x_r, _| {
+        if t >= t_from {
+            sum += tracking_error(x, x_r).norm_squared();
+            n += 1;
+        }
+    });
     (sum / n as f64).sqrt()
 }
 
@@ -193,25 +196,17 @@ fn naismc_beats_ismc_under_mismatch_and_disturbance() {
 #[test]
 fn estimates_stay_within_projection_bounds_over_long_mission() {
     let plant = mismatched();
-    let m66 = plant.m66;
     for cfg in [NaismcConfig::default(), NaismcConfig { w_max: 0.05, sigma: 0.0, ..NaismcConfig::default() }] {
         let mut c = Naismc::new(cfg.clone(), nominal()).unwrap();
         let (mut w_peak, mut d_peak) = (0.0_f64, [0.0_f64; 3]);
-        closed_loop(
-            &mut c,
-            &plant,
-            2000.0,
-            varying_reference,
-            |t| case2_disturbance(t, m66),
-            |_, _, _, out| {
-                assert!(out.w_norm <= cfg.w_max * (1.0 + 1e-12), "||W|| = {}", out.w_norm);
-                for (i, d) in out.d_hat.iter().enumerate() {
-                    assert!(*d >= 0.0 && *d <= cfg.d_max[i], "D_hat[{i}] = {d}");
-                    d_peak[i] = d_peak[i].max(*d);
-                }
-                w_peak = w_peak.max(out.w_norm);
-            },
-        );
+        case2_loop(&mut c, &plant, 2000.0, |_, _, _, out| {
+            assert!(out.w_norm <= cfg.w_max * (1.0 + 1e-12), "||W|| = {}", out.w_norm);
+            for (i, d) in out.d_hat.iter().enumerate() {
+                assert!(*d >= 0.0 && *d <= cfg.d_max[i], "D_hat[{i}] = {d}");
+                d_peak[i] = d_peak[i].max(*d);
+            }
+            w_peak = w_peak.max(out.w_norm);
+        });
         // The bounds are what holds D_hat: it reaches its cap under a persistent disturbance.
         assert!(d_peak.iter().zip(cfg.d_max).any(|(d, m)| *d == m), "{d_peak:?}");
         if cfg.sigma == 0.0 {
@@ -225,22 +220,14 @@ fn estimates_stay_within_projection_bounds_over_long_mission() {
 #[test]
 fn paper_exact_laws_make_d_hat_non_decreasing() {
     let plant = mismatched();
-    let m66 = plant.m66;
     let mut c = Naismc::new(NaismcConfig::paper_exact(), nominal()).unwrap();
     let mut prev = Vector3::zeros();
-    closed_loop(
-        &mut c,
-        &plant,
-        1000.0,
-        varying_reference,
-        |t| case2_disturbance(t, m66),
-        |_, _, _, out| {
-            for (now, before) in out.d_hat.iter().zip(prev.iter()) {
-                assert!(now >= before, "eq 34 can only increase D_hat: {before} -> {now}");
-            }
-            prev = out.d_hat;
-        },
-    );
+    case2_loop(&mut c, &plant, 1000.0, |_, _, _, out| {
+        for (now, before) in out.d_hat.iter().zip(prev.iter()) {
+            assert!(now >= before, "eq 34 can only increase D_hat: {before} -> {now}");
+        }
+        prev = out.d_hat;
+    });
     // Eq 34 integrates |E_x| > 0: the bounds drift past the default projection limit (DESIGN §7).
     assert!(prev.iter().any(|d| *d > NaismcConfig::default().d_max[0]), "{prev}");
 }
