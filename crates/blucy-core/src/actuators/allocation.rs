@@ -38,7 +38,7 @@
 
 use nalgebra::{Matrix6, SMatrix, Vector3, Vector6};
 
-use super::thruster::Thruster;
+use super::thruster::{Thruster, ThrusterSet};
 use crate::error::{each, positive, Error, Result};
 use crate::math::sat;
 use crate::model::params::{VehicleParams, N_THRUSTERS};
@@ -176,13 +176,7 @@ impl Allocator {
     pub fn with_thrust_factor(params: &VehicleParams, factor: [f64; N_THRUSTERS]) -> Result<Self> {
         params.validate()?;
         each("thrust_factor", &factor, positive)?;
-        let rho = params.rho;
-        let mut k = 0;
-        let thrusters = params.thrusters.each_ref().map(|p| {
-            let f = factor.get(k).copied().unwrap_or(1.0);
-            k += 1;
-            Thruster::new(p).with_density(rho).with_thrust_factor(f)
-        });
+        let thrusters = ThrusterSet::with_thrust_factor(params, factor).thrusters().clone();
         let allocated = params.thrusters.each_ref().map(|p| p.allocate);
 
         let mut b = params.configuration_matrix();
