@@ -51,13 +51,14 @@ pub struct Autopilot<C: Controller = AnyController> {
     /// The thrust allocator (on the nominal vehicle).
     pub allocator: Allocator,
     last: Allocation,
+    last_control: ControlOutput,
 }
 
 impl<C: Controller> Autopilot<C> {
     /// Joins the three parts; nothing is allocated and the thrusters start idle.
     pub fn new(guidance: LosGuidance, controller: C, allocator: Allocator) -> Self {
         let last = allocator.allocate(&Vector3::zeros());
-        Self { guidance, controller, allocator, last }
+        Self { guidance, controller, allocator, last, last_control: ControlOutput::default() }
     }
 
     /// One control period of length `dt` [s] at time `t` [s]: guidance (eqs 8-20), the controller
@@ -68,6 +69,7 @@ impl<C: Controller> Autopilot<C> {
         let c = self.controller.update(&control_input(&g, nu, &self.last, dt));
         let a = self.allocator.allocate_with_inflow(&c.tau, nu);
         self.last = a;
+        self.last_control = c;
         AutopilotOutput { guidance: g, control: c, allocation: a }
     }
 
@@ -76,10 +78,16 @@ impl<C: Controller> Autopilot<C> {
         &self.last
     }
 
+    /// The controller's output of the last update (zero before the first).
+    pub fn last_control(&self) -> &ControlOutput {
+        &self.last_control
+    }
+
     /// Back to the start: guidance to the first segment, controller states cleared, thrusters idle.
     pub fn reset(&mut self) {
         self.guidance.reset();
         self.controller.reset();
         self.last = self.allocator.allocate(&Vector3::zeros());
+        self.last_control = ControlOutput::default();
     }
 }

@@ -13,7 +13,7 @@ use crate::actuators::allocation::Allocator;
 use crate::actuators::thruster::ThrusterSet;
 use crate::autopilot::Autopilot;
 use crate::config::{FailureMode, RunConfig, ThrusterFailure};
-use crate::control::{AnyController, ControlOutput};
+use crate::control::AnyController;
 use crate::error::Result;
 use crate::guidance::los::{GuidanceOutput, LosGuidance};
 use crate::guidance::path::Path;
@@ -279,8 +279,6 @@ pub struct Simulation {
     pub t: f64,
     /// Plant steps taken.
     pub step: usize,
-    rpm_cmd: RpmCommand,
-    last_control: ControlOutput,
 }
 
 impl Simulation {
@@ -327,8 +325,6 @@ impl Simulation {
             x,
             t: 0.0,
             step: 0,
-            rpm_cmd: [0.0; N_THRUSTERS],
-            last_control: ControlOutput::default(),
         })
     }
 
@@ -347,15 +343,15 @@ impl Simulation {
         let eta = self.eta();
         let nu = self.nu();
         let out = self.autopilot.update(self.t, self.config.sim.control_period, &eta, &nu);
-        self.rpm_cmd = out.allocation.rpm;
-        self.last_control = out.control;
         out.guidance
     }
 
     /// One RK4 plant step with the rpm commands held.
     pub fn plant_step(&mut self) {
         let dt = self.config.sim.dt;
-        self.x = rk4_step(&self.world, self.t, &self.x, &self.rpm_cmd, dt);
+        // The rpm commands of the last control update, held over the step (zero-order hold).
+        let rpm_cmd = self.autopilot.last_allocation().rpm;
+        self.x = rk4_step(&self.world, self.t, &self.x, &rpm_cmd, dt);
         self.step += 1;
         self.t = self.step as f64 * dt;
     }
@@ -366,7 +362,7 @@ impl Simulation {
         if self.x.iter().any(|v| !v.is_finite()) {
             return Some("the state became non-finite".into());
         }
-        if self.last_control.tau.iter().any(|v| !v.is_finite()) {
+        if self.autopilot.last_control().tau.iter().any(|v| !v.is_finite()) {
             return Some("the controller's command [X, Z, N] became non-finite (gains too large?)".into());
         }
         let env = &self.config.sim.envelope;
@@ -393,7 +389,7 @@ impl Simulation {
         let eta = self.eta();
         let nu = self.nu();
         let w = self.world.thruster_wrench(&self.x);
-        let c = &self.last_control;
+        let c = self.autopilot.last_control();
         let a = self.autopilot.last_allocation();
         log.n += 1;
         log.t.push(self.t);
@@ -412,7 +408,7 @@ impl Simulation {
         log.tau_cmd.extend(c.tau.iter());
         log.tau_achieved.extend([w.tau.x, w.tau.z, w.tau.b]);
         log.rpm.extend(rpm_of(&self.x));
-        log.rpm_cmd.extend(self.rpm_cmd);
+        log.rpm_cmd.extend(a.rpm);
         log.thrust.extend(w.thrust);
         log.w_norm.push(c.w_norm);
         log.d_hat.extend(c.d_hat.iter());
