@@ -108,6 +108,13 @@ pub struct GuidanceConfig {
     /// that a current or a sway disturbance leaves with plain LOS (the sideslip pitfall of DESIGN §7). 0 (the
     /// default) is the paper's eq 16. The integral restarts at every waypoint switch.
     pub integral_gain: f64,
+    /// Adaptive LOS (ALOS; Fossen, Pettersen and Galeazzi 2015; Fossen and Aguiar 2024): adaptation gain
+    /// `gamma_beta` [1/(m s)] of a crab-angle estimate `beta_hat`, `psi_d = psi_p - beta_hat + atan(-y_e / Delta)`
+    /// with `beta_hat_dot = gamma_beta Delta y_e / sqrt(Delta^2 + y_e^2)`. Like ILOS it cancels the sideslip
+    /// that a current or sway disturbance causes; `beta_hat` converges to the crab angle itself. 0 (the
+    /// default) is the paper's eq 16. May be combined with `integral_gain`, though one of the two suffices.
+    /// The estimate restarts at every waypoint switch.
+    pub crab_adaptation_gain: f64,
 }
 
 impl Default for GuidanceConfig {
@@ -130,6 +137,7 @@ impl Default for GuidanceConfig {
             max_target_lead: 5.0,
             rate_limits: [0.05, 0.05, 0.15],
             integral_gain: 0.0,
+            crab_adaptation_gain: 0.0,
         }
     }
 }
@@ -158,7 +166,8 @@ impl GuidanceConfig {
         non_negative("guidance.derivative_time_constant", self.derivative_time_constant)?;
         positive("guidance.max_target_lead", self.max_target_lead)?;
         crate::error::each("guidance.rate_limits", &self.rate_limits, non_negative)?;
-        non_negative("guidance.integral_gain", self.integral_gain)
+        non_negative("guidance.integral_gain", self.integral_gain)?;
+        non_negative("guidance.crab_adaptation_gain", self.crab_adaptation_gain)
     }
 }
 
@@ -212,6 +221,8 @@ pub struct LosGuidance {
     x_r_prev: Vector3<f64>,
     /// ILOS cross-track integral `y_int` [m].
     y_int: f64,
+    /// ALOS crab-angle estimate `beta_hat` [rad].
+    beta_hat: f64,
     /// Filtered derivative state.
     x_r_dot: Vector3<f64>,
 }
@@ -252,6 +263,7 @@ impl LosGuidance {
             finished: false,
             x_r_prev: Vector3::zeros(),
             y_int: 0.0,
+            beta_hat: 0.0,
             x_r_dot: Vector3::zeros(),
         })
     }
@@ -265,6 +277,7 @@ impl LosGuidance {
         self.finished = false;
         self.x_r_prev = Vector3::zeros();
         self.y_int = 0.0;
+        self.beta_hat = 0.0;
         self.x_r_dot = Vector3::zeros();
     }
 
@@ -388,19 +401,25 @@ impl LosGuidance {
         let kappa = cfg.integral_gain;
         if first || switched {
             self.y_int = 0.0;
+            self.beta_hat = 0.0;
         }
         let y_s = y_e + kappa * self.y_int;
         let y_int_dot = if kappa > 0.0 { delta * y_e / (delta * delta + y_s * y_s) } else { 0.0 };
-        let chi_rel = atan(-y_s / delta); // psi_d - psi_p, in (-pi/2, pi/2)
-        let psi_d = ssa(psi_p + chi_rel);
+        // ALOS (`crab_adaptation_gain` > 0): psi_d is offset by the crab-angle estimate beta_hat.
+        let gamma_beta = cfg.crab_adaptation_gain;
+        let beta_hat_dot =
+            if gamma_beta > 0.0 { gamma_beta * delta * y_e / sqrt(delta * delta + y_e * y_e) } else { 0.0 };
+        let chi_rel = atan(-y_s / delta); // psi_d - psi_p + beta_hat, in (-pi/2, pi/2)
+        let psi_d = ssa(psi_p - self.beta_hat + chi_rel);
         let psi_e = ssa(psi - psi_d);
         let (cpsi, spsi) = (cos(psi), sin(psi));
         let x_dot = u * cpsi - v * spsi; // eq 6
         let y_dot = u * spsi + v * cpsi; // eq 6
         let y_e_dot = -x_dot * s_p + y_dot * c_p;
-        let psi_d_dot = -delta * (y_e_dot + kappa * y_int_dot) / (delta * delta + y_s * y_s);
+        let psi_d_dot = -beta_hat_dot - delta * (y_e_dot + kappa * y_int_dot) / (delta * delta + y_s * y_s);
         if dt_ok {
             self.y_int += y_int_dot * dt;
+            self.beta_hat += beta_hat_dot * dt;
         }
 
         // --- Speed (eq 13). cos(atan(a)) = 1/sqrt(1 + a^2) exactly, clamped to >= cos_min.
@@ -818,5 +837,29 @@ mod tests {
         let expected = 3.0 * (v / 0.5) / (1.0 - (v / 0.5) * (v / 0.5)).sqrt();
         assert!((los - expected).abs() < 0.05 * expected, "LOS offset {los}, expected {expected}");
         assert!(ilos.abs() < 1e-3, "ILOS should remove the offset, left {ilos}");
+    }
+
+    #[test]
+    fn alos_removes_the_sideslip_offset_and_estimates_the_crab_angle() {
+        let v = 0.05;
+        let path = Path::new(&[[0.0, 0.0, 5.0], [2000.0, 0.0, 5.0]]).unwrap();
+        let cfg = GuidanceConfig { crab_adaptation_gain: 0.05, ..raw() };
+        let mut g = LosGuidance::new(cfg, path).unwrap();
+        let dt = 0.05;
+        let (mut x, mut y, mut psi, mut u) = (0.0f64, 0.0f64, 0.0f64, 0.5f64);
+        let mut out = GuidanceOutput::default();
+        for k in 0..12_000 {
+            let nu = Vector6::new(u, v, 0.0, 0.0, 0.0, 0.0);
+            out = g.update(f64::from(k) * dt, dt, &eta(x, y, 5.0, psi), &nu);
+            u = out.u_r;
+            psi += out.r_r * dt;
+            x += (u * cos(psi) - v * sin(psi)) * dt;
+            y += (u * sin(psi) + v * cos(psi)) * dt;
+        }
+        assert!(out.y_e.abs() < 1e-3, "ALOS should remove the offset, left {}", out.y_e);
+        // On the path the course is the path's: psi + beta = psi_p, with the sideslip beta = atan(v / u).
+        let beta = crate::math::atan2(v, u);
+        assert!((g.beta_hat - beta).abs() < 1e-3, "beta_hat {} vs the crab angle {beta}", g.beta_hat);
+        assert!((ssa(psi + beta)).abs() < 1e-3, "heading {psi} does not cancel the crab angle");
     }
 }
