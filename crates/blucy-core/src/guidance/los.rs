@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{non_negative, positive, Error, Result};
 use crate::guidance::path::{Path, Segment};
-use crate::math::{atan, cos, sat, sin, sqrt, ssa};
+use crate::math::{atan, cos, exp, sat, sin, sqrt, ssa};
 
 /// Where the desired point of eq 8 is placed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -115,6 +115,13 @@ pub struct GuidanceConfig {
     /// default) is the paper's eq 16. May be combined with `integral_gain`, though one of the two suffices.
     /// The estimate restarts at every waypoint switch.
     pub crab_adaptation_gain: f64,
+    /// Time-varying look-ahead distance (Lekkas and Fossen 2014): the smallest look-ahead `Delta_min` [m].
+    /// With `0 < lookahead_min < lookahead`, `Delta(y_e) = (Delta_max - Delta_min) exp(-lookahead_decay y_e^2)
+    /// + Delta_min` with `Delta_max = lookahead`: steer hard when far from the path, gently near it. 0 (the
+    /// default) keeps `Delta = lookahead` constant (the paper's eq 16).
+    pub lookahead_min: f64,
+    /// Decay rate `gamma_Delta` [1/m^2] of the time-varying look-ahead distance.
+    pub lookahead_decay: f64,
 }
 
 impl Default for GuidanceConfig {
@@ -138,6 +145,8 @@ impl Default for GuidanceConfig {
             rate_limits: [0.05, 0.05, 0.15],
             integral_gain: 0.0,
             crab_adaptation_gain: 0.0,
+            lookahead_min: 0.0,
+            lookahead_decay: 0.5,
         }
     }
 }
@@ -167,7 +176,12 @@ impl GuidanceConfig {
         positive("guidance.max_target_lead", self.max_target_lead)?;
         crate::error::each("guidance.rate_limits", &self.rate_limits, non_negative)?;
         non_negative("guidance.integral_gain", self.integral_gain)?;
-        non_negative("guidance.crab_adaptation_gain", self.crab_adaptation_gain)
+        non_negative("guidance.crab_adaptation_gain", self.crab_adaptation_gain)?;
+        non_negative("guidance.lookahead_min", self.lookahead_min)?;
+        if self.lookahead_min > self.lookahead {
+            return Err(Error::param("guidance.lookahead_min", "must not exceed guidance.lookahead"));
+        }
+        non_negative("guidance.lookahead_decay", self.lookahead_decay)
     }
 }
 
@@ -395,7 +409,14 @@ impl LosGuidance {
         // psi_d_dot = d/dt atan(-y_e/Delta) = -Delta y_e_dot / (Delta^2 + y_e^2), with y_e_dot from eq 9-10:
         // the desired point moves along the tangent, so y_e_dot = -x_dot sin(psi_p) + y_dot cos(psi_p) with
         // the horizontal kinematics of eq 6.
-        let delta = cfg.lookahead;
+        // Look-ahead distance: constant (eq 16), or time-varying in y_e (`lookahead_min` > 0) with its rate.
+        let (delta, delta_rate_per_y_e) = if cfg.lookahead_min > 0.0 && cfg.lookahead_min < cfg.lookahead {
+            let span = cfg.lookahead - cfg.lookahead_min;
+            let decay = exp(-cfg.lookahead_decay * y_e * y_e);
+            (span * decay + cfg.lookahead_min, -2.0 * cfg.lookahead_decay * y_e * span * decay)
+        } else {
+            (cfg.lookahead, 0.0)
+        };
         // ILOS (`integral_gain` > 0): the steering error is y_e + kappa y_int instead of y_e; the integral
         // restarts at a switch and advances by explicit Euler over the guidance period.
         let kappa = cfg.integral_gain;
@@ -416,7 +437,10 @@ impl LosGuidance {
         let x_dot = u * cpsi - v * spsi; // eq 6
         let y_dot = u * spsi + v * cpsi; // eq 6
         let y_e_dot = -x_dot * s_p + y_dot * c_p;
-        let psi_d_dot = -beta_hat_dot - delta * (y_e_dot + kappa * y_int_dot) / (delta * delta + y_s * y_s);
+        // d/dt atan(-y_s / Delta) = -(Delta y_s_dot - y_s Delta_dot) / (Delta^2 + y_s^2), Delta_dot = dDelta/dy_e y_e_dot.
+        let delta_dot = delta_rate_per_y_e * y_e_dot;
+        let psi_d_dot =
+            -beta_hat_dot - (delta * (y_e_dot + kappa * y_int_dot) - y_s * delta_dot) / (delta * delta + y_s * y_s);
         if dt_ok {
             self.y_int += y_int_dot * dt;
             self.beta_hat += beta_hat_dot * dt;
@@ -861,5 +885,37 @@ mod tests {
         let beta = crate::math::atan2(v, u);
         assert!((g.beta_hat - beta).abs() < 1e-3, "beta_hat {} vs the crab angle {beta}", g.beta_hat);
         assert!((ssa(psi + beta)).abs() < 1e-3, "heading {psi} does not cancel the crab angle");
+    }
+
+    #[test]
+    fn psi_d_dot_is_exact_with_a_time_varying_lookahead() {
+        // As psi_d_dot_is_the_exact_derivative_of_eq16, with Delta(y_e) varying (Lekkas and Fossen 2014).
+        let psi_p = -0.7;
+        let cfg = GuidanceConfig { mode: GuidanceMode::Projection, lookahead_min: 1.0, lookahead_decay: 0.3, ..raw() };
+        let mut g = LosGuidance::new(cfg, straight(psi_p)).unwrap();
+        let (u, v, psi) = (0.5, 0.1, psi_p + 0.4);
+        let nu = Vector6::new(u, v, 0.0, 0.0, 0.0, 0.0);
+        let (x0, y0) = (30.0 * cos(psi_p) + 2.0 * sin(psi_p), 30.0 * sin(psi_p) - 2.0 * cos(psi_p));
+        let h = 1e-5;
+        let (xd, yd) = (u * cos(psi) - v * sin(psi), u * sin(psi) + v * cos(psi));
+        let o0 = g.update(0.0, h, &eta(x0 - xd * h, y0 - yd * h, 5.0, psi), &nu);
+        let o2 = g.update(2.0 * h, 2.0 * h, &eta(x0 + xd * h, y0 + yd * h, 5.0, psi), &nu);
+        let o1 = g.update(h, h, &eta(x0, y0, 5.0, psi), &nu);
+        let numeric = ssa(o2.psi_d - o0.psi_d) / (2.0 * h);
+        let feed_forward = o1.r_r + 0.8 * o1.psi_e;
+        assert!(o1.r_r.abs() < 0.45, "not saturated");
+        assert!((feed_forward - numeric).abs() < 1e-6, "{feed_forward} vs {numeric}");
+        // Far from the path the look-ahead shrinks towards Delta_min: steeper than with a constant Delta.
+        let mut fixed = guidance(GuidanceMode::Projection, straight(0.0));
+        let mut varying = LosGuidance::new(
+            GuidanceConfig { mode: GuidanceMode::Projection, lookahead_min: 1.0, lookahead_decay: 0.3, ..raw() },
+            straight(0.0),
+        )
+        .unwrap();
+        let e = eta(30.0, 4.0, 5.0, 0.0);
+        let (a, b) = (fixed.update(0.0, 0.05, &e, &nu), varying.update(0.0, 0.05, &e, &nu));
+        assert!(b.psi_d < a.psi_d && a.psi_d < 0.0, "varying {} vs fixed {}", b.psi_d, a.psi_d);
+        // And psi_d stays within ±90° of the tangent (eq 16's property holds for any Delta > 0).
+        assert!(b.psi_d > -FRAC_PI_2);
     }
 }
