@@ -709,10 +709,14 @@ mod tests {
 
     #[test]
     fn psi_d_dot_is_the_exact_derivative_of_eq16() {
-        // Vehicle crossing the path obliquely (heading 0.4 rad off it, with sway): the feed-forward part of
-        // r_r (eq 20) must equal the numerical derivative of psi_d along the motion.
+        check_psi_d_dot(GuidanceConfig { mode: GuidanceMode::Projection, ..raw() });
+    }
+
+    /// Vehicle crossing the path obliquely (heading 0.4 rad off it, with sway): the feed-forward part of
+    /// r_r (eq 20) must equal the numerical derivative of psi_d along the motion.
+    fn check_psi_d_dot(cfg: GuidanceConfig) {
         let psi_p = -0.7;
-        let mut g = guidance(GuidanceMode::Projection, straight(psi_p));
+        let mut g = LosGuidance::new(cfg, straight(psi_p)).unwrap();
         let (u, v, psi) = (0.5, 0.1, psi_p + 0.4);
         let nu = Vector6::new(u, v, 0.0, 0.0, 0.0, 0.0);
         let (x0, y0) = (30.0 * cos(psi_p) + 2.0 * sin(psi_p), 30.0 * sin(psi_p) - 2.0 * cos(psi_p));
@@ -890,21 +894,9 @@ mod tests {
     #[test]
     fn psi_d_dot_is_exact_with_a_time_varying_lookahead() {
         // As psi_d_dot_is_the_exact_derivative_of_eq16, with Delta(y_e) varying (Lekkas and Fossen 2014).
-        let psi_p = -0.7;
         let cfg = GuidanceConfig { mode: GuidanceMode::Projection, lookahead_min: 1.0, lookahead_decay: 0.3, ..raw() };
-        let mut g = LosGuidance::new(cfg, straight(psi_p)).unwrap();
-        let (u, v, psi) = (0.5, 0.1, psi_p + 0.4);
-        let nu = Vector6::new(u, v, 0.0, 0.0, 0.0, 0.0);
-        let (x0, y0) = (30.0 * cos(psi_p) + 2.0 * sin(psi_p), 30.0 * sin(psi_p) - 2.0 * cos(psi_p));
-        let h = 1e-5;
-        let (xd, yd) = (u * cos(psi) - v * sin(psi), u * sin(psi) + v * cos(psi));
-        let o0 = g.update(0.0, h, &eta(x0 - xd * h, y0 - yd * h, 5.0, psi), &nu);
-        let o2 = g.update(2.0 * h, 2.0 * h, &eta(x0 + xd * h, y0 + yd * h, 5.0, psi), &nu);
-        let o1 = g.update(h, h, &eta(x0, y0, 5.0, psi), &nu);
-        let numeric = ssa(o2.psi_d - o0.psi_d) / (2.0 * h);
-        let feed_forward = o1.r_r + 0.8 * o1.psi_e;
-        assert!(o1.r_r.abs() < 0.45, "not saturated");
-        assert!((feed_forward - numeric).abs() < 1e-6, "{feed_forward} vs {numeric}");
+        check_psi_d_dot(cfg);
+        let nu = Vector6::new(0.5, 0.1, 0.0, 0.0, 0.0, 0.0);
         // Far from the path the look-ahead shrinks towards Delta_min: steeper than with a constant Delta.
         let mut fixed = guidance(GuidanceMode::Projection, straight(0.0));
         let mut varying = LosGuidance::new(
