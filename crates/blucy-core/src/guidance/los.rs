@@ -895,15 +895,11 @@ mod tests {
     fn psi_d_dot_is_exact_with_a_time_varying_lookahead() {
         // As psi_d_dot_is_the_exact_derivative_of_eq16, with Delta(y_e) varying (Lekkas and Fossen 2014).
         let cfg = GuidanceConfig { mode: GuidanceMode::Projection, lookahead_min: 1.0, lookahead_decay: 0.3, ..raw() };
-        check_psi_d_dot(cfg);
+        check_psi_d_dot(cfg.clone());
         let nu = Vector6::new(0.5, 0.1, 0.0, 0.0, 0.0, 0.0);
         // Far from the path the look-ahead shrinks towards Delta_min: steeper than with a constant Delta.
         let mut fixed = guidance(GuidanceMode::Projection, straight(0.0));
-        let mut varying = LosGuidance::new(
-            GuidanceConfig { mode: GuidanceMode::Projection, lookahead_min: 1.0, lookahead_decay: 0.3, ..raw() },
-            straight(0.0),
-        )
-        .unwrap();
+        let mut varying = LosGuidance::new(cfg, straight(0.0)).unwrap();
         let e = eta(30.0, 4.0, 5.0, 0.0);
         let (a, b) = (fixed.update(0.0, 0.05, &e, &nu), varying.update(0.0, 0.05, &e, &nu));
         assert!(b.psi_d < a.psi_d && a.psi_d < 0.0, "varying {} vs fixed {}", b.psi_d, a.psi_d);
