@@ -102,3 +102,43 @@ def test_a_refused_value_names_the_values_and_where_they_came_from(tmp_path):
         blucy.simulate(case=1, dt=0.1)
     assert "sim.dt = 0.1 from an override" in str(info.value)
     assert "sim.control_period = 0.05" in str(info.value)
+
+
+# Rich reads "[word]" (a lowercase letter, "#", "/" or "@" after "[") as a style tag and drops it, so a help
+# text that names a configuration table must escape its bracket ("\\[scenario.waves]").
+_TAG = re.compile(r"(?<!\\)\[[a-z#/@]")
+
+
+def _help_texts() -> list[tuple[str, str]]:
+    root = typer.main.get_command(app)
+    texts: list[tuple[str, str]] = []
+
+    def walk(cmd: object, path: str) -> None:
+        texts.append((path or "blucy", getattr(cmd, "help", None) or ""))
+        for param in getattr(cmd, "params", []):
+            texts.append((f"{path} {'/'.join(param.opts)}", getattr(param, "help", None) or ""))
+        for name, sub in getattr(cmd, "commands", {}).items():
+            walk(sub, f"{path} {name}".strip())
+
+    walk(root, "")
+    return texts
+
+
+def test_no_help_text_has_a_bracket_rich_would_eat():
+    eaten = [(where, text) for where, text in _help_texts() if _TAG.search(text)]
+    assert not eaten, eaten
+
+
+@pytest.mark.parametrize(
+    ("command", "table"),
+    [
+        (["simulate"], "[scenario.waves]"),
+        (["simulate"], "[scenario.current]"),
+        (["simulate"], "[scenario.sensors]"),
+        (["simulate"], "[sim] decimation"),
+    ],
+)
+def test_bracketed_table_names_survive_rendering(command, table):
+    res = runner.invoke(app, [*command, "--help"], env={"COLUMNS": "2000", "NO_COLOR": "1"})
+    assert res.exit_code == 0, res.output
+    assert table in res.output

@@ -202,7 +202,9 @@ DurationOpt = Annotated[
 ]
 DecimationOpt = Annotated[
     int | None,
-    typer.Option("--decimation", help="Log every N-th plant step ([sim] decimation; long missions: 10-20)."),
+    typer.Option(
+        "--decimation", help="Log every N-th plant step (\\[sim] decimation; long missions: 10-20)."
+    ),
 ]
 SeedOpt = Annotated[int | None, typer.Option("--seed", help="Seed of the Case 2 parameter uncertainty.")]
 GuidanceOpt = Annotated[
@@ -229,7 +231,7 @@ SensorsOpt = Annotated[
         help=(
             "What the controller flies on: ideal (the true state) or typical (the navigation filter's"
             " estimate from a DVL, an AHRS, a pressure sensor, USBL and GNSS; docs/navigation.md)."
-            " Default: as configured ([scenario.sensors] suite, ideal)."
+            " Default: as configured (\\[scenario.sensors] suite, ideal)."
         ),
     ),
 ]
@@ -259,7 +261,8 @@ CurrentOpt = Annotated[
         metavar="SPEED@DIRECTION",
         help=(
             "Current of SPEED m/s flowing towards DIRECTION degrees (clockwise from north): the mean of the"
-            " Gauss-Markov current of [scenario.current] (steady unless the configuration gives it a sigma)."
+            " Gauss-Markov current of \\[scenario.current] (steady unless the configuration gives it a"
+            " sigma)."
         ),
     ),
 ]
@@ -270,7 +273,7 @@ WavesOpt = Annotated[
         metavar="HS,TP[,DIRECTION]",
         help=(
             "JONSWAP sea of significant height HS m and peak period TP s travelling towards DIRECTION degrees"
-            " (default 0); overrides those keys of [scenario.waves]."
+            " (default 0); overrides those keys of \\[scenario.waves]."
         ),
     ),
 ]
