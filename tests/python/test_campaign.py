@@ -414,3 +414,24 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path, args: tuple[str, .
     assert proc.returncode == 2
     assert words in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_summary_table_reads_on_an_80_column_terminal(
+    tmp_path: Path, basic: cp.Campaign, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from rich.console import Console
+
+    import blucy.cli.campaign as cli_campaign
+
+    res = cp.run_campaign(basic, tmp_path / "out", threads=1)
+    screen = Console(width=80, record=True, color_system=None)
+    monkeypatch.setattr(cli_campaign, "console", screen)
+    cli_campaign._print_summary(res)
+    text = screen.export_text()
+    assert max(len(line) for line in text.splitlines()) <= 80
+    assert "…" not in text
+    for label in res.summary(("u_rms",)):
+        for word in label.split(" "):
+            assert word in text, (word, text)
+    for metric in ("xte_rms_straight", "u_rms", "saturated_fraction"):
+        assert metric in text

@@ -143,26 +143,31 @@ def run(
 
 
 def _print_summary(res) -> None:  # type: ignore[no-untyped-def]
+    """Print the summary as one row per cell and metric, so it reads on an 80-column terminal."""
     metrics = ("xte_rms_straight", "u_rms", "saturated_fraction")
-    table = Table(
-        title=f"{escape(res.campaign.name)}: {len(res)} runs in {res.elapsed:.1f} s (median / p95 / worst)"
-    )
-    table.add_column("cell")
-    table.add_column("runs", justify="right")
-    for m in metrics:
-        table.add_column(m, justify="right")
-    for label, cell in res.summary(metrics).items():
+    table = Table(title=f"{escape(res.campaign.name)}: {len(res)} runs in {res.elapsed:.1f} s")
+    summary = res.summary(metrics)
+    widest = max((len(w) for label in summary for w in label.split(" ")), default=4)
+    table.add_column("cell", overflow="fold", min_width=min(widest, 24))
+    table.add_column("metric", no_wrap=True)
+    for stat in ("median", "p95", "worst"):
+        table.add_column(stat, justify="right", no_wrap=True)
+    for label, cell in summary.items():
         n = next(iter(cell.values())).count if cell else 0
-        table.add_row(
-            escape(label),
-            str(n),
-            *(
-                "-"
-                if not math.isfinite(cell[m].median)
-                else f"{fmt(cell[m].median)} / {fmt(cell[m].p95)} / {fmt(cell[m].worst)}"
-                for m in metrics
-            ),
-        )
+        # The label's words (controller, each grid level, the run count) one per row beside the metrics.
+        words = [*label.split(" "), f"{n} runs"]
+        rows = max(len(metrics), len(words))
+        for i in range(rows):
+            m = metrics[i] if i < len(metrics) else ""
+            s = cell.get(m)
+            if not m:
+                values = ("", "", "")
+            elif s is None or not math.isfinite(s.median):
+                values = ("-", "-", "-")
+            else:
+                values = (fmt(s.median), fmt(s.p95), fmt(s.worst))
+            word = escape(words[i]) if i < len(words) else ""
+            table.add_row(word, m, *values, end_section=i == rows - 1)
     console.print(table)
 
 
