@@ -435,3 +435,28 @@ def test_summary_table_reads_on_an_80_column_terminal(
             assert word in text, (word, text)
     for metric in ("xte_rms_straight", "u_rms", "saturated_fraction"):
         assert metric in text
+
+
+def _batch_peak_rss_mb(runs: int) -> float:
+    """Peak resident memory [MB] of a fresh process that runs one batch of ``runs`` full Case 2 runs."""
+    code = (
+        "import resource, sys\n"
+        "from blucy.campaign import campaign_template, engines, parse_campaign\n"
+        "c = parse_campaign(campaign_template().replace('runs_per_cell = 20', 'runs_per_cell = 40')"
+        '.replace(\'controllers = ["naismc", "ismc"]\', \'controllers = ["naismc"]\'))\n'
+        f"task = engines.batches(c, c.plan()[:{runs}], {runs}, 1)[0]\n"
+        "rows, _ = engines.run_task(task)\n"
+        f"assert len(rows) == {runs}\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    return float(res.stdout.split()[-1])
+
+
+def test_a_batchs_memory_does_not_grow_with_its_size() -> None:
+    # Each full Case 2 run logs ~17,000 rows (several MB); a batch that kept its runs' logs until the end
+    # would need ~24 of them at once (hundreds of MB more than a batch of one). It keeps only metrics, so
+    # the peak is that of one run plus a margin for the allocator.
+    one, many = _batch_peak_rss_mb(1), _batch_peak_rss_mb(24)
+    assert many - one < 60.0, (one, many)

@@ -76,16 +76,22 @@ pub fn run_batch(
             .and_then(|()| Simulation::new(waypoints, vehicle, cfg).map(|_| ()))
             .map_err(|e| Error::Parse { message: format!("configuration {i} of the batch: {e}") })?;
     }
+    // Each run keeps only its status and metrics: its log is dropped where the run ends, so a batch's
+    // memory does not grow with its size (a Case 2 log is several megabytes).
     let results = parallel_runs(configs.len(), threads, progress, |i, keep_going| {
-        configs.get(i).map(|cfg| simulate(waypoints, vehicle, cfg, &mut |_| keep_going()))
+        configs.get(i).map(|cfg| {
+            simulate(waypoints, vehicle, cfg, &mut |_| keep_going()).map(|r| BatchRun {
+                index: i,
+                status: r.status.kind,
+                metrics: r.metrics,
+            })
+        })
     })?;
     let mut out = Vec::with_capacity(results.len());
-    for (index, r) in results.into_iter().enumerate() {
-        if let Some(Some(r)) = r {
-            let r = r?;
-            if r.status.kind != StatusKind::Interrupted {
-                out.push(BatchRun { index, status: r.status.kind, metrics: r.metrics });
-            }
+    for run in results.into_iter().flatten().flatten() {
+        let run = run?;
+        if run.status != StatusKind::Interrupted {
+            out.push(run);
         }
     }
     Ok(out)
