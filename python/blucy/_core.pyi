@@ -1,5 +1,6 @@
 """Type stubs of the extension module ``blucy._core`` (Rust, PyO3 + rust-numpy)."""
 
+import os
 from collections.abc import Callable, Sequence
 from typing import Any, Final
 
@@ -96,6 +97,14 @@ def metric_schema() -> list[tuple[str, str, str]]:
 
 def log_columns() -> list[tuple[str, int]]:
     """``(name, width)`` of every log column, in the core's order."""
+
+def write_csv(path: str | os.PathLike[str], header: str, columns: Sequence[npt.NDArray[np.float64]]) -> None:
+    """Write a table as CSV: ``header``, then the rows of ``columns`` side by side, each value as ``%.10g``.
+
+    ``columns`` are float64 arrays of shape ``(n,)`` or ``(n, k)``; the text is byte for byte
+    ``numpy.savetxt(fmt="%.10g")``'s, formatted with the GIL released and synced to disk. A bad column
+    raises ``ParameterError`` naming ``columns[i]``.
+    """
 
 def montecarlo_run_config(
     config: Config,

@@ -17,7 +17,6 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from blucy._io import atomic_path
 from blucy.plot_events import describe, mark_plan, mark_times
 
 if TYPE_CHECKING:
@@ -171,7 +170,7 @@ def _time_grid(
 
 
 def save(fig: Figure, file: str | Path, dpi: int = 120) -> Path:
-    """Save ``fig`` as PNG atomically (temporary file + rename).
+    """Save ``fig`` atomically (temporary file + rename): PNG drawn in one pass, or by its suffix's format.
 
     Parameters
     ----------
@@ -187,10 +186,9 @@ def save(fig: Figure, file: str | Path, dpi: int = 120) -> Path:
     pathlib.Path
         The file written.
     """
-    target = Path(file)
-    with atomic_path(target, suffix=target.suffix or ".png") as tmp:
-        fig.savefig(tmp, dpi=dpi, format=target.suffix.lstrip(".") or "png")
-    return target
+    from blucy.figure_files import save as save_file
+
+    return save_file(fig, Path(file), dpi)
 
 
 def _waypoints(ax_plan, mission: Mission | None, ax_3d=None) -> None:

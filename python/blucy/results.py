@@ -9,10 +9,10 @@ described in ``docs/metrics.md``.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
+import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from blucy import _json
-from blucy._io import atomic_path, atomic_write_text
+from blucy._io import atomic_path
 from blucy.schema import COLUMN_WIDTHS, METRICS, SIGNALS, column_names, header
 
 if TYPE_CHECKING:
@@ -269,13 +269,14 @@ class SimulationResult:
         path : str or os.PathLike
             Target file.
         """
+        from blucy import _core
+
         geo = self.geodetic_columns()
-        arrays = [a.reshape(len(self), -1) for a in [*self._columns.values(), *geo.values()]]
-        table = np.hstack(arrays) if arrays else np.zeros((0, 0))
-        buf = io.StringIO()
         head = ",".join([*(header(n) for n in self.flat_names()), *(f"{g} [deg]" for g in geo)])
-        np.savetxt(buf, table, delimiter=",", header=head, comments="", fmt="%.10g")
-        atomic_write_text(Path(path), buf.getvalue())
+        columns = [np.asarray(a, dtype=np.float64) for a in [*self._columns.values(), *geo.values()]]
+        # Formatted in Rust as numpy.savetxt(fmt="%.10g") would, with the GIL released.
+        with atomic_path(Path(path)) as tmp:
+            _core.write_csv(tmp, head, columns)
 
     def to_npz(self, path: str | os.PathLike[str]) -> None:
         """Write the log columns, status and metrics to a compressed ``.npz``, atomically.
@@ -297,7 +298,7 @@ class SimulationResult:
             "vehicle": np.array(self.vehicle_toml),
         }
         with atomic_path(Path(path), suffix=".npz") as tmp:
-            np.savez_compressed(tmp, **self._columns, **self.geodetic_columns(), **extra)
+            _savez(tmp, {**self._columns, **self.geodetic_columns(), **extra})
 
     @classmethod
     def from_npz(cls, path: str | os.PathLike[str]) -> SimulationResult:
@@ -401,6 +402,23 @@ class SimulationResult:
         from blucy import plots
 
         return plots.environment([self], **kwargs)
+
+
+#: zlib level of the ``.npz`` members: level 1 compresses a log to within 1 % of the default level's
+#: size in about half the time.
+NPZ_COMPRESSLEVEL = 1
+
+
+def _savez(path: Path, arrays: Mapping[str, Any]) -> None:
+    """Write ``arrays`` as a compressed ``.npz`` for :func:`numpy.load`, as ``numpy.savez_compressed`` does.
+
+    The same archive layout as numpy's (one ``NAME.npy`` member per array, zip64, deflate), at zlib level
+    :data:`NPZ_COMPRESSLEVEL`; zlib releases the GIL while it compresses.
+    """
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=NPZ_COMPRESSLEVEL) as zf:
+        for name, value in arrays.items():
+            with zf.open(f"{name}.npy", "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
 
 
 def _leg(row: Mapping[str, Any]) -> dict[str, Any]:

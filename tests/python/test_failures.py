@@ -200,7 +200,7 @@ def _leftovers(directory: Path) -> list[str]:
 
 
 def test_npz_failing_mid_write_leaves_no_file(short, tmp_path, monkeypatch):
-    monkeypatch.setattr(np, "savez_compressed", _half_written)
+    monkeypatch.setattr("blucy.results._savez", _half_written)
     with pytest.raises(OSError, match="No space left"):
         short.to_npz(tmp_path / "run.npz")
     assert not (tmp_path / "run.npz").exists()
@@ -211,7 +211,7 @@ def test_npz_failing_mid_write_keeps_the_old_file(short, tmp_path, monkeypatch):
     target = tmp_path / "run.npz"
     short.to_npz(target)
     before = target.read_bytes()
-    monkeypatch.setattr(np, "savez_compressed", _half_written)
+    monkeypatch.setattr("blucy.results._savez", _half_written)
     with pytest.raises(OSError):
         short.to_npz(target)
     assert target.read_bytes() == before
@@ -226,8 +226,14 @@ def test_text_failing_mid_write_keeps_the_old_file(short, tmp_path, monkeypatch)
     def fsync_fails(fd: int) -> None:
         raise OSError(5, "Input/output error")
 
+    def csv_fails(path: Path, header: str, columns: list[Any]) -> None:
+        with open(path, "w") as fh:
+            fh.write(header + "\n0,1")
+        raise OSError(5, "Input/output error")
+
     # The CSV text is written to the temporary file, then the flush to disk fails.
     monkeypatch.setattr("blucy._io.os.fsync", fsync_fails)
+    monkeypatch.setattr("blucy._core.write_csv", csv_fails)
     with pytest.raises(OSError, match="Input/output"):
         short.to_csv(target)
     assert target.read_text() == "old content\n"
@@ -241,12 +247,10 @@ def test_text_failing_mid_write_keeps_the_old_file(short, tmp_path, monkeypatch)
 
 
 def test_png_failing_mid_write_leaves_no_file(short, tmp_path, monkeypatch):
-    from matplotlib.figure import Figure
-
     from blucy import plots
 
     fig = plots.weights([short])
-    monkeypatch.setattr(Figure, "savefig", lambda self, path, **kw: _half_written(path))
+    monkeypatch.setattr("blucy.figure_files.save_png", lambda fig, path, dpi: _half_written(path))
     with pytest.raises(OSError):
         plots.save(fig, tmp_path / "weights.png")
     assert not (tmp_path / "weights.png").exists()
@@ -254,7 +258,7 @@ def test_png_failing_mid_write_leaves_no_file(short, tmp_path, monkeypatch):
 
 
 def test_cli_write_failure_is_one_line_and_leaves_no_half_file(tmp_path, monkeypatch):
-    monkeypatch.setattr(np, "savez_compressed", _half_written)
+    monkeypatch.setattr("blucy.results._savez", _half_written)
     out = tmp_path / "out"
     result = CliRunner().invoke(
         app, ["simulate", "--case", "1", "--duration", "5", "--no-plots", "--out", str(out)]

@@ -7,6 +7,7 @@
 
 mod arrays;
 mod batch;
+mod csv;
 mod detached;
 mod errors;
 mod montecarlo;
@@ -32,5 +33,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(trials::plant_accelerations, m)?)?;
     m.add_function(wrap_pyfunction!(schema::metric_schema, m)?)?;
     m.add_function(wrap_pyfunction!(schema::log_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(csv::write_csv, m)?)?;
     Ok(())
 }

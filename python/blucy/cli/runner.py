@@ -197,10 +197,14 @@ def _write_outputs(
     plots: Sequence[tuple[str, Callable[[], Any]]],
     quiet: bool = True,
 ) -> list[Path]:
-    from blucy import export
-    from blucy import plots as _plots
+    """Write the logs, configurations, metrics, maps and figures of ``results`` into ``out_dir``.
 
-    written: list[Path] = []
+    The figures are rendered by worker processes (:func:`blucy.figure_files.write_figures`) while this
+    process writes the logs (the CSV formatting and the ``.npz`` compression run without the GIL).
+    """
+    from blucy import export
+
+    logs: list[Path] = []
     # One progress step per log, per figure and for the maps: long missions take seconds in each.
     with _progress(quiet, 24) as bar:
         task = bar.add_task("writing", total=3 * len(results) + 2 + len(plots))
@@ -208,32 +212,42 @@ def _write_outputs(
         def step(what: str) -> None:
             bar.update(task, description=what)
 
-        for res in results:
-            slug = _slug(res.label)
-            step(f"writing {slug}.csv")
-            res.to_csv(out_dir / f"{slug}.csv")
+        def write_logs() -> None:
+            for res in results:
+                slug = _slug(res.label)
+                step(f"writing {slug}.csv")
+                res.to_csv(out_dir / f"{slug}.csv")
+                bar.advance(task)
+                step(f"writing {slug}.npz")
+                res.to_npz(out_dir / f"{slug}.npz")
+                bar.advance(task)
+                atomic_write_text(out_dir / f"{slug}_config.toml", res.config_toml)
+                logs.extend(
+                    [out_dir / f"{slug}.csv", out_dir / f"{slug}.npz", out_dir / f"{slug}_config.toml"]
+                )
+                bar.advance(task)
+            atomic_write_text(out_dir / "vehicle.toml", vehicle.to_toml())
+            mission.save(out_dir / "mission.toml")
+            atomic_write_text(out_dir / "metrics.json", _summary_json(results) + "\n")
+            logs.extend([out_dir / "vehicle.toml", out_dir / "mission.toml", out_dir / "metrics.json"])
             bar.advance(task)
-            step(f"writing {slug}.npz")
-            res.to_npz(out_dir / f"{slug}.npz")
+            step("writing lines.csv and maps")
+            logs.extend(export.write_map_files(out_dir, mission, results))
             bar.advance(task)
-            atomic_write_text(out_dir / f"{slug}_config.toml", res.config_toml)
-            written += [out_dir / f"{slug}.csv", out_dir / f"{slug}.npz", out_dir / f"{slug}_config.toml"]
-            bar.advance(task)
-        atomic_write_text(out_dir / "vehicle.toml", vehicle.to_toml())
-        mission.save(out_dir / "mission.toml")
-        atomic_write_text(out_dir / "metrics.json", _summary_json(results) + "\n")
-        written += [out_dir / "vehicle.toml", out_dir / "mission.toml", out_dir / "metrics.json"]
-        bar.advance(task)
-        step("writing lines.csv and maps")
-        written += export.write_map_files(out_dir, mission, results)
-        bar.advance(task)
-        for name, make in plots:
-            step(f"figure {name}.png")
-            fig = make()
-            written.append(_plots.save(fig, out_dir / f"{name}.png"))
-            bar.advance(task)
+
+        if plots:
+            from blucy.figure_files import write_figures
+
+            figures = write_figures(
+                [(out_dir / f"{name}.png", make) for name, make in plots],
+                on_done=lambda _target: bar.advance(task),
+                while_rendering=write_logs,
+            )
+        else:
+            write_logs()
+            figures = []
         step("written")
-    return written
+    return [*logs, *figures]
 
 
 def _summary_json(results: Sequence[SimulationResult]) -> str:

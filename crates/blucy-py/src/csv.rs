@@ -1,0 +1,318 @@
+//! `blucy._core.write_csv`: a log table written as CSV text with the GIL released.
+//!
+//! Each value is printed as C's and Python's `"%.10g"` prints it (ten significant digits, correctly
+//! rounded, trailing zeros dropped, exponent form below `1e-4` and from `1e10` with at least two exponent
+//! digits, `nan`, `inf`, `-inf`, `-0`), so the file is byte for byte what `numpy.savetxt(fmt="%.10g")`
+//! writes, in a fraction of its time.
+
+use std::fmt::Write as _;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::PathBuf;
+
+use numpy::{PyReadonlyArrayDyn, PyUntypedArray, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use crate::errors::parameter_error;
+
+/// Significant digits of every value (`%.10g`).
+pub(crate) const SIGNIFICANT: usize = 10;
+
+/// [`SIGNIFICANT`] as an exponent: from `1e10` on, `%.10g` prints the exponent form.
+const SIGNIFICANT_EXPONENT: i32 = 10;
+
+/// Rows formatted before the buffer is handed to the file.
+const ROWS_PER_CHUNK: usize = 1024;
+
+/// The decimal digits of `x` (finite, nonzero, sign dropped) and the exponent `X` of the first of them:
+/// `x = 0.d1 d2 ... * 10^(X + 1)`, i.e. `d1.d2... * 10^X`; trailing zeros removed.
+struct Decimal {
+    digits: [u8; 24],
+    len: usize,
+    exponent: i32,
+}
+
+impl Decimal {
+    /// Reads the digits and exponent of a number printed as `[-]ddd[.ddd][e[+-]XX]`.
+    fn parse(text: &str) -> Self {
+        let mut out = Self { digits: [b'0'; 24], len: 0, exponent: 0 };
+        let (mantissa, e) = match text.find(['e', 'E']) {
+            Some(at) => (text.get(..at).unwrap_or_default(), text.get(at + 1..).unwrap_or_default()),
+            None => (text, ""),
+        };
+        let e: i32 = e.trim_start_matches('+').parse().unwrap_or(0);
+        let mut before_point: i32 = 0;
+        let mut seen_point = false;
+        let mut leading_zeros: i32 = 0;
+        for c in mantissa.bytes() {
+            match c {
+                b'.' => seen_point = true,
+                b'0'..=b'9' => {
+                    if !seen_point {
+                        before_point += 1;
+                    }
+                    if out.len == 0 && c == b'0' {
+                        leading_zeros += 1;
+                    } else if let Some(d) = out.digits.get_mut(out.len) {
+                        *d = c;
+                        out.len += 1;
+                    }
+                }
+                _ => {}
+            }
+        }
+        while out.len > 1 && out.digits.get(out.len - 1) == Some(&b'0') {
+            out.len -= 1;
+        }
+        out.exponent = before_point - 1 - leading_zeros + e;
+        out
+    }
+
+    /// The digits, rounded half up to at most `SIGNIFICANT` of them (the caller makes sure that half up and
+    /// the exact value's rounding agree), trailing zeros removed.
+    fn round(mut self) -> Self {
+        if self.len <= SIGNIFICANT {
+            return self;
+        }
+        let up = self.digits.get(SIGNIFICANT).is_some_and(|&d| d >= b'5');
+        self.len = SIGNIFICANT;
+        if up {
+            let mut k = SIGNIFICANT;
+            loop {
+                if k == 0 {
+                    // 9.99...9 rounded up: 1 followed by zeros, one decade higher.
+                    self.digits = [b'0'; 24];
+                    if let Some(d) = self.digits.first_mut() {
+                        *d = b'1';
+                    }
+                    self.len = 1;
+                    self.exponent += 1;
+                    break;
+                }
+                k -= 1;
+                match self.digits.get_mut(k) {
+                    Some(d) if *d == b'9' => *d = b'0',
+                    Some(d) => {
+                        *d += 1;
+                        break;
+                    }
+                    None => break,
+                }
+            }
+        }
+        while self.len > 1 && self.digits.get(self.len - 1) == Some(&b'0') {
+            self.len -= 1;
+        }
+        self
+    }
+
+    fn digits(&self) -> &[u8] {
+        self.digits.get(..self.len).unwrap_or_default()
+    }
+}
+
+/// Formatting state reused between values: the shortest-digits buffer and a scratch string.
+pub(crate) struct Formatter {
+    shortest: zmij::Buffer,
+    scratch: String,
+}
+
+impl Formatter {
+    /// A formatter with empty buffers.
+    pub(crate) fn new() -> Self {
+        Self { shortest: zmij::Buffer::new(), scratch: String::with_capacity(32) }
+    }
+
+    /// Appends `x` to `out` as `printf("%.10g", x)` prints it (C11 7.21.6.1, the `g` conversion).
+    ///
+    /// The ten significant digits are those of the exact binary value, correctly rounded. They come from
+    /// the shortest digits that read back as `x` (Żmij): when those are at most ten, they are the answer;
+    /// when they are twelve or more, no decimal of eleven digits lies in `x`'s rounding interval, so no
+    /// rounding midpoint does either and rounding the shortest digits gives the same ten digits as
+    /// rounding the exact value; with exactly eleven, and for a subnormal `x` (whose shortest digits may be
+    /// far from its exact value), Rust's exact `{:.9e}` decides. `%g` then prints the
+    /// fixed form when the exponent `X` is `-4 <= X < 10` and the exponent form otherwise (at least two
+    /// exponent digits), trailing zeros and a trailing decimal point removed.
+    pub(crate) fn push_g10(&mut self, out: &mut Vec<u8>, x: f64) {
+        if x.is_nan() {
+            out.extend_from_slice(b"nan");
+            return;
+        }
+        if x.is_infinite() {
+            out.extend_from_slice(if x > 0.0 { b"inf" } else { b"-inf" });
+            return;
+        }
+        if x.is_sign_negative() {
+            out.push(b'-');
+        }
+        if x == 0.0 {
+            out.push(b'0');
+            return;
+        }
+        let shortest = Decimal::parse(self.shortest.format_finite(x.abs()));
+        let decimal = if shortest.len == SIGNIFICANT + 1 || x.abs() < f64::MIN_POSITIVE {
+            self.scratch.clear();
+            // Writing to a String cannot fail.
+            let _ = write!(self.scratch, "{:.*e}", SIGNIFICANT - 1, x.abs());
+            Decimal::parse(&self.scratch)
+        } else {
+            shortest.round()
+        };
+        let digits = decimal.digits();
+        let exponent = decimal.exponent;
+        if !(-4..SIGNIFICANT_EXPONENT).contains(&exponent) {
+            let (first, rest) = digits.split_at(1);
+            out.extend_from_slice(first);
+            if !rest.is_empty() {
+                out.push(b'.');
+                out.extend_from_slice(rest);
+            }
+            out.push(b'e');
+            out.push(if exponent < 0 { b'-' } else { b'+' });
+            let magnitude = exponent.unsigned_abs();
+            if magnitude < 10 {
+                out.push(b'0');
+            }
+            self.scratch.clear();
+            // Writing to a String cannot fail.
+            let _ = write!(self.scratch, "{magnitude}");
+            out.extend_from_slice(self.scratch.as_bytes());
+        } else if exponent >= 0 {
+            let whole = exponent as usize + 1;
+            for k in 0..whole {
+                out.push(digits.get(k).copied().unwrap_or(b'0'));
+            }
+            if let Some(fraction) = digits.get(whole..).filter(|f| !f.is_empty()) {
+                out.push(b'.');
+                out.extend_from_slice(fraction);
+            }
+        } else {
+            out.extend_from_slice(b"0.");
+            for _ in 0..(-exponent - 1) {
+                out.push(b'0');
+            }
+            out.extend_from_slice(digits);
+        }
+    }
+}
+
+/// One block of columns of the table: `width` values per row, row-major.
+struct Block {
+    width: usize,
+    values: Vec<f64>,
+}
+
+/// Writes `header` and one line per row of the blocks to `path`, each value as `%.10g`, synced to disk.
+fn write_table(path: &PathBuf, header: &str, rows: usize, blocks: &[Block]) -> std::io::Result<()> {
+    let file = File::create(path)?;
+    let mut writer = BufWriter::with_capacity(1 << 20, file);
+    writer.write_all(header.as_bytes())?;
+    writer.write_all(b"\n")?;
+    let width: usize = blocks.iter().map(|b| b.width).sum();
+    let mut line = Vec::with_capacity(ROWS_PER_CHUNK * width * 12);
+    let mut format = Formatter::new();
+    for start in (0..rows).step_by(ROWS_PER_CHUNK) {
+        line.clear();
+        for row in start..rows.min(start + ROWS_PER_CHUNK) {
+            let mut first = true;
+            for block in blocks {
+                let values = block.values.get(row * block.width..(row + 1) * block.width).unwrap_or_default();
+                for &x in values {
+                    if !first {
+                        line.push(b',');
+                    }
+                    first = false;
+                    format.push_g10(&mut line, x);
+                }
+            }
+            line.push(b'\n');
+        }
+        writer.write_all(&line)?;
+    }
+    let file = writer.into_inner().map_err(std::io::IntoInnerError::into_error)?;
+    file.sync_all()
+}
+
+/// Writes a table as CSV to `path`: the line `header`, then one line per row, the values of `columns`
+/// (float64 arrays of shape `(n,)` or `(n, k)`, side by side in order) as `%.10g` separated by commas,
+/// each line ended by `\n`. The text is formatted and written with the GIL released, and synced to disk.
+#[pyfunction]
+#[allow(clippy::needless_pass_by_value)] // PyO3 hands the arguments over by value
+pub(crate) fn write_csv(py: Python<'_>, path: PathBuf, header: &str, columns: Vec<Bound<'_, PyAny>>) -> PyResult<()> {
+    let mut rows: Option<usize> = None;
+    let mut blocks = Vec::with_capacity(columns.len());
+    for (i, column) in columns.iter().enumerate() {
+        let name = format!("columns[{i}]");
+        let Ok(arr) = column.extract::<PyReadonlyArrayDyn<'_, f64>>() else {
+            if let Ok(arr) = column.cast::<PyUntypedArray>() {
+                let dtype = arr.dtype();
+                return Err(parameter_error(py, &name, &format!("expected a float64 array, got dtype {dtype}")));
+            }
+            return Err(parameter_error(py, &name, "expected a float64 array of shape (n,) or (n, k)"));
+        };
+        let view = arr.as_array();
+        let (n, width) = match view.shape() {
+            &[n] => (n, 1),
+            &[n, k] => (n, k),
+            shape => return Err(parameter_error(py, &name, &format!("expected shape (n,) or (n, k), got {shape:?}"))),
+        };
+        if let Some(expected) = rows.filter(|&r| r != n) {
+            return Err(parameter_error(py, &name, &format!("has {n} rows, the first column {expected}")));
+        }
+        rows = Some(n);
+        // `iter` walks the array in logical (row-major) order whatever its memory layout.
+        blocks.push(Block { width, values: view.iter().copied().collect() });
+    }
+    let rows = rows.unwrap_or(0);
+    py.detach(|| write_table(&path, header, rows, &blocks)).map_err(PyErr::from)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn g(x: f64) -> String {
+        let mut out = Vec::new();
+        Formatter::new().push_g10(&mut out, x);
+        String::from_utf8(out).unwrap_or_default()
+    }
+
+    #[test]
+    fn prints_as_printf_g10() {
+        // The expected strings are C's printf("%.10g") of each value.
+        let cases = [
+            (0.0, "0"),
+            (-0.0, "-0"),
+            (1.0, "1"),
+            (0.1, "0.1"),
+            (1.0 / 3.0, "0.3333333333"),
+            (2.0 / 3.0, "0.6666666667"),
+            (123_456_789.0, "123456789"),
+            (1_234_567_890.0, "1234567890"),
+            (12_345_678_901.0, "1.23456789e+10"),
+            (1e10, "1e+10"),
+            (9_999_999_999.5, "1e+10"),
+            (1e-4, "0.0001"),
+            (1.5e-5, "1.5e-05"),
+            (6.5625e-05, "6.5625e-05"),
+            (-2.5e-300, "-2.5e-300"),
+            (1e100, "1e+100"),
+            (f64::NAN, "nan"),
+            (f64::INFINITY, "inf"),
+            (f64::NEG_INFINITY, "-inf"),
+            (195.25619157, "195.2561916"),
+            // Eleven shortest digits: the exact value decides (it lies below the midpoint here).
+            (123_456_789.05, "123456789"),
+            (1.000_000_000_05, "1"),
+            (9.999_999_999_5, "9.999999999"),
+            (99_999_999_995.0, "1e+11"),
+            (0.000_123_456_789_05, "0.0001234567891"),
+            (0.1 + 0.2, "0.3"),
+            (5e-324, "4.940656458e-324"),
+            (f64::MAX, "1.797693135e+308"),
+        ];
+        for (x, want) in cases {
+            assert_eq!(g(x), want, "{x:e}");
+        }
+    }
+}

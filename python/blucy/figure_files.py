@@ -1,0 +1,224 @@
+"""Figures written as PNG files: each drawn once, and several at a time in worker processes.
+
+``Figure.savefig`` with a layout engine draws a figure twice (a first pass with drawing switched off
+to place the axes, then the real one); :func:`save_png` draws it once, laying it out in the same pass,
+and writes the very same PNG bytes (checked by the tests) in about 80 % of the time.
+
+:func:`write_figures` renders independent figures in forked worker processes (Linux; elsewhere, or on
+one CPU, one after another in this process). Each worker draws from a copy of this process's state
+taken when the pool starts, so every file is byte for byte what the serial path writes. The workers
+ignore Ctrl-C: the calling process decides (see ``blucy.cli.runner.CtrlC``), and an abort there
+terminates them.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from blucy._io import atomic_path
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["save", "save_png", "workers_for", "write_figures"]
+
+#: The figures a pool renders: ``(make figure, target, dpi)`` by index; set in the parent before the
+#: workers are forked, so the workers find the factories (closures, which do not pickle) in their copy.
+_JOBS: list[tuple[Callable[[], Any], Path, int]] = []
+
+
+def _one_pass(fig: Figure) -> bool:
+    """Whether ``fig`` can be written by :func:`save_png`'s single pass (Agg canvas, default save rc)."""
+    import matplotlib as mpl
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    rc = mpl.rcParams
+    return (
+        isinstance(fig.canvas, FigureCanvasAgg)
+        and rc["savefig.bbox"] is None
+        and rc["savefig.facecolor"] == "auto"
+        and rc["savefig.edgecolor"] == "auto"
+        and not rc["savefig.transparent"]
+    )
+
+
+def save_png(fig: Figure, target: Path, dpi: int = 120) -> None:
+    """Write ``fig`` to ``target`` as PNG at ``dpi``, drawn once: the bytes ``fig.savefig`` would write.
+
+    The figure is laid out (its layout engine runs at the start of the draw) and rendered in one pass,
+    then the canvas is encoded as ``savefig`` encodes it (:func:`matplotlib.image.imsave`, the same
+    metadata). A figure that ``savefig`` would treat differently (not on an Agg canvas, or with
+    non-default ``savefig.*`` settings) is written by ``savefig`` itself.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    target : pathlib.Path
+        The file (written as given, not atomically: see :func:`blucy.plots.save`).
+    dpi : int, optional
+        Resolution.
+    """
+    if not _one_pass(fig):
+        fig.savefig(target, dpi=dpi, format="png")
+        return
+    import matplotlib.image
+
+    dpi_before = fig.dpi
+    fig.dpi = dpi
+    try:
+        fig.canvas.draw()
+        matplotlib.image.imsave(target, fig.canvas.buffer_rgba(), format="png", origin="upper", dpi=dpi)
+    finally:
+        fig.dpi = dpi_before
+
+
+def save(fig: Figure, target: Path, dpi: int = 120) -> Path:
+    """Write ``fig`` to ``target`` atomically, as PNG by :func:`save_png` or by its suffix's format.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    target : pathlib.Path
+        The file.
+    dpi : int, optional
+        Resolution.
+
+    Returns
+    -------
+    pathlib.Path
+        ``target``.
+    """
+    with atomic_path(target, suffix=target.suffix or ".png") as tmp:
+        if target.suffix in ("", ".png"):
+            save_png(fig, tmp, dpi)
+        else:
+            fig.savefig(tmp, dpi=dpi, format=target.suffix.lstrip("."))
+    return target
+
+
+def _render(make: Callable[[], Any], target: Path, dpi: int) -> Path:
+    """Make one figure and :func:`save` it."""
+    return save(make(), target, dpi)
+
+
+def _call(work: Callable[[], None] | None) -> Exception | None:
+    """Run ``work`` (if any); return its exception instead of raising it (raised after the figures)."""
+    if work is None:
+        return None
+    try:
+        work()
+    except Exception as exc:
+        return exc
+    return None
+
+
+def _render_job(index: int) -> Path:
+    """Render job ``index`` of :data:`_JOBS` (in a worker)."""
+    make, target, dpi = _JOBS[index]
+    return _render(make, target, dpi)
+
+
+def _ignore_sigint() -> None:
+    """Worker initializer: Ctrl-C is the parent's to handle."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def workers_for(jobs: int) -> int:
+    """How many worker processes :func:`write_figures` uses for ``jobs`` figures on this machine.
+
+    Parameters
+    ----------
+    jobs : int
+        Number of figures.
+
+    Returns
+    -------
+    int
+        The CPUs this process may run on, at most ``jobs``; 0 (render in this process) where forking is
+        not the safe default (not Linux) or with one CPU or one figure.
+    """
+    if not sys.platform.startswith("linux") or jobs < 2:
+        return 0
+    cpus = len(os.sched_getaffinity(0))
+    return min(cpus, jobs) if cpus > 1 else 0
+
+
+def write_figures(
+    figures: Sequence[tuple[Path, Callable[[], Any]]],
+    *,
+    dpi: int = 120,
+    workers: int | None = None,
+    on_done: Callable[[Path], None] | None = None,
+    while_rendering: Callable[[], None] | None = None,
+) -> list[Path]:
+    """Make and write each ``(target, make figure)`` of ``figures``, in parallel where it pays.
+
+    Parameters
+    ----------
+    figures : sequence of (pathlib.Path, callable)
+        Target files and the functions that make their figures (independent of each other).
+    dpi : int, optional
+        Resolution.
+    workers : int, optional
+        Worker processes; default :func:`workers_for`; 0 renders here, one figure after another.
+    on_done : callable, optional
+        Called with each target as it is written (in the order they finish).
+    while_rendering : callable, optional
+        Work for this process to do while the workers render (e.g. writing the logs); it runs after
+        the figures are handed out, and any exception it raises is raised after the workers finished.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, in the order of ``figures``.
+
+    Raises
+    ------
+    Exception
+        The first figure's error (after every other figure was finished), or that of ``while_rendering``.
+    """
+    n = workers_for(len(figures)) if workers is None else min(workers, len(figures))
+    done = on_done or (lambda _target: None)
+    if n <= 1:
+        first_error = _call(while_rendering)
+        for target, make in figures:
+            done(_render(make, target, dpi))
+        if first_error is not None:
+            raise first_error
+        return [target for target, _ in figures]
+
+    global _JOBS
+    _JOBS = [(make, target, dpi) for target, make in figures]
+    before = set(multiprocessing.active_children())
+    pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("fork"), initializer=_ignore_sigint)
+    try:
+        futures: list[Future[Path]] = [pool.submit(_render_job, i) for i in range(len(figures))]
+        for fut in futures:
+            fut.add_done_callback(lambda f: done(f.result()) if f.exception() is None else None)
+        first_error = _call(while_rendering)
+        for fut in futures:
+            exc = fut.exception()
+            if exc is not None and first_error is None:
+                first_error = exc
+        pool.shutdown(wait=True)
+    except BaseException:
+        # Ctrl-C a second time, or anything unexpected: stop the workers now.
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in set(multiprocessing.active_children()) - before:
+            proc.terminate()
+        raise
+    finally:
+        _JOBS = []
+    if first_error is not None:
+        raise first_error
+    return [target for target, _ in figures]

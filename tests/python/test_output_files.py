@@ -1,0 +1,177 @@
+"""The fast writers of the output files write what the plain numpy/matplotlib calls write.
+
+The CSV logs (Rust, ``%.10g``) against ``numpy.savetxt``; the ``.npz`` archives against
+``numpy.savez_compressed`` (as arrays: the archives' bytes carry time stamps); the one-pass PNG against
+``Figure.savefig``; figures rendered by worker processes against the same figures rendered here.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import blucy
+from blucy import _core
+from blucy.errors import ParameterError
+from blucy.figure_files import save_png, write_figures
+from blucy.results import SimulationResult
+
+
+def _savetxt(table: np.ndarray, header: str) -> bytes:
+    buf = io.StringIO()
+    np.savetxt(buf, table, delimiter=",", header=header, comments="", fmt="%.10g")
+    return buf.getvalue().encode()
+
+
+def _write_csv(tmp: Path, header: str, columns: list[np.ndarray]) -> bytes:
+    path = tmp / "t.csv"
+    _core.write_csv(path, header, columns)
+    return path.read_bytes()
+
+
+# Values where %g is easy to get wrong: exponent boundaries, eleven-digit ties, subnormals, signed zero.
+_AWKWARD = [
+    0.0,
+    -0.0,
+    1e-4,
+    9.99999999995e-5,
+    1e-5,
+    1e10,
+    9_999_999_999.5,
+    9_999_999_999.4,
+    123_456_789.05,
+    0.1 + 0.2,
+    5e-324,
+    2.2250738585072014e-308,
+    1.7976931348623157e308,
+    math.nan,
+    math.inf,
+    -math.inf,
+    2.5,
+    0.5,
+    1234567890.5,
+]
+
+
+@given(
+    st.lists(
+        st.one_of(
+            st.floats(allow_nan=True, allow_infinity=True),
+            st.floats(min_value=-1e6, max_value=1e6).map(lambda x: round(x, 6)),
+            st.integers(min_value=-(10**12), max_value=10**12).map(lambda k: k / 10.0),
+            st.sampled_from(_AWKWARD),
+        ),
+        min_size=1,
+        max_size=60,
+    )
+)
+def test_csv_values_are_printed_as_savetxt_prints_them(tmp_path_factory, values):
+    tmp = tmp_path_factory.mktemp("csv")
+    table = np.array(values, dtype=np.float64).reshape(-1, 1)
+    assert _write_csv(tmp, "x [m]", [table[:, 0]]) == _savetxt(table, "x [m]")
+
+
+def test_csv_every_awkward_value_matches_python_percent_g(tmp_path):
+    got = _write_csv(tmp_path, "v", [np.array(_AWKWARD)]).decode().splitlines()[1:]
+    assert got == ["%.10g" % v for v in _AWKWARD]  # noqa: UP031 (savetxt formats with %)
+
+
+def test_csv_columns_side_by_side_in_any_memory_layout(tmp_path):
+    rng = np.random.default_rng(3)
+    a = rng.standard_normal(50)
+    b = np.asfortranarray(rng.standard_normal((50, 4)))
+    c = rng.standard_normal((4, 50)).T  # a transposed view
+    table = np.hstack([a.reshape(-1, 1), b, c])
+    assert _write_csv(tmp_path, "h", [a, b, c]) == _savetxt(table, "h")
+    assert _write_csv(tmp_path, "only", []) == b"only\n"
+
+
+@pytest.mark.parametrize(
+    ("columns", "fragment"),
+    [
+        ([np.zeros(3), np.zeros(4)], "columns[1]"),
+        ([np.zeros(3, dtype=np.float32)], "float64"),
+        ([np.zeros((2, 2, 2))], "shape"),
+        (["text"], "columns[0]"),
+    ],
+)
+def test_csv_refuses_bad_columns_naming_them(tmp_path, columns, fragment):
+    with pytest.raises(ParameterError, match=fragment.replace("[", r"\[")):
+        _core.write_csv(tmp_path / "t.csv", "h", columns)
+
+
+@pytest.fixture(scope="module")
+def short() -> SimulationResult:
+    return blucy.simulate(case=2, duration=30.0)
+
+
+def test_result_csv_is_the_savetxt_table(short, tmp_path):
+    short.to_csv(tmp_path / "r.csv")
+    geo = short.geodetic_columns()
+    arrays = [a.reshape(len(short), -1) for a in [*short.columns.values(), *geo.values()]]
+    head = (tmp_path / "r.csv").read_text().splitlines()[0]
+    assert (tmp_path / "r.csv").read_bytes() == _savetxt(np.hstack(arrays), head)
+
+
+def test_result_npz_holds_what_savez_compressed_holds(short, tmp_path):
+    short.to_npz(tmp_path / "fast.npz")
+    np.savez_compressed(tmp_path / "numpy.npz", **short.columns)
+    with np.load(tmp_path / "fast.npz") as fast, np.load(tmp_path / "numpy.npz") as ref:
+        for name in ref.files:
+            assert fast[name].dtype == ref[name].dtype
+            np.testing.assert_array_equal(fast[name], ref[name])
+    back = SimulationResult.from_npz(tmp_path / "fast.npz")
+    assert back.status == short.status
+    assert back.metrics() == pytest.approx(short.metrics(), nan_ok=True)
+
+
+def test_one_pass_png_is_the_savefig_png(short, tmp_path):
+    from blucy import plots
+
+    for make in (plots.estimate, plots.rpm, plots.path):
+        fig = make([short])
+        fig.savefig(tmp_path / "savefig.png", dpi=120)
+        fig = make([short])
+        save_png(fig, tmp_path / "one.png", 120)
+        assert (tmp_path / "one.png").read_bytes() == (tmp_path / "savefig.png").read_bytes(), make.__name__
+
+
+def test_figures_from_workers_are_those_drawn_here(short, tmp_path):
+    from blucy import plots
+
+    makers = [plots.errors, plots.states, plots.weights]
+    here = write_figures(
+        [(tmp_path / f"a{i}.png", lambda m=m: m([short])) for i, m in enumerate(makers)], workers=0
+    )
+    done: list[Path] = []
+    there = write_figures(
+        [(tmp_path / f"b{i}.png", lambda m=m: m([short])) for i, m in enumerate(makers)],
+        workers=2,
+        on_done=done.append,
+    )
+    assert sorted(done) == sorted(there)
+    for a, b in zip(here, there, strict=True):
+        assert a.read_bytes() == b.read_bytes()
+
+
+def test_a_failing_figure_is_raised_after_the_others_are_written(short, tmp_path):
+    from blucy import plots
+
+    def broken() -> None:
+        raise RuntimeError("no figure today")
+
+    logs: list[str] = []
+    jobs = [(tmp_path / "ok.png", lambda: plots.weights([short])), (tmp_path / "bad.png", broken)]
+    for workers in (0, 2):
+        with pytest.raises(RuntimeError, match="no figure today"):
+            write_figures(jobs, workers=workers, while_rendering=lambda: logs.append("logs"))
+        assert (tmp_path / "ok.png").stat().st_size > 0
+        assert not (tmp_path / "bad.png").exists()
+        assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    assert logs == ["logs", "logs"]
