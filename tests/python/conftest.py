@@ -18,6 +18,8 @@ it); leave the count to the profile unless a property is slow.
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -53,3 +55,41 @@ settings.load_profile(os.environ.get(PROFILE_ENV, "ci"))
 def repo() -> Path:
     """The repository root (for the shipped mission files)."""
     return REPO
+
+
+def blucy_cli(
+    *args: str, cwd: Path, expect: int | None = None, timeout: float = 600, columns: int = 300
+) -> subprocess.CompletedProcess[str]:
+    """Run ``python -m blucy ARGS`` in ``cwd`` as a user would: a separate process, output captured.
+
+    Parameters
+    ----------
+    *args : str
+        The command line after ``blucy``.
+    cwd : pathlib.Path
+        Working directory.
+    expect : int, optional
+        The exit status the run must have (an ``AssertionError`` with its output otherwise); ``None``
+        leaves the check to the caller.
+    timeout : float, optional
+        Seconds before the run is killed (a hang fails the test instead of the suite).
+    columns : int, optional
+        Terminal width the run sees (``COLUMNS``): wide by default, so that messages are not wrapped.
+
+    Returns
+    -------
+    subprocess.CompletedProcess
+        Exit status, stdout and stderr (text).
+    """
+    env = dict(os.environ, COLUMNS=str(columns))
+    proc = subprocess.run(
+        [sys.executable, "-m", "blucy", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=timeout,
+    )
+    if expect is not None and proc.returncode != expect:
+        raise AssertionError(f"blucy {' '.join(args)} -> {proc.returncode}\n{proc.stdout}\n{proc.stderr}")
+    return proc

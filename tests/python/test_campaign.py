@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import blucy_cli
 
 import blucy
 from blucy import campaign as cp
@@ -356,15 +357,7 @@ def test_a_killed_worker_loses_no_run(tmp_path: Path, cluster) -> None:  # type:
 
 # ---------------------------------------------------------------------- the command line
 def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, COLUMNS="200")
-    return subprocess.run(
-        [sys.executable, "-m", "blucy", "campaign", *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=600,
-    )
+    return blucy_cli("campaign", *args, cwd=cwd)
 
 
 def test_cli_run_resume_resimulate_show_template(tmp_path: Path) -> None:

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+import io
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import blucy_cli
 
 import blucy
 from blucy import Config, Mission, Vehicle
@@ -22,14 +23,10 @@ CASE_FILES = ("{c}.csv", "{c}.npz", "{c}_config.toml")
 COMMON = ("metrics.json", "vehicle.toml", "mission.toml")
 
 
-def run(*args: str, cwd: Path, check: bool = True, expect: int = 0) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, COLUMNS="200")
-    proc = subprocess.run(
-        [sys.executable, "-m", "blucy", *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=900
-    )
-    if check and proc.returncode != expect:
-        raise AssertionError(f"blucy {' '.join(args)} -> {proc.returncode}\n{proc.stdout}\n{proc.stderr}")
-    return proc
+def run(
+    *args: str, cwd: Path, check: bool = True, expect: int = 0, columns: int = 300
+) -> subprocess.CompletedProcess[str]:
+    return blucy_cli(*args, cwd=cwd, expect=expect if check else None, timeout=900, columns=columns)
 
 
 @pytest.fixture(scope="module")
@@ -307,3 +304,40 @@ def test_ctrl_c_interrupts_a_run(tmp_path):
     assert proc.returncode == 130
     assert "interrupted" in err
     assert "Traceback" not in err
+
+
+def _assert_fits_80_columns(text: str, names: list[str], labels: list[str]) -> None:
+    from rich.cells import cell_len
+
+    assert "…" not in text
+    assert max(cell_len(line) for line in text.splitlines()) <= 80
+    for name in [*names, *labels]:
+        assert name in text, name
+
+
+def test_the_metrics_table_stays_whole_on_an_80_column_terminal():
+    from rich.console import Console
+
+    from blucy.cli.runner import _metrics_tables
+
+    labels = ["naismc", "ismc", "fel", "pid", "a rather long run label"]
+    results = []
+    for label in labels:
+        res = blucy.simulate(case=1, duration=5.0)
+        res.label = label
+        results.append(res)
+    tables = _metrics_tables(results, "metrics", 80)
+    assert len(tables) > 1  # five runs do not fit beside the names: split, not squeezed
+    console = Console(width=80, file=io.StringIO())
+    for table in tables:
+        console.print(table)
+    _assert_fits_80_columns(console.file.getvalue(), list(results[0].metrics()), labels)
+    # Two runs fit: one table.
+    assert len(_metrics_tables(results[:2], "metrics", 80)) == 1
+
+
+def test_compare_on_an_80_column_terminal(tmp_path):
+    proc = run("compare", "--duration", "10", "--no-plots", cwd=tmp_path, expect=EXIT_TIME_LIMIT, columns=80)
+    summary = json.loads((tmp_path / "blucy-compare" / "metrics.json").read_text())
+    assert len(summary) > 2  # several controllers: more columns than 80 characters hold
+    _assert_fits_80_columns(proc.stdout, list(next(iter(summary.values()))["metrics"]), [])

@@ -5,13 +5,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import blucy_cli
 
 import blucy
 from blucy import export
@@ -24,11 +21,7 @@ TO_THE_SURFACE = [[0.0, 0.0, 6.0], [40.0, 0.0, 6.0], [46.0, 0.0, 0.0]]
 DEEP = [[0.0, 0.0, 0.0], [10.0, 0.0, 10.0], [60.0, 0.0, 10.0], [60.0, 10.0, 10.0], [10.0, 10.0, 10.0]]
 
 
-def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, COLUMNS="200")
-    return subprocess.run(
-        [sys.executable, "-m", "blucy", *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=600
-    )
+_cli = blucy_cli
 
 
 def _strict(text: str) -> object:

@@ -12,9 +12,6 @@ The number of hypothesis examples comes from the profile of ``conftest.py`` (``B
 from __future__ import annotations
 
 import math
-import os
-import subprocess
-import sys
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,6 +21,7 @@ from typing import Any
 import numpy as np
 import pytest
 import tomli_w
+from conftest import blucy_cli
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -609,11 +607,7 @@ def test_find_line_and_key_at_line_agree():
 
 
 # ---------------------------------------------------------------------- the command line
-def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, COLUMNS="300")
-    return subprocess.run(
-        [sys.executable, "-m", "blucy", *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=300
-    )
+_cli = blucy_cli
 
 
 _CLI_SAMPLE = {

@@ -3,11 +3,8 @@ status gives, and named in the titles; a run without failures has no such marks.
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
 import pytest
+from conftest import blucy_cli
 
 import blucy
 from blucy import plots
@@ -87,16 +84,8 @@ def test_a_run_without_failures_has_no_marks():
 
 
 def test_the_command_line_draws_the_failures(tmp_path):
-    env = dict(os.environ, COLUMNS="200")
     args = ("simulate", "--case", "1", "--duration", "60", "--fail-thruster", "2@20", "--out", "o")
-    proc = subprocess.run(
-        [sys.executable, "-m", "blucy", *args],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=600,
-    )
+    proc = blucy_cli(*args, cwd=tmp_path)
     assert proc.returncode == 4, proc.stderr  # the time limit: 60 s is not the whole survey
     assert (tmp_path / "o" / "rpm.png").stat().st_size > 0
     assert (tmp_path / "o" / "errors.png").stat().st_size > 0

@@ -13,7 +13,6 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -23,6 +22,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from conftest import blucy_cli
 from typer.testing import CliRunner
 
 import blucy
@@ -50,11 +50,7 @@ def _consistent(columns: dict[str, np.ndarray]) -> int:
     return next(iter(lengths.values()))
 
 
-def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, COLUMNS="300")
-    return subprocess.run(
-        [sys.executable, "-m", "blucy", *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=600
-    )
+_cli = blucy_cli
 
 
 # ---------------------------------------------------------------------- divergence

@@ -8,10 +8,10 @@ import math
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import blucy_cli
 
 import blucy
 from blucy import _json
@@ -19,12 +19,7 @@ from blucy.cli import EXIT_BAD_INPUT, EXIT_FAILSAFE, EXIT_TIME_LIMIT
 from blucy.config import config_from_toml, load_config, load_vehicle
 from blucy.errors import BlucyError, ConfigError, ParameterError
 
-
-def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, COLUMNS="200")
-    return subprocess.run(
-        [sys.executable, "-m", "blucy", *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=600
-    )
+_cli = blucy_cli
 
 
 def _strict_loads(text: str) -> object:

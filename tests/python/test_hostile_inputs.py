@@ -12,6 +12,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from conftest import blucy_cli
 
 import blucy
 from blucy.cli import EXIT_BAD_INPUT
@@ -87,16 +88,7 @@ def test_a_command_takes_over_ctrl_c_when_it_starts(tmp_path):
 
 
 # ---------------------------------------------------------------------- helpers for the command line
-def _cli(*args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, COLUMNS="200")
-    return subprocess.run(
-        [sys.executable, "-m", "blucy", *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=timeout,
-    )
+_cli = blucy_cli
 
 
 def _refused(proc: subprocess.CompletedProcess[str], *fragments: str) -> None:

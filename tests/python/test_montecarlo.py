@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import blucy_cli
 
 import blucy
 from blucy import _core
@@ -23,13 +24,7 @@ RUNS = 8
 
 
 def run_cli(*args: str, cwd: Path, check: bool = True) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, COLUMNS="200")
-    proc = subprocess.run(
-        [sys.executable, "-m", "blucy", *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=600
-    )
-    if check and proc.returncode != 0:
-        raise AssertionError(f"blucy {' '.join(args)} -> {proc.returncode}\n{proc.stdout}\n{proc.stderr}")
-    return proc
+    return blucy_cli(*args, cwd=cwd, expect=0 if check else None)
 
 
 @pytest.fixture(scope="module")

@@ -4,13 +4,11 @@ navigation metrics, the command line's ``--sensors``."""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 import tomllib
 
 import numpy as np
 import pytest
+from conftest import blucy_cli
 
 import blucy
 from blucy import ConfigError
@@ -54,16 +52,8 @@ def test_bad_suite_names_the_field():
 
 
 def test_cli_sensors_option(tmp_path):
-    env = dict(os.environ, COLUMNS="200")
     args = ["simulate", "--case", "1", "--sensors", "typical", "--duration", "30", "--no-plots", "--json"]
-    proc = subprocess.run(
-        [sys.executable, "-m", "blucy", *args],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=600,
-    )
+    proc = blucy_cli(*args, cwd=tmp_path)
     assert proc.returncode != 2, proc.stderr
     doc = json.loads(proc.stdout)
     assert doc["case_1"]["metrics"]["nav_position_rms"] > 0.0

@@ -9,11 +9,11 @@ import csv
 import fcntl
 import os
 import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from conftest import blucy_cli
 
 from blucy.cli import EXIT_BAD_INPUT
 from blucy.cli.outdir import LOCK, MANIFEST
@@ -44,11 +44,7 @@ case = 2
 """
 
 
-def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, COLUMNS="200")
-    return subprocess.run(
-        [sys.executable, "-m", "blucy", *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=600
-    )
+_cli = blucy_cli
 
 
 @contextlib.contextmanager

@@ -4,26 +4,19 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import blucy_cli
 
 import blucy
 from blucy.cli.common import EXIT_TIME_LIMIT
 from blucy.config import apply_overrides, case_config, config_from_toml, parse_current, parse_waves
 from blucy.errors import ConfigError, ParameterError
 
-
-def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, COLUMNS="300")
-    return subprocess.run(
-        [sys.executable, "-m", "blucy", *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=600
-    )
+_cli = blucy_cli
 
 
 def test_current_and_waves_options_parse_and_refuse_bad_input():

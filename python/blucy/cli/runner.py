@@ -168,20 +168,50 @@ def _run_all(
     return results
 
 
-def _metrics_table(results: Sequence[SimulationResult], title: str) -> Table:
-    table = Table(title=title, show_lines=False)
-    table.add_column("metric", style="bold")
-    table.add_column("unit")
-    for res in results:
-        table.add_column(escape(res.label), justify="right")
-    table.add_row("status", "", *[res.status.kind for res in results])
+def _metrics_tables(results: Sequence[SimulationResult], title: str, width: int) -> list[Table]:
+    """The metrics of ``results`` as tables that fit ``width`` columns, nothing cut.
+
+    One table when it fits; otherwise the runs are split over several tables of as many runs as fit, each
+    repeating the metric and unit columns (the names are never shortened).
+    """
     names: list[str] = []
     for res in results:
         names += [k for k in res.metrics() if k not in names]
-    for name in names:
-        unit = METRICS[name].unit if name in METRICS else ""
-        table.add_row(name, unit, *[fmt(res.metrics().get(name, math.nan)) for res in results])
-    return table
+    units = {name: METRICS[name].unit if name in METRICS else "" for name in names}
+    columns = [
+        (
+            escape(res.label),
+            [res.status.kind, *(fmt(res.metrics().get(name, math.nan)) for name in names)],
+        )
+        for res in results
+    ]
+
+    def cell_width(texts: Sequence[str]) -> int:
+        # Rich's default padding is one space on each side, plus one border character per column.
+        return max((len(t) for t in texts), default=0) + 3
+
+    fixed = cell_width(["metric", "status", *names]) + cell_width(["unit", *units.values()]) + 1
+    per_table: list[list[tuple[str, list[str]]]] = [[]]
+    used = fixed
+    for column in columns:
+        need = cell_width([column[0], *column[1]])
+        if per_table[-1] and used + need > width:
+            per_table.append([])
+            used = fixed
+        per_table[-1].append(column)
+        used += need
+    tables = []
+    for k, part in enumerate(per_table):
+        part_title = title if len(per_table) == 1 else f"{title} ({k + 1}/{len(per_table)})"
+        table = Table(title=part_title, show_lines=False)
+        table.add_column("metric", style="bold", no_wrap=True)
+        table.add_column("unit", no_wrap=True)
+        for label, _ in part:
+            table.add_column(label, justify="right", no_wrap=True)
+        for i, name in enumerate(["status", *names]):
+            table.add_row(name, "" if i == 0 else units[name], *[cells[i] for _, cells in part])
+        tables.append(table)
+    return tables
 
 
 def _slug(label: str) -> str:
@@ -347,7 +377,8 @@ def run_and_write(
             if json_out:
                 sys.stdout.write(_summary_json(results) + "\n")
             else:
-                out.print(_metrics_table(results, title))
+                for table in _metrics_tables(results, title, out.width):
+                    out.print(table)
                 out.print(f"wrote {len(written)} files to [bold]{escape(str(out_dir))}[/]")
         code = _report_endings(results, jobs, out_dir, ctrl_c.requested)
     if code:
