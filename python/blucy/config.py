@@ -245,7 +245,8 @@ def apply_overrides(config: Config, **overrides: Any) -> Config:
         ``thruster_failures`` (a list of ``[[scenario.thruster_failures]]`` tables as dicts, e.g. from
         :func:`parse_thruster_failure`; it replaces the configured list), ``current`` (``(speed,
         direction_deg)`` of the Gauss-Markov current's mean, from :func:`parse_current`), ``waves``
-        (``[scenario.waves]`` keys as a dict, from :func:`parse_waves`). ``None`` values are ignored.
+        (``[scenario.waves]`` keys as a dict, from :func:`parse_waves`), ``tether`` (``True``: fly on the
+        configured tether, ``[scenario.tether] enabled``; docs/tether.md). ``None`` values are ignored.
 
     Returns
     -------
@@ -262,9 +263,9 @@ def apply_overrides(config: Config, **overrides: Any) -> Config:
     given = {k: v for k, v in overrides.items() if v is not None}
     if not given:
         return config
-    unknown = sorted(set(given) - set(_OVERRIDE_KEYS) - {"guidance", "sensors"})
+    unknown = sorted(set(given) - set(_OVERRIDE_KEYS) - {"guidance", "sensors", "tether"})
     if unknown:
-        known = ", ".join([*_OVERRIDE_KEYS, "guidance", "sensors"])
+        known = ", ".join([*_OVERRIDE_KEYS, "guidance", "sensors", "tether"])
         raise ConfigError(f"unknown override {unknown[0]!r} (known: {known})")
     if "controller" in given and given["controller"] not in CONTROLLERS:
         raise ConfigError(f"must be one of {', '.join(CONTROLLERS)}", field="controller.kind")
@@ -279,6 +280,9 @@ def apply_overrides(config: Config, **overrides: Any) -> Config:
     doc = tomllib.loads(config.to_toml())
     if "sensors" in given:
         doc.setdefault("scenario", {}).setdefault("sensors", {})["suite"] = given.pop("sensors")
+    if "tether" in given:
+        # The configured cable (the documented default unless [scenario.tether] sets it), switched on/off.
+        doc.setdefault("scenario", {}).setdefault("tether", {})["enabled"] = bool(given.pop("tether"))
     sea = {name: given.pop(name) for name in ("current", "waves") if name in given}
     for name, value in given.items():
         table, key = _OVERRIDE_KEYS[name]

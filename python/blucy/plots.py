@@ -212,6 +212,8 @@ def _waypoints(ax_plan, mission: Mission | None, ax_3d=None) -> None:
 def path(results: Sequence[Run], mission: Mission | None = None) -> Figure:
     """3D view and plan view of the vehicle's path with the waypoints (paper Figs 5 and 6).
 
+    With a tether (``[scenario.tether]``), a few snapshots of the cable's shape are drawn in grey.
+
     Parameters
     ----------
     results : sequence of Run
@@ -229,11 +231,14 @@ def path(results: Sequence[Run], mission: Mission | None = None) -> Figure:
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax = fig.add_subplot(1, 2, 2)
     _waypoints(ax, mission, ax3)
+    from blucy.plots_tether import draw_shapes
+
     for i, res in enumerate(results):
         eta = res.eta
         ls = _style(i)
         ax3.plot(eta[:, 1], eta[:, 0], eta[:, 2], ls, lw=1.2, label=_label(res, i))
         ax.plot(eta[:, 1], eta[:, 0], ls, lw=1.2, label=_label(res, i))
+        draw_shapes(ax3, ax, res, i)
     ax3.set_xlabel("east [m]")
     ax3.set_ylabel("north [m]")
     ax3.set_zlabel("depth [m]")

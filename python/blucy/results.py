@@ -94,6 +94,9 @@ class SimulationResult:
         Time [s], shape (n,). Every other column is also an attribute (``result.eta``, ``result.w_norm``...),
         and so is every scalar signal by its flat name (``result.u``, ``result.y_e``, ``result.rpm_3``;
         see :meth:`flat_names` and :meth:`unit`).
+    tether_shapes : tuple of numpy.ndarray or None
+        With a tether (``[scenario.tether]``), snapshots of the cable's shape: times [s] of shape (k,) and
+        node positions (NED [m], surface first) of shape (k, segments + 1, 3); ``None`` without one.
     """
 
     def __init__(
@@ -116,6 +119,7 @@ class SimulationResult:
         self.mission = mission
         self.config_toml = config_toml
         self.vehicle_toml = vehicle_toml
+        self.tether_shapes: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | None = None
 
     # ------------------------------------------------------------------ access
     def __getattr__(self, name: str) -> npt.NDArray[np.float64]:

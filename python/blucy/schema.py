@@ -141,6 +141,18 @@ _LAYOUT: dict[str, list[tuple[str, str, str]]] = {
         (f"wave_{c}", "m/s", f"velocity of the wave particles at the vehicle, {d} (NED)")
         for c, d in zip("ned", ("north", "east", "down"), strict=True)
     ],
+    "tether_force": [
+        (f"tether_{c}", "N", f"force of the tether on the vehicle at its attachment point, {d} (NED)")
+        for c, d in zip("ned", ("north", "east", "down"), strict=True)
+    ],
+    "tether_tau": [
+        (f"{f}_tether", u, f"the tether's {f} on the vehicle (body axes, about the body origin)")
+        for f, u in zip(("X", "Y", "Z", "K", "M", "N"), ("N", "N", "N", "N·m", "N·m", "N·m"), strict=True)
+    ],
+    "d_tether": [
+        (f"d_tether_{c}", u, f"the tether's wrench as an acceleration of the {c} channel")
+        for c, u in zip(_CH, _ACC_UNITS, strict=True)
+    ],
 }
 
 

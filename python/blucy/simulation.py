@@ -91,6 +91,7 @@ def simulate(
     duration: float | None = None,
     seed: int | None = None,
     sensors: str | None = None,
+    tether: bool | None = None,
     progress: ProgressCallback | None = None,
     label: str | None = None,
 ) -> SimulationResult:
@@ -124,6 +125,9 @@ def simulate(
     sensors : {"ideal", "typical"}, optional
         Overrides ``[scenario.sensors] suite``: the controller flies on the true state (``"ideal"``) or on
         the navigation filter's estimate from the typical sensors (``"typical"``; docs/navigation.md).
+    tether : bool, optional
+        Overrides ``[scenario.tether] enabled``: ``True`` flies on the configured tether (by default the
+        documented fibre-optic cable from the surface above the first waypoint; docs/tether.md).
     progress : callable, optional
         Called from time to time with the fraction of the time limit simulated; returning ``False``
         interrupts the run (the status is then ``"interrupted"``).
@@ -160,6 +164,7 @@ def simulate(
         duration=duration,
         seed=seed,
         sensors=sensors,
+        tether=tether,
     )
     if label is None:
         label = f"Case {case}" if case is not None else ("Case 1" if config is None else "run")
@@ -196,7 +201,7 @@ def run(
     """
 
     def result(raw: dict[str, Any]) -> SimulationResult:
-        return SimulationResult(
+        res = SimulationResult(
             raw["columns"],
             Status(**raw["status"]),
             raw["metrics"],
@@ -206,6 +211,10 @@ def run(
             config_toml=config.to_toml(),
             vehicle_toml=vehicle.to_toml(),
         )
+        shapes = raw.get("tether_shapes")
+        if shapes is not None:
+            res.tether_shapes = (shapes["t"], shapes["nodes"])
+        return res
 
     try:
         raw = _core.simulate(mission.waypoints, vehicle, config, progress)

@@ -131,6 +131,7 @@ impl SimulatedVehicle {
             surface_elevation: 0.0,
             failures: Vec::new(),
             surface: FreeSurface::new(vehicle),
+            tether_tau: nalgebra::Vector6::zeros(),
         };
         let mut x = SVector::<f64, STATE_DIM>::zeros();
         for (xi, s) in x.iter_mut().zip(start) {

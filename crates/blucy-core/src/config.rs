@@ -17,6 +17,7 @@ use crate::guidance::path::Path;
 use crate::metrics::MetricsConfig;
 use crate::model::uncertainty::Disturbance;
 use crate::sensors::SensorsConfig;
+use crate::tether_coupling::TetherConfig;
 
 /// The paper's multibeam survey (docs/scenarios.md): 15 waypoints WP0..WP14 in local NED metres (depth positive
 /// down). WP0 at the surface, a dive to WP1, then a lawnmower at 5 m depth; about 440 m of path.
@@ -229,6 +230,8 @@ pub struct ScenarioConfig {
     /// What the controller is fed: the truth (`suite = "ideal"`, default) or the navigation filter's
     /// estimate from the onboard sensors (`"typical"`; docs/navigation.md).
     pub sensors: SensorsConfig,
+    /// The fibre-optic tether (`[scenario.tether]`, off by default; docs/tether.md).
+    pub tether: TetherConfig,
 }
 
 impl Default for ScenarioConfig {
@@ -242,6 +245,7 @@ impl Default for ScenarioConfig {
             water_depth: 30.0,
             thruster_failures: Vec::new(),
             sensors: SensorsConfig::default(),
+            tether: TetherConfig::default(),
         }
     }
 }
@@ -301,6 +305,7 @@ impl ScenarioConfig {
         self.current.validate(self.water_depth)?;
         self.waves.validate(self.water_depth, STANDARD_GRAVITY)?;
         self.disturbance.validate()?;
+        self.tether.validate()?;
         for (i, f) in self.thruster_failures.iter().enumerate() {
             if !(1..=crate::model::N_THRUSTERS).contains(&f.thruster) {
                 return Err(Error::param_at(
@@ -376,6 +381,9 @@ impl RunConfig {
         self.controller.validate()?;
         self.scenario.validate()?;
         self.scenario.sensors.validate(self.sim.dt)?;
+        if self.scenario.tether.enabled {
+            self.scenario.tether.cable.check_step(self.sim.dt)?;
+        }
         self.metrics.validate()?;
         self.health.validate()?;
         Ok(())

@@ -70,6 +70,8 @@ pub mod montecarlo;
 #[cfg(feature = "std")]
 pub mod sim;
 #[cfg(feature = "std")]
+pub mod tether_coupling;
+#[cfg(feature = "std")]
 pub mod toml_shape;
 #[cfg(feature = "std")]
 pub mod trials;

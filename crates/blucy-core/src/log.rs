@@ -111,4 +111,12 @@ log_struct! {
     current: 3,
     /// Velocity of the wave particles at the vehicle, NED [m/s].
     wave_velocity: 3,
+    /// Force of the tether on the vehicle at its attachment point, NED [N] (zero without a tether).
+    tether_force: 3,
+    /// The tether's wrench on the vehicle `[X, Y, Z, K, M, N]`, body axes about the body origin [N, N m]
+    /// (part of `tau_dist`).
+    tether_tau: 6,
+    /// The tether's wrench as the accelerations it alone causes in `[u, w, r]` (`X/M_11, Z/M_33, N/M_66`),
+    /// beside the controller's `estimate` [m/s², m/s², rad/s²] (part of `d_true`).
+    d_tether: 3,
 }

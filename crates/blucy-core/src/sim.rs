@@ -30,6 +30,7 @@ use crate::model::uncertainty::{perturbation, Disturbance};
 use crate::model::{VehicleParams, N_THRUSTERS};
 use crate::navigation::SimulatedNavigation;
 use crate::sensors::SuiteKind;
+use crate::tether_coupling::{TetherCoupling, TetherSnapshot};
 
 /// Size of the closed-loop state: `[eta (6); nu (6); rpm (6)]`.
 pub const STATE_DIM: usize = 12 + N_THRUSTERS;
@@ -55,6 +56,9 @@ pub struct ClosedLoopPlant {
     pub failures: Vec<ThrusterFailure>,
     /// The free surface (buoyancy loss as the hull emerges, thrusters out of the water).
     pub surface: FreeSurface,
+    /// Wrench of the tether on the vehicle, body axes `[X, Y, Z, K, M, N]`, held over the step (zero
+    /// without a tether; [`crate::tether_coupling`]) [N, N m].
+    pub tether_tau: Vector6<f64>,
 }
 
 /// Accelerating water held over a step: its acceleration and the vehicle's fluid-inertia coefficients.
@@ -82,6 +86,7 @@ impl ClosedLoopPlant {
             surface_elevation: 0.0,
             failures: Vec::new(),
             surface: FreeSurface::new(vehicle),
+            tether_tau: Vector6::zeros(),
         })
     }
 
@@ -115,17 +120,23 @@ impl ClosedLoopPlant {
         c
     }
 
-    /// The external disturbance `tau_dist(t)` acting on the plant, body axes `[X, Y, Z, K, M, N]` [N, N m].
+    /// The external disturbance `tau_dist(t)` acting on the plant, body axes `[X, Y, Z, K, M, N]` [N, N m]:
+    /// the scenario's disturbance plus the tether's wrench held over the step.
     #[inline]
     pub fn external_tau(&self, t: f64) -> Vector6<f64> {
-        self.disturbance.tau(t, &self.plant)
+        self.disturbance.tau(t, &self.plant) + self.tether_tau
     }
 
     /// The external disturbance as the accelerations it alone causes in the controlled channels
     /// `[u, w, r]`: `tau_dist` over the plant's own inertia with added mass, `[X/M_11, Z/M_33, N/M_66]`
     /// [m/s², m/s², rad/s²], the quantity the controller's lumped estimate should follow (docs/model.md).
     pub fn disturbance_accelerations(&self, t: f64) -> Vector3<f64> {
-        let d = self.external_tau(t);
+        self.channel_accelerations(&self.external_tau(t))
+    }
+
+    /// A body-axes wrench `d` as the accelerations it alone causes in the controlled channels `[u, w, r]`,
+    /// `[X/M_11, Z/M_33, N/M_66]` (see [`Self::disturbance_accelerations`]).
+    pub fn channel_accelerations(&self, d: &Vector6<f64>) -> Vector3<f64> {
         let m = self.plant.mass_matrix();
         let div = |f: f64, i: usize| match m.get((i, i)) {
             Some(&mi) if mi > 0.0 => f / mi,
@@ -279,6 +290,9 @@ pub struct SimResult {
     pub failures: Vec<FailureReport>,
     /// When the fail-safe was engaged [s], if it was.
     pub failsafe_at: Option<f64>,
+    /// Snapshots of the tether's shape (every `scenario.tether.snapshot_interval` and at the end; empty
+    /// without a tether).
+    pub tether_shapes: Vec<TetherSnapshot>,
 }
 
 /// A ready-to-run closed loop: plant, guidance, controller and allocator built from a configuration.
@@ -307,6 +321,8 @@ pub struct Simulation {
     pub sea: Sea,
     /// The water's motion at the vehicle over the last step.
     pub flow: Flow,
+    /// The tether (`[scenario.tether] enabled`), advanced with the vehicle; `None`: a free vehicle.
+    pub tether: Option<TetherCoupling>,
     fluid: FluidInertia,
 }
 
@@ -360,6 +376,14 @@ impl Simulation {
             surface_elevation: 0.0,
             failures: config.scenario.thruster_failures.clone(),
             surface: FreeSurface::new(&truth),
+            tether_tau: Vector6::zeros(),
+        };
+        let tether = if sc.tether.enabled {
+            sc.tether.check_reach(waypoints)?;
+            let eta0: Vector6<f64> = x.fixed_rows::<6>(0).into_owned();
+            Some(TetherCoupling::new(&sc.tether, &start, &eta0, config.sim.dt)?)
+        } else {
+            None
         };
         let sensors = &config.scenario.sensors;
         let navigation = match sensors.suite {
@@ -392,6 +416,7 @@ impl Simulation {
             navigation,
             sea,
             flow: Flow::default(),
+            tether,
             fluid,
         }
         .with_flow_at_start())
@@ -401,6 +426,10 @@ impl Simulation {
     fn with_flow_at_start(mut self) -> Self {
         let flow = self.sea.flow(0.0, &self.eta().fixed_rows::<3>(0).into_owned());
         self.hold_flow(flow);
+        let eta = self.eta();
+        if let Some(tether) = &self.tether {
+            self.world.tether_tau = tether.wrench(&eta);
+        }
         self
     }
 
@@ -457,6 +486,11 @@ impl Simulation {
         self.step += 1;
         self.t = self.step as f64 * dt;
         let (eta, nu, t) = (self.eta(), self.nu(), self.t);
+        if let Some(tether) = &mut self.tether {
+            // The cable follows the vehicle over the same step, in the current the vehicle saw; its wrench
+            // at the end of the step is held over the next one (tether_coupling).
+            self.world.tether_tau = tether.advance(t, dt, &eta, &nu, &self.flow.current);
+        }
         if let Some(nav) = &mut self.navigation {
             nav.step(t, dt, &eta, &nu);
         }
@@ -539,6 +573,9 @@ impl Simulation {
         log.nu_nav.extend(nu_nav.iter());
         log.current.extend(self.flow.current.iter());
         log.wave_velocity.extend(self.flow.wave_velocity.iter());
+        log.tether_force.extend(self.tether.as_ref().map_or_else(Vector3::zeros, TetherCoupling::force).iter());
+        log.tether_tau.extend(self.world.tether_tau.iter());
+        log.d_tether.extend(self.world.channel_accelerations(&self.world.tether_tau).iter());
     }
 
     /// Runs to the end (path complete, time limit, divergence, fail-safe at the surface or interruption)
@@ -556,6 +593,9 @@ impl Simulation {
         let mut log = Log::with_capacity((n_max / sim.decimation + 2).min(1 << 14));
         let mut g = self.control_update();
         self.record(&mut log, &g);
+        let mut shapes = Vec::new();
+        let mut next_shape = 0.0;
+        self.keep_shape(&mut shapes, &mut next_shape);
         let mut floating_since: Option<f64> = None;
         let status = loop {
             if sim.stop_at_end && g.finished && self.autopilot.failsafe_since().is_none() {
@@ -593,7 +633,13 @@ impl Simulation {
             if self.step % sim.decimation == 0 {
                 self.record(&mut log, &g);
             }
+            self.keep_shape(&mut shapes, &mut next_shape);
         };
+        if let Some(tether) = &self.tether {
+            if shapes.last().map_or(true, |s| s.t < self.t) {
+                shapes.push(tether.snapshot(self.t));
+            }
+        }
         let metrics = Metrics::from_log(&log, self.autopilot.guidance.path(), &self.config.metrics);
         let legs = LegMetrics::from_log(&log, self.autopilot.guidance.path(), &self.config.metrics);
         SimResult {
@@ -603,6 +649,18 @@ impl Simulation {
             metrics,
             failures: self.failure_reports(),
             failsafe_at: self.autopilot.failsafe_since(),
+            tether_shapes: shapes,
+        }
+    }
+
+    /// Keeps a snapshot of the tether's shape when its time has come (every
+    /// `scenario.tether.snapshot_interval`); nothing without a tether.
+    fn keep_shape(&self, shapes: &mut Vec<TetherSnapshot>, next: &mut f64) {
+        if let Some(tether) = &self.tether {
+            if self.t + 1e-9 >= *next {
+                shapes.push(tether.snapshot(self.t));
+                *next += self.config.scenario.tether.snapshot_interval;
+            }
         }
     }
 

@@ -17,7 +17,8 @@
 //! Covered: the four controllers through the `Autopilot` (the onboard path), and the simulator's
 //! per-step calls in non-default configurations as well — Case 2, a dead and a stuck thruster, the
 //! paper's target-mode guidance, ILOS + ALOS + time-varying look-ahead, and the paper's exact
-//! adaptation laws — so that an allocation in a rarely taken branch fails too. The onboard sensors and the
+//! adaptation laws, the tether on a moving support vessel — so that an allocation in a rarely taken branch
+//! fails too. The onboard sensors and the
 //! navigation filter are counted in a loop of their own: every sensor sampled, every reading fused (the
 //! USBL fixes through their clones), with dropouts and a frozen DVL.
 //!
@@ -93,6 +94,7 @@ fn build(kind: ControllerKind) -> (Onboard, ClosedLoopPlant, SVector<f64, STATE_
         surface_elevation: 0.0,
         failures: Vec::new(),
         surface: FreeSurface::new(&vehicle),
+        tether_tau: nalgebra::Vector6::zeros(),
     };
     let mut x = SVector::<f64, STATE_DIM>::zeros();
     if let Some(e) = x.get_mut(5) {
@@ -217,6 +219,12 @@ fn configurations() -> Vec<(&'static str, RunConfig)> {
     let mut navigated = RunConfig::case2();
     navigated.scenario.sensors = blucy_core::sensors::SensorsConfig::typical();
     navigated.scenario.sensors.latency = 0.1;
+    // The default tether from a support vessel moving across the survey, in a current.
+    let mut tethered = RunConfig::case2();
+    tethered.scenario.tether = blucy_core::tether_coupling::TetherConfig::default_cable();
+    tethered.scenario.tether.attachment = blucy_core::tether_coupling::AttachmentKind::Vessel;
+    tethered.scenario.tether.vessel_velocity = [0.0, 0.07, 0.0];
+    tethered.scenario.current = [0.05, 0.15, 0.0].into();
     vec![
         ("case 2", RunConfig::case2()),
         ("dead thruster", failure(FailureMode::Dead, 0.0)),
@@ -227,6 +235,7 @@ fn configurations() -> Vec<(&'static str, RunConfig)> {
         ("current estimate + varying look-ahead, current", drift(Drift::Current)),
         ("paper-exact adaptation", exact),
         ("typical sensors and the navigation filter", navigated),
+        ("the tether on a moving vessel, current", tethered),
     ]
 }
 

@@ -203,14 +203,41 @@ fn body_wrench_is_the_force_in_body_axes_and_its_moment() {
 #[test]
 fn bad_parameters_are_rejected_by_field_name() {
     let bad = [
-        (TetherParams { length: -1.0, ..TetherParams::default() }, "scenario.tether.length"),
-        (TetherParams { segments: 1, ..TetherParams::default() }, "scenario.tether.segments"),
-        (TetherParams { segments: 65, ..TetherParams::default() }, "scenario.tether.segments"),
-        (TetherParams { diameter: f64::NAN, ..TetherParams::default() }, "scenario.tether.diameter"),
-        (TetherParams { axial_damping_ratio: 1.0, ..TetherParams::default() }, "scenario.tether.axial_damping_ratio"),
+        (TetherParams { length: -1.0, ..TetherParams::default() }, "scenario.tether.cable.length"),
+        (TetherParams { segments: 1, ..TetherParams::default() }, "scenario.tether.cable.segments"),
+        (TetherParams { segments: 65, ..TetherParams::default() }, "scenario.tether.cable.segments"),
+        (TetherParams { diameter: f64::NAN, ..TetherParams::default() }, "scenario.tether.cable.diameter"),
+        (
+            TetherParams { axial_damping_ratio: 1.0, ..TetherParams::default() },
+            "scenario.tether.cable.axial_damping_ratio",
+        ),
     ];
     for (p, field) in bad {
         let e = Tether::new(&p, &Vector3::zeros(), &Vector3::zeros()).unwrap_err();
         assert_eq!(e.field(), Some(field));
+    }
+}
+
+#[test]
+fn a_new_cable_starts_unstretched_whatever_the_chords_slope() {
+    // The "V" start puts each leg at half the length, so no segment is stretched and the cable starts
+    // without an elastic jerk on the vehicle, for horizontal, sloped and vertical chords alike.
+    let p = TetherParams::default();
+    let top = Vector3::zeros();
+    for bottom in [
+        Vector3::new(60.0, 0.0, 0.0),
+        Vector3::new(-0.6, 0.0, -0.35),
+        Vector3::new(3.0, 4.0, 40.0),
+        Vector3::new(0.0, 0.0, 20.0),
+    ] {
+        let t = Tether::new(&p, &top, &bottom).unwrap();
+        for j in 0..p.segments {
+            let (_, len, tension) = t.segment(j);
+            assert!(
+                (len - p.segment_length()).abs() < 1e-9 && tension < 1e-6,
+                "{bottom:?} segment {j}: {len} m, {tension} N"
+            );
+        }
+        assert!((t.nodes()[p.segments] - bottom).norm() < 1e-12);
     }
 }

@@ -148,9 +148,10 @@ pub fn simulate<'py>(
 }
 
 /// The Python view of a [`SimResult`]: `{"columns": {name: array}, "status": {...}, "metrics": {...},
-/// "legs": [{...}, ...]}`.
+/// "legs": [{...}, ...]}`, and with a tether `"tether_shapes": {"t": (k,), "nodes": (k, n + 1, 3)}`.
 fn result_dict(py: Python<'_>, res: SimResult) -> PyResult<Bound<'_, PyDict>> {
     let columns = PyDict::new(py);
+    let mut out_tether = None;
     let n = res.log.n;
     for (name, width, data) in res.log.into_columns() {
         if width == 1 {
@@ -194,7 +195,22 @@ fn result_dict(py: Python<'_>, res: SimResult) -> PyResult<Bound<'_, PyDict>> {
         d.set_item("xte_max", l.xte_max)?;
         legs.append(d)?;
     }
+    // Snapshots of the tether's shape: times (k,) and nodes (k, segments + 1, 3), NED [m].
+    if let Some(first) = res.tether_shapes.first() {
+        let (k, m) = (res.tether_shapes.len(), first.nodes.len());
+        let times: Vec<f64> = res.tether_shapes.iter().map(|s| s.t).collect();
+        let flat: Vec<f64> = res.tether_shapes.iter().flat_map(|s| s.nodes.iter().flatten().copied()).collect();
+        let nodes = numpy::ndarray::Array3::from_shape_vec((k, m, 3), flat)
+            .map_err(|e| blucy_error(py, "SimulationError", &format!("tether shapes: {e}"), None, None))?;
+        let shapes = PyDict::new(py);
+        shapes.set_item("t", PyArray1::from_vec(py, times))?;
+        shapes.set_item("nodes", nodes.into_pyarray(py))?;
+        out_tether = Some(shapes);
+    }
     let out = PyDict::new(py);
+    if let Some(shapes) = out_tether {
+        out.set_item("tether_shapes", shapes)?;
+    }
     out.set_item("columns", columns)?;
     out.set_item("status", status)?;
     out.set_item("metrics", metrics)?;

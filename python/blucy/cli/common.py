@@ -266,6 +266,16 @@ CurrentOpt = Annotated[
         ),
     ),
 ]
+TetherOpt = Annotated[
+    bool,
+    typer.Option(
+        "--tether",
+        help=(
+            "Fly on the fibre-optic tether: the documented default cable (150 m, 3.5 mm) from the surface"
+            " above the first waypoint, or the cable of [scenario.tether] (docs/tether.md)."
+        ),
+    ),
+]
 WavesOpt = Annotated[
     str | None,
     typer.Option(

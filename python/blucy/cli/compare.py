@@ -24,6 +24,7 @@ from blucy.cli.common import (
     OutOpt,
     OverwriteOpt,
     SeedOpt,
+    TetherOpt,
     VehicleOpt,
     WavesOpt,
     handle_errors,
@@ -67,6 +68,7 @@ def compare(
     fail_thruster: FailThrusterOpt = None,
     current: CurrentOpt = None,
     waves: WavesOpt = None,
+    tether: TetherOpt = False,
     debug: DebugOpt = False,
 ) -> None:
     """Run several controllers on one scenario; print one table and plot one comparison.
@@ -80,7 +82,15 @@ def compare(
         mis = as_mission(mission)
         veh = as_vehicle(vehicle)
         shared = overrides(
-            guidance, guidance_mode, dt, duration, seed, fail_thruster, current=current, waves=waves
+            guidance,
+            guidance_mode,
+            dt,
+            duration,
+            seed,
+            fail_thruster,
+            current=current,
+            waves=waves,
+            tether=tether,
         )
         base = load_config(config) if config else case_config(int(case.value))
         if config:

@@ -96,6 +96,7 @@ def overrides(
     decimation: int | None = None,
     current: str | None = None,
     waves: str | None = None,
+    tether: bool = False,
 ) -> dict[str, Any]:
     """The options ``simulate`` and ``compare`` share, as keyword arguments of ``apply_overrides``.
 
@@ -112,6 +113,7 @@ def overrides(
         "thruster_failures": [parse_thruster_failure(f) for f in fail_thruster] if fail_thruster else None,
         "current": parse_current(current) if current is not None else None,
         "waves": parse_waves(waves) if waves is not None else None,
+        "tether": True if tether else None,
     }
 
 

@@ -27,6 +27,7 @@ from blucy.cli.common import (
     OverwriteOpt,
     SeedOpt,
     SensorsOpt,
+    TetherOpt,
     VehicleOpt,
     WavesOpt,
     handle_errors,
@@ -42,7 +43,7 @@ __all__ = ["simulate", "standard_figures"]
 
 def standard_figures(results: list[SimulationResult], mis: Mission) -> Figures:
     """The figures ``blucy simulate`` writes for ``results`` flown on ``mis`` (name, factory) pairs."""
-    from blucy import plots
+    from blucy import plots, plots_tether
 
     return [
         ("path", lambda: plots.path(results, mis)),
@@ -53,6 +54,7 @@ def standard_figures(results: list[SimulationResult], mis: Mission) -> Figures:
         ("weights", lambda: plots.weights(results)),
         ("estimate", lambda: plots.estimate(results)),
         *([("environment", lambda: plots.environment(results))] if plots.has_sea(results) else []),
+        *([("tether", lambda: plots_tether.tether(results))] if plots_tether.has_tether(results) else []),
     ]
 
 
@@ -78,6 +80,7 @@ def simulate(
     decimation: DecimationOpt = None,
     current: CurrentOpt = None,
     waves: WavesOpt = None,
+    tether: TetherOpt = False,
     debug: DebugOpt = False,
 ) -> None:
     """Run the paper's survey (Case 1 and Case 2 with NAISMC) and write figures, logs and metrics.
@@ -99,6 +102,7 @@ def simulate(
             decimation,
             current=current,
             waves=waves,
+            tether=tether,
         )
         controller_kind = controller.value if controller else None
         suite = sensors.value if sensors else None

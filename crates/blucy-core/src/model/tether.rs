@@ -95,31 +95,39 @@ fn check(field: &'static str, ok: bool, reason: &'static str) -> Result<()> {
 }
 
 impl TetherParams {
-    /// Validates the parameters; errors name the field as `scenario.tether.<field>`.
+    /// Validates the parameters; errors name the field as `scenario.tether.cable.<field>`.
     pub fn validate(&self) -> Result<()> {
         let pos = |x: f64| x.is_finite() && x > 0.0;
-        check("scenario.tether.length", pos(self.length), "must be a positive number of metres")?;
-        check("scenario.tether.diameter", pos(self.diameter), "must be a positive number of metres")?;
-        check("scenario.tether.mass_per_metre", pos(self.mass_per_metre), "must be positive [kg/m]")?;
-        check("scenario.tether.weight_in_water", self.weight_in_water.is_finite(), "must be a finite number [N/m]")?;
+        check("scenario.tether.cable.length", pos(self.length), "must be a positive number of metres")?;
+        check("scenario.tether.cable.diameter", pos(self.diameter), "must be a positive number of metres")?;
+        check("scenario.tether.cable.mass_per_metre", pos(self.mass_per_metre), "must be positive [kg/m]")?;
         check(
-            "scenario.tether.cd_normal",
+            "scenario.tether.cable.weight_in_water",
+            self.weight_in_water.is_finite(),
+            "must be a finite number [N/m]",
+        )?;
+        check(
+            "scenario.tether.cable.cd_normal",
             self.cd_normal.is_finite() && self.cd_normal >= 0.0,
             "must not be negative",
         )?;
         check(
-            "scenario.tether.cd_tangential",
+            "scenario.tether.cable.cd_tangential",
             self.cd_tangential.is_finite() && self.cd_tangential >= 0.0,
             "must not be negative",
         )?;
-        check("scenario.tether.axial_stiffness", pos(self.axial_stiffness), "must be positive [N]")?;
+        check("scenario.tether.cable.axial_stiffness", pos(self.axial_stiffness), "must be positive [N]")?;
         check(
-            "scenario.tether.axial_damping_ratio",
+            "scenario.tether.cable.axial_damping_ratio",
             self.axial_damping_ratio.is_finite() && (0.0..1.0).contains(&self.axial_damping_ratio),
             "must be in [0, 1)",
         )?;
-        check("scenario.tether.segments", (2..=MAX_SEGMENTS).contains(&self.segments), "must be between 2 and 64")?;
-        check("scenario.tether.water_density", pos(self.water_density), "must be positive [kg/m^3]")?;
+        check(
+            "scenario.tether.cable.segments",
+            (2..=MAX_SEGMENTS).contains(&self.segments),
+            "must be between 2 and 64",
+        )?;
+        check("scenario.tether.cable.water_density", pos(self.water_density), "must be positive [kg/m^3]")?;
         Ok(())
     }
 
@@ -145,7 +153,7 @@ impl TetherParams {
     pub fn check_step(&self, dt: f64) -> Result<()> {
         let q = dt / self.max_substep();
         check(
-            "scenario.tether.axial_stiffness",
+            "scenario.tether.cable.axial_stiffness",
             q.is_finite() && q <= MAX_SUBSTEPS as f64,
             "too stiff for the plant step: more than 2000 sub-steps per step (lower it, or the segments)",
         )
@@ -207,8 +215,9 @@ fn segment(
 
 impl Tether {
     /// A tether from `top` to `bottom` (NED [m]), at rest. The interior nodes start on the two straight
-    /// legs of a "V" hanging below the chord (each leg half the length) when the cable is longer than the
-    /// chord, or evenly along the chord (stretched) when it is not.
+    /// legs of a "V" hanging below the chord (each leg half the length, so that no segment is stretched,
+    /// whatever the chord's slope) when the cable is longer than the chord, or evenly along the chord
+    /// (stretched) when it is not.
     pub fn new(params: &TetherParams, top: &Vector3<f64>, bottom: &Vector3<f64>) -> Result<Self> {
         params.validate()?;
         let n = params.segments;
@@ -220,9 +229,14 @@ impl Tether {
         let chord = bottom - top;
         let dist = chord.norm();
         let half = params.length / 2.0;
-        // Depth of the V's apex below the chord's midpoint so that each leg is L/2 long.
+        // The V's apex lies on the chord's perpendicular bisector, `sag` from the midpoint so that each leg
+        // is L/2 long, in the direction of the down axis with its component along the chord removed (north
+        // for a vertical chord).
         let sag = if half > dist / 2.0 { sqrt(half * half - dist * dist / 4.0) } else { 0.0 };
-        let apex = top + chord / 2.0 + Vector3::new(0.0, 0.0, sag);
+        let down = Vector3::new(0.0, 0.0, 1.0);
+        let across = if dist > 0.0 { down - chord * (chord.dot(&down) / (dist * dist)) } else { down };
+        let across = if across.norm() > 1e-9 { across / across.norm() } else { Vector3::new(1.0, 0.0, 0.0) };
+        let apex = top + chord / 2.0 + across * sag;
         for (i, p) in pos.iter_mut().enumerate().take(n + 1) {
             let s = i as f64 / n as f64;
             *p = if s <= 0.5 { top + (apex - top) * (2.0 * s) } else { apex + (bottom - apex) * (2.0 * s - 1.0) };
