@@ -272,7 +272,7 @@ TetherOpt = Annotated[
         "--tether",
         help=(
             "Fly on the fibre-optic tether: the documented default cable (150 m, 3.5 mm) from the surface"
-            " above the first waypoint, or the cable of [scenario.tether] (docs/tether.md)."
+            " above the first waypoint, or the cable of \\[scenario.tether] (docs/tether.md)."
         ),
     ),
 ]
