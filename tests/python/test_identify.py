@@ -91,6 +91,8 @@ def test_well_excited_parameters_recovered_within_5_percent(truth_and_logs) -> N
         e = res[f"thrust_scale[{group}]"]
         assert e.identified and abs(e.value - truth[e.name]) / truth[e.name] < 0.05, e
     assert res.rms_residual < 0.2 * res.cost_prior
+    # The truth is logged at its own time: the delays the fit estimates stay at zero.
+    assert max(res.extra["delays"]) < 1e-3, res.extra["delays"]
     # The held-out manoeuvre is predicted: velocity NRMSE of the identified model, against the prior's.
     held_out = next(log for log in logs if log.name == "coast")
     err_id = ident.prediction_error(res.vehicle, held_out)
@@ -104,11 +106,13 @@ def test_well_excited_parameters_recovered_within_5_percent(truth_and_logs) -> N
 def test_with_the_typical_sensors_the_logs_are_measured_and_the_fit_stays_close(seed: int) -> None:
     """Trials logged through the navigation filter (typical DVL, AHRS, pressure sensor, USBL).
 
-    Measured over sensor seeds 1-8 (vehicle seed 3, window 0.25 s): surge and heave damping, the heave
-    added mass, ``B - W`` and the surge and vertical thrust scales within 6 %; yaw linear damping within
-    9 %, but the yaw added inertia 8-24 % high and the yaw quadratic damping 8-12 % low (gyro noise in the
-    regressors biases an equation-error fit; the standard errors do not show it); the surge added mass,
-    7 % of the surge inertia, is never identified and keeps its prior. Seeds 2 and 4 are among the worst.
+    Measured over sensor seeds 1-8 (vehicle seed 3, window 0.25 s): every well-excited parameter within
+    10 % (surge and heave damping, the heave added mass, ``B - W`` and the thrust scales within 6 %, the yaw
+    damping within 5.2 %, the yaw added inertia -5.1 % to +9.5 %, seed 4 the worst); the surge added mass,
+    7 % of the surge inertia, is never identified and keeps its prior. The fit finds the angular rates
+    reported 24.9-25.0 ms late (the delta-angle gyro's mean over its 50 ms interval) and the linear
+    velocities 21-22 ms late; with the logs' times taken as they are, the yaw added inertia came out
+    8-24 % high and the yaw quadratic damping 8-12 % low.
     """
     vehicle, truth = _perturbed(3)
     logs = ident.fly_trials(vehicle, sensors="typical", seed=seed)
@@ -118,32 +122,67 @@ def test_with_the_typical_sensors_the_logs_are_measured_and_the_fit_stays_close(
         assert 0.0 < err[:, 0].max() < 0.02, log.name  # measured, not true; DVL-sized errors
     res = ident.identify([log for log in logs if log.name != "coast"])
     weight = 100.0 * 9.81
-    bounds = {
-        "added_mass[2]": 0.10,
-        "linear_damping[0]": 0.10,
-        "linear_damping[2]": 0.10,
-        "quadratic_damping[0]": 0.10,
-        "quadratic_damping[2]": 0.10,
-        "buoyancy": 0.10,
-        "thrust_scale[surge]": 0.10,
-        "thrust_scale[vertical]": 0.10,
-        "linear_damping[5]": 0.15,
-        "added_mass[5]": 0.30,
-        "quadratic_damping[5]": 0.20,
-    }
-    for name, bound in bounds.items():
+    for name in WELL_EXCITED:
+        if name == "added_mass[0]":
+            continue  # not identified with noise (asserted below)
         e = res[name]
         assert e.identified, name
         if name == "buoyancy":
             err = abs((e.value - weight) - (truth[name] - weight)) / abs(truth[name] - weight)
         else:
             err = abs(e.value - truth[name]) / abs(truth[name])
-        assert err < bound, f"{name}: {e.value} vs {truth[name]} ({100 * err:.1f} %)"
+        assert err < 0.10, f"{name}: {e.value} vs {truth[name]} ({100 * err:.1f} %)"
+    for group in ("surge", "vertical"):
+        e = res[f"thrust_scale[{group}]"]
+        assert e.identified and abs(e.value - truth[e.name]) / truth[e.name] < 0.10, e
+    # Half of the 50 ms gyro interval, found to a tenth of a millisecond.
+    lin, ang = res.extra["delays"]
+    assert abs(ang - 0.025) < 1e-3, res.extra["delays"]
+    assert 0.0 <= lin < 0.05, res.extra["delays"]
     for e in res.estimates:
         if not e.identified:
             assert e.value == e.prior, e
     # The surge added mass is too small a share of the surge inertia for these logs: reported, not invented.
     assert not res["added_mass[0]"].identified
+
+
+def test_a_known_delay_in_the_logs_is_found_and_removed(truth_and_logs) -> None:  # type: ignore[no-untyped-def]
+    """Clean logs whose velocities were written 3 samples (angular) and 1 sample (linear) late."""
+    import dataclasses
+
+    _, truth, logs = truth_and_logs
+    late = []
+    for log in logs:
+        if log.name == "coast":
+            continue
+        nu = log.nu.copy()
+        for j in range(6):
+            nu[:, j] = np.interp(log.t - (1 if j < 3 else 3) * log.dt, log.t, log.nu[:, j])
+        late.append(dataclasses.replace(log, nu=nu))
+    res = ident.identify(late)
+    lin, ang = res.extra["delays"]
+    assert abs(lin - 1 * late[0].dt) < 2e-3 and abs(ang - 3 * late[0].dt) < 2e-3, res.extra["delays"]
+    for name in WELL_EXCITED:
+        if name == "buoyancy":
+            continue
+        err = abs(res[name].value - truth[name]) / abs(truth[name])
+        assert res[name].identified and err < 0.05, f"{name}: {100 * err:.1f} %"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "words"),
+    [
+        ({"delays": "auto"}, "estimate"),
+        ({"delays": (0.0,)}, "pair"),
+        ({"delays": (0.0, math.nan)}, "finite"),
+        ({"max_delay": -1.0}, "between 0 and 50"),
+    ],
+)
+def test_bad_delay_arguments_are_named(truth_and_logs, kwargs, words) -> None:  # type: ignore[no-untyped-def]
+    _, _, logs = truth_and_logs
+    with pytest.raises(blucy.ParameterError, match=words) as info:
+        ident.identify(logs[:1], **kwargs)
+    assert info.value.field in kwargs
 
 
 def test_parameters_the_trials_do_not_excite_are_reported_not_invented(truth_and_logs) -> None:  # type: ignore[no-untyped-def]

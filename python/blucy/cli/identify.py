@@ -95,6 +95,18 @@ def identify_cmd(
     window: Annotated[
         float, typer.Option("--window", help="Smoothing window of the accelerations (s).")
     ] = 0.25,
+    delays: Annotated[
+        str,
+        typer.Option(
+            "--delays",
+            metavar="estimate|LINEAR,ANGULAR",
+            help=(
+                "How late the logs report the linear and the angular velocities against the shaft speeds:"
+                " estimate (fitted with the parameters) or two values in seconds, e.g. 0,0 for the logs'"
+                " times as they are."
+            ),
+        ),
+    ] = "estimate",
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace an existing --out file.")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print the estimates as JSON on stdout.")] = False,
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
@@ -117,7 +129,7 @@ def identify_cmd(
                 f"no log named {holdout!r} (logs: {', '.join(lg.name for lg in read)})", field="--holdout"
             )
         fit_logs = [lg for lg in read if lg.name != holdout]
-        res = identify(fit_logs, as_vehicle(prior), window=window)
+        res = identify(fit_logs, as_vehicle(prior), window=window, delays=_delays(delays))
         atomic_write_text(out, res.to_toml())
         pred = {lg.name: prediction_error(res.vehicle, lg) for lg in held}
         if report is not None:
@@ -156,3 +168,23 @@ def identify_cmd(
         console.print(f"wrote [bold]{escape(str(out))}[/]")
         if not any(e.identified for e in res.estimates):
             err.print("[bold yellow]warning[/]: the logs determined no parameter; the prior is kept")
+
+
+def _delays(text: str) -> str | tuple[float, float]:
+    """``--delays``: ``estimate`` or ``LINEAR,ANGULAR`` in seconds."""
+    from blucy.errors import ParameterError
+
+    if text.strip() == "estimate":
+        return "estimate"
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        lin, ang = (float(p) for p in parts)
+    except ValueError:
+        raise ParameterError(
+            f"must be estimate or LINEAR,ANGULAR in seconds, not {text!r}", field="--delays"
+        ) from None
+    if not (math.isfinite(lin) and math.isfinite(ang) and lin >= 0.0 and ang >= 0.0):
+        raise ParameterError(f"must be two finite, non-negative seconds, not {text!r}", field="--delays")
+    return (lin, ang)

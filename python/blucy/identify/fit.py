@@ -8,6 +8,13 @@ control: added mass, linear and quadratic damping per DOF, the buoyancy ``B`` (h
 of the centre of gravity ``z_g`` (hence the restoring moment ``W BG``) and a thrust scale per thruster
 group. Residuals are weighted per DOF by the spread of the measured acceleration.
 
+Timing: a navigation solution reports its velocities a little late against the shaft speeds (a
+delta-angle gyro measures the mean rate over its sample interval, centred half a sample back; a filter adds
+its own lag). Fitted at the wrong time, the fast changes of a zig-zag read as a larger inertia and a
+smaller quadratic damping. By default the fit therefore also estimates two delays, of the linear and of the
+angular velocities (the velocities are read that much later, from cubic splines of the smoothed
+signals), between 0 and ``max_delay`` samples; with exact timing they come out zero.
+
 Uncertainty: the covariance ``s^2 (J^T J)^+`` of the weighted residuals at the solution, with ``s^2``
 inflated by the residuals' autocorrelation (``1 + 2 sum rho_k``: neighbouring samples are not
 independent), gives a standard error per parameter. A parameter whose relative standard error exceeds
@@ -157,8 +164,14 @@ class IdentificationResult:
             "# Vehicle identified by `blucy identify` from the logs: " + ", ".join(self.logs) + ".",
             "# Equation-error fit of the 6-DOF plant (scipy.optimize.least_squares); standard errors",
             "# from the fit's Jacobian. Parameters the logs do not determine keep the prior value.",
-            "#",
         ]
+        if "delays" in self.extra:
+            lin, ang = self.extra["delays"]
+            lines.append(
+                f"# Velocities read {1e3 * lin:.4g} ms (linear) and {1e3 * ang:.4g} ms (angular) later than"
+                " logged, to align them with the shaft speeds."
+            )
+        lines.append("#")
         width = max(len(e.name) for e in self.estimates)
         for e in self.estimates:
             if e.identified:
@@ -195,8 +208,67 @@ def _savgol(x: npt.NDArray[np.float64], dt: float, window_s: float, deriv: int) 
     return savgol_filter(x, n, 3, deriv=deriv, delta=dt, axis=0)
 
 
+class _Smoothed:
+    """The logs checked, smoothed and differentiated once; :meth:`at` shifts the velocities in time."""
+
+    def __init__(self, logs: Sequence[TrialLog], window: float, trim: float, max_delay: float) -> None:
+        from scipy.interpolate import CubicSpline
+
+        self.parts: list[tuple[npt.NDArray[np.float64], ...]] = []
+        self.slices: list[slice] = []
+        for log in logs:
+            name = log.source or log.name
+            if len(log) < 50:
+                raise ParameterError(
+                    f"too short to identify from ({len(log)} samples; at least 50)", field=name
+                )
+            dt = log.dt
+            steps = np.diff(log.t)
+            if not (dt > 0 and np.all(np.abs(steps - dt) < 1e-6 + 1e-3 * dt)):
+                raise ParameterError("time must increase in even steps (resample the log first)", field=name)
+            for label, arr in (("eta", log.eta), ("nu", log.nu), ("rpm", log.rpm)):
+                if not np.all(np.isfinite(arr)):
+                    row = int(np.argwhere(~np.isfinite(arr))[0, 0])
+                    raise ParameterError(
+                        f"{label} is not finite at sample {row} (t = {log.t[row]:g} s)", field=name
+                    )
+            k = max(round(trim / dt), math.ceil(max_delay / dt) + 1)
+            if len(log) <= 2 * k + 10:
+                raise ParameterError(
+                    f"too short to identify from ({len(log)} samples, {2 * k} trimmed at the ends)",
+                    field=name,
+                )
+            x = np.column_stack([log.eta, log.nu, log.rpm])
+            xs, nd = _savgol(x, dt, window, 0), _savgol(log.nu, dt, window, 1)
+            t = log.t - log.t[0]
+            # Cubic splines of the velocities and accelerations: a shift between samples is smooth in the
+            # delay (linear interpolation would kink at every sample and low-pass the signal).
+            spline = CubicSpline(t, np.column_stack([xs[:, 6:12], nd]), axis=0) if max_delay > 0 else None
+            self.parts.append((t, xs, nd, spline))
+            self.slices.append(slice(k, len(log) - k))
+
+    def at(self, delays: tuple[float, float]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """States and accelerations, ``(u, v, w)`` read ``delays[0]`` later, ``(p, q, r)`` ``delays[1]``."""
+        states, acc = [], []
+        for (t, xs, nd, spline), sl in zip(self.parts, self.slices, strict=True):
+            x, a = xs[sl].copy(), nd[sl].copy()
+            for group, d in enumerate(delays):
+                if d != 0.0 and spline is not None:
+                    cols = slice(3 * group, 3 * group + 3)
+                    both = spline(t[sl] + d)
+                    x[:, 6 + 3 * group : 9 + 3 * group] = both[:, cols]
+                    a[:, cols] = both[:, 6 + 3 * group : 9 + 3 * group]
+            states.append(x)
+            acc.append(a)
+        return np.vstack(states), np.vstack(acc)
+
+
 def prepare(
-    logs: Sequence[TrialLog], *, window: float = 0.25, trim: float = 1.0
+    logs: Sequence[TrialLog],
+    *,
+    window: float = 0.25,
+    trim: float = 1.0,
+    delays: tuple[float, float] = (0.0, 0.0),
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """States and measured accelerations of the logs, stacked: the data of the fit.
 
@@ -208,6 +280,9 @@ def prepare(
         Length of the Savitzky-Golay window [s] (cubic) for the derivative and the smoothing.
     trim : float, optional
         Seconds dropped at each end of a log (filter edge effects).
+    delays : (float, float), optional
+        How late [s] the logs report the linear ``(u, v, w)`` and the angular ``(p, q, r)`` velocities
+        against the shaft speeds: the velocities are read that much later (cubic splines).
 
     Returns
     -------
@@ -221,29 +296,7 @@ def prepare(
     ParameterError
         A log that is too short, not evenly sampled, or has NaNs.
     """
-    states, acc = [], []
-    for log in logs:
-        name = log.source or log.name
-        if len(log) < 50:
-            raise ParameterError(f"too short to identify from ({len(log)} samples; at least 50)", field=name)
-        dt = log.dt
-        steps = np.diff(log.t)
-        if not (dt > 0 and np.all(np.abs(steps - dt) < 1e-6 + 1e-3 * dt)):
-            raise ParameterError("time must increase in even steps (resample the log first)", field=name)
-        for label, arr in (("eta", log.eta), ("nu", log.nu), ("rpm", log.rpm)):
-            if not np.all(np.isfinite(arr)):
-                row = int(np.argwhere(~np.isfinite(arr))[0, 0])
-                raise ParameterError(
-                    f"{label} is not finite at sample {row} (t = {log.t[row]:g} s)", field=name
-                )
-        k = round(trim / dt)
-        x = np.column_stack([log.eta, log.nu, log.rpm])
-        xs = _savgol(x, dt, window, 0)
-        nd = _savgol(log.nu, dt, window, 1)
-        sl = slice(k, len(log) - k)
-        states.append(xs[sl])
-        acc.append(nd[sl])
-    return np.vstack(states), np.vstack(acc)
+    return _Smoothed(logs, window, trim, max(abs(d) for d in delays)).at(delays)
 
 
 def _correlation_inflation(res: npt.NDArray[np.float64], max_lag: int = 400) -> float:
@@ -278,6 +331,8 @@ def identify(
     *,
     max_rel_se: float = 0.10,
     window: float = 0.25,
+    delays: str | tuple[float, float] = "estimate",
+    max_delay: float = 4.0,
 ) -> IdentificationResult:
     """Estimate the control-relevant parameters of a vehicle from its trial logs.
 
@@ -292,6 +347,12 @@ def identify(
     window : float, optional
         Savitzky-Golay window [s] for the measured accelerations: short for clean logs (the default suits
         simulated trials at 20 Hz), longer for noisy ones.
+    delays : "estimate" or (float, float), optional
+        How late [s] the logs report the linear and the angular velocities against the shaft speeds:
+        ``"estimate"`` (default) fits them with the parameters; a pair fixes them (``(0, 0)``: the logs'
+        times as they are). The values used are in ``extra["delays"]``.
+    max_delay : float, optional
+        With ``delays="estimate"``, the largest delay, in sample intervals (delays are never negative).
 
     Returns
     -------
@@ -301,7 +362,7 @@ def identify(
     Raises
     ------
     ParameterError
-        No logs, bad logs, or logs that excite nothing (no motion and no thrust).
+        No logs, bad logs, logs that excite nothing (no motion and no thrust), or bad ``delays``.
     """
     from scipy.optimize import least_squares
 
@@ -309,9 +370,28 @@ def identify(
         raise ParameterError("at least one log is needed", field="logs")
     prior = prior or _core.Vehicle.default()
     base = tomllib.loads(prior.to_toml())
-    states, meas = prepare(logs, window=window)
+    fixed: tuple[float, float] | None = None
+    if isinstance(delays, str):
+        if delays != "estimate":
+            raise ParameterError(f'must be "estimate" or a pair of seconds, not {delays!r}', field="delays")
+    else:
+        try:
+            fixed = (float(delays[0]), float(delays[1]))
+        except (TypeError, ValueError, IndexError):
+            raise ParameterError(
+                f"must be a pair of seconds (linear, angular), not {delays!r}", field="delays"
+            ) from None
+        if not all(math.isfinite(d) for d in fixed):
+            raise ParameterError(f"must be finite, not {delays!r}", field="delays")
+    if not (math.isfinite(max_delay) and 0.0 <= max_delay <= 50.0):
+        raise ParameterError(f"must be between 0 and 50 samples, not {max_delay!r}", field="max_delay")
+    dt = min(log.dt for log in logs) if all(len(log) > 1 for log in logs) else 1.0
+    reach = max(abs(d) for d in fixed) if fixed is not None else max_delay * dt
+    data = _Smoothed(logs, window, 1.0, reach)
+    states, meas = data.at(fixed or (0.0, 0.0))
     if np.ptp(states[:, 6:12], axis=0).max() < 1e-4 and np.abs(states[:, 12:]).max() < 1.0:
         raise ParameterError("the logs show no motion and no thrust: nothing to identify from", field="logs")
+    n_par = len(PARAMETERS)
     p0 = np.array([_get(base, p) for p in PARAMETERS])
     scale = np.where(np.abs(p0) > 1e-9, np.abs(p0), 1.0)
     weight = 1.0 / np.maximum(meas.std(axis=0), 1e-6)
@@ -328,21 +408,31 @@ def identify(
         / scale
     )
     hi = np.array([0.0 if p.key == "added_mass" else np.inf for p in PARAMETERS]) / scale
+    if fixed is None:
+        # The two delays join the fit, in sample intervals, never negative: a log reports a velocity late
+        # (sensor, filter, logger), not before the shaft speeds that cause it.
+        lo, hi = np.r_[lo, 0.0, 0.0], np.r_[hi, max_delay, max_delay]
 
     def model(theta: npt.NDArray[np.float64]) -> _core.Vehicle:
         doc = copy.deepcopy(base)
-        for p, v in zip(PARAMETERS, theta * scale, strict=True):
+        for p, v in zip(PARAMETERS, theta[:n_par] * scale, strict=True):
             _set(doc, p, float(v))
         return _vehicle(doc)
 
     def residual(theta: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        if fixed is None:
+            x, m = data.at((float(theta[n_par]) * dt, float(theta[n_par + 1]) * dt))
+        else:
+            x, m = states, meas
         try:
-            pred = _core.plant_accelerations(model(theta), states)
+            pred = _core.plant_accelerations(model(theta), x)
         except (ValueError, RuntimeError):
-            return np.full(meas.size, 1e3)
-        return ((pred - meas) * weight).ravel()
+            return np.full(m.size, 1e3)
+        return ((pred - m) * weight).ravel()
 
-    x0 = np.clip(p0 / scale, lo + 1e-9, hi - 1e-9)
+    x0 = np.clip(p0 / scale, lo[:n_par] + 1e-9, hi[:n_par] - 1e-9)
+    if fixed is None:
+        x0 = np.r_[x0, 0.25, 0.25]  # strictly inside the bounds, as the trust region needs
     r0 = residual(x0)
     sol = least_squares(
         residual,
@@ -356,14 +446,15 @@ def identify(
         max_nfev=200 * len(x0),
     )
     jac, res = sol.jac, sol.fun
+    used = fixed if fixed is not None else (float(sol.x[n_par]) * dt, float(sol.x[n_par + 1]) * dt)
     dof = max(1, res.size - len(x0))
     # Residuals of neighbouring samples are correlated (smoothing, unmodelled dynamics): inflate the
     # variance by 1 + 2 sum(rho_k), the ratio of samples to effectively independent ones.
     s2 = float(res @ res) / dof * _correlation_inflation(res.reshape(-1, 6))
     col = np.linalg.norm(jac, axis=0)
     cov = np.linalg.pinv(jac.T @ jac, rcond=1e-12) * s2
-    se = np.sqrt(np.maximum(np.diag(cov), 0.0)) * scale
-    est = sol.x * scale
+    se = np.sqrt(np.maximum(np.diag(cov)[:n_par], 0.0)) * scale
+    est = sol.x[:n_par] * scale
     estimates, final = [], []
     for i, p in enumerate(PARAMETERS):
         moved = col[i] > 1e-8 * max(col.max(), 1e-300)
@@ -382,7 +473,7 @@ def identify(
         logs=[log.source or log.name for log in logs],
         rms_residual=float(np.sqrt(np.mean(res**2))),
         cost_prior=float(np.sqrt(np.mean(r0**2))),
-        extra={"nfev": int(sol.nfev), "samples": int(states.shape[0])},
+        extra={"nfev": int(sol.nfev), "samples": int(states.shape[0]), "delays": used},
     )
 
 
