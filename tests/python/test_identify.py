@@ -298,3 +298,36 @@ def test_logs_without_excitation_too_short_or_with_nans_are_refused(truth_and_lo
         ident.identify([uneven])
     with pytest.raises(blucy.ParameterError):
         ident.identify([])
+
+
+def test_trials_then_identify_from_the_command_line(tmp_path: Path) -> None:
+    from conftest import blucy_cli
+
+    blucy_cli("trials", "--manoeuvres", "surge,heave,coast", "--out", "logs", cwd=tmp_path, expect=0)
+    logs = sorted(str(p.relative_to(tmp_path)) for p in (tmp_path / "logs").glob("trial_*.csv"))
+    assert len(logs) == 3, logs
+    bad = blucy_cli("identify", *logs, "--delays", "0.1", "--out", "v.toml", cwd=tmp_path, expect=2)
+    assert "--delays" in bad.stderr and "Traceback" not in bad.stderr
+    blucy_cli(
+        "identify",
+        *logs,
+        "--holdout",
+        "trial_coast",
+        "--delays",
+        "0,0",
+        "--out",
+        "v.toml",
+        cwd=tmp_path,
+        expect=0,
+    )
+    text = (tmp_path / "v.toml").read_text()
+    assert "Velocities read 0 ms (linear) and 0 ms (angular) later" in text
+    vehicle = blucy.load_vehicle(tmp_path / "v.toml")
+    # Surge and heave damping of the default vehicle, identified from its own clean logs.
+    doc, prior = tomllib.loads(vehicle.to_toml()), tomllib.loads(blucy.Vehicle.default().to_toml())
+    for key, i in (("linear_damping", 0), ("quadratic_damping", 2)):
+        assert abs(doc[key][i] - prior[key][i]) <= 0.02 * abs(prior[key][i]), (
+            key,
+            doc[key][i],
+            prior[key][i],
+        )
