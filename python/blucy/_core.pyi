@@ -90,7 +90,10 @@ def simulate(
     config: Config,
     progress: Callable[[float], bool | None] | None = None,
 ) -> dict[str, Any]:
-    """Run one closed loop in Rust (GIL released); returns {"columns", "status", "metrics", "legs"}."""
+    """Run one closed loop in Rust (GIL released); returns {"columns", "status", "metrics", "legs"}.
+
+    With a tether also "tether_shapes": {"t": (k,), "nodes": (k, segments + 1, 3)}, NED m.
+    """
 
 def metric_schema() -> list[tuple[str, str, str]]:
     """``(name, unit, description)`` of every metric, in the core's order (docs/metrics.md)."""

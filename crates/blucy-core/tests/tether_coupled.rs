@@ -66,8 +66,8 @@ fn the_estimate_follows_the_tether_force() {
     // NAISMC on the survey (Case 1: no other disturbance), after its first 60 s (the dive and the
     // network's first learning). The network-plus-observer estimate is the lumped uncertainty of the
     // design model (docs/model.md): with the tether it is the tether's wrench plus the design model's own
-    // error, so it cannot match the tether exactly. Measured (docs/tether.md): correlations 0.87 (u),
-    // 0.73 (w), 0.90 (r) with the tether, and 0.02, 0.15, -0.04 between the same tether series and the
+    // error, so it cannot match the tether exactly. Measured (docs/tether.md): correlations 0.92 (u),
+    // 0.69 (w), 0.91 (r) with the tether, and 0.00, 0.14, -0.03 between the same tether series and the
     // estimate of the same survey flown without a tether (the path alone does not correlate them). The
     // thresholds 0.7 in u and r and 0.5 in w sit below the first and well above the second: a controller
     // whose estimate ignored the tether, or a tether force that did not reach the plant, fails. In w the

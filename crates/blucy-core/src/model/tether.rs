@@ -279,12 +279,19 @@ impl Tether {
 
     /// Drag on node `i` in the current `v_c` (eq T3), with the node's share `share * l0` of the cable.
     fn drag(&self, i: usize, v_c: &Vector3<f64>, share: f64) -> (Vector3<f64>, f64, f64) {
+        let v = self.vel.get(i).copied().unwrap_or_else(Vector3::zeros);
+        self.drag_at(i, &v, v_c, share)
+    }
+
+    /// Drag on node `i`'s share `share * l0` of the cable moving at `v` (eq T3): the force, and the
+    /// scalar damping coefficients of its normal and tangential parts.
+    fn drag_at(&self, i: usize, v: &Vector3<f64>, v_c: &Vector3<f64>, share: f64) -> (Vector3<f64>, f64, f64) {
         // Tangent: the chord of the node's neighbours (one-sided at the ends).
         let prev = self.pos.get(i.saturating_sub(1)).copied().unwrap_or_else(Vector3::zeros);
         let next = self.pos.get((i + 1).min(self.n)).copied().unwrap_or_else(Vector3::zeros);
         let d = next - prev;
         let t = if d.norm() > 0.0 { d / d.norm() } else { Vector3::zeros() };
-        let vr = self.vel.get(i).copied().unwrap_or_else(Vector3::zeros) - v_c;
+        let vr = v - v_c;
         let vt = t * t.dot(&vr);
         let vn = vr - vt;
         let q = 0.5 * self.params.water_density * self.params.diameter * self.l0 * share;
@@ -294,19 +301,29 @@ impl Tether {
         (-(vn * cn + vt * ct), cn, ct)
     }
 
+    /// Drag on the half segment lumped at end node `end` (0 or `n`), next to node `inner`: evaluated at
+    /// the velocity of the half segment's midpoint, `3/4 v_end + 1/4 v_inner` (the midpoint rule, as for
+    /// the interior nodes' full segments; the end node's own velocity would overstate it by O(l0) when
+    /// the vehicle tows the cable).
+    fn end_drag(&self, end: usize, inner: usize, v_c: &Vector3<f64>) -> Vector3<f64> {
+        let ve = self.vel.get(end).copied().unwrap_or_else(Vector3::zeros);
+        let vi = self.vel.get(inner).copied().unwrap_or_else(Vector3::zeros);
+        self.drag_at(end, &(ve * 0.75 + vi * 0.25), v_c, 0.5).0
+    }
+
     /// Force of the cable on the vehicle at its attachment point in the current `v_c` (NED [N]): the
     /// tension of the last segment plus the weight and drag of the half segment lumped at that node.
     pub fn force_on_vehicle(&self, v_c: &Vector3<f64>) -> Vector3<f64> {
         let (e, _, t) = self.segment(self.n - 1);
         let weight = Vector3::new(0.0, 0.0, self.params.weight_in_water * self.l0 / 2.0);
-        -e * t + weight + self.drag(self.n, v_c, 0.5).0
+        -e * t + weight + self.end_drag(self.n, self.n - 1, v_c)
     }
 
     /// Force of the cable on the surface attachment (NED [N]), analogous to [`Self::force_on_vehicle`].
     pub fn force_on_surface(&self, v_c: &Vector3<f64>) -> Vector3<f64> {
         let (e, _, t) = self.segment(0);
         let weight = Vector3::new(0.0, 0.0, self.params.weight_in_water * self.l0 / 2.0);
-        e * t + weight + self.drag(0, v_c, 0.5).0
+        e * t + weight + self.end_drag(0, 1, v_c)
     }
 
     /// Mechanical energy of the interior nodes: kinetic (with added mass), potential of the weight in
