@@ -2,26 +2,18 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import blucy_cli
 
 import blucy
 from blucy.config import apply_overrides, case_config, config_from_toml
 from blucy.errors import ConfigError, MissionError, ParameterError
 from blucy.schema import SIGNALS, header
 
-
-def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, COLUMNS="300")
-    return subprocess.run(
-        [sys.executable, "-m", "blucy", *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=600
-    )
+_cli = blucy_cli
 
 
 def test_tether_override_switches_on_the_configured_cable():
