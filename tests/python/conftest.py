@@ -7,7 +7,7 @@ Hypothesis profiles (selected by the environment variable ``BLUCY_HYPOTHESIS_PRO
     test), no deadline (the 2-core CI machine is shared, timings belong in benchmarks), no example database,
     and a reproduction blob printed with every failure. Keeps the whole Python suite within a minute or two.
 ``deep``
-    A long randomized search for local or nightly runs: 20x the examples, the example database on, so that
+    A long randomized search for local or nightly runs: 10x the examples, the example database on, so that
     a failure found once is replayed first next time. Run it with
     ``BLUCY_HYPOTHESIS_PROFILE=deep python -m pytest -q tests/python``.
 
@@ -30,7 +30,7 @@ REPO = Path(__file__).resolve().parents[2]
 #: Environment variable that selects the hypothesis profile.
 PROFILE_ENV = "BLUCY_HYPOTHESIS_PROFILE"
 #: Examples per property in the CI profile.
-CI_EXAMPLES = 40
+CI_EXAMPLES = 400
 
 settings.register_profile(
     "ci",
@@ -42,7 +42,7 @@ settings.register_profile(
 )
 settings.register_profile(
     "deep",
-    max_examples=20 * CI_EXAMPLES,
+    max_examples=10 * CI_EXAMPLES,
     deadline=None,
     derandomize=False,
     print_blob=True,

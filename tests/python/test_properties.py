@@ -522,7 +522,7 @@ def test_ci_profile_is_bounded_and_reproducible():
     assert s.derandomize
     assert s.deadline is None
     assert s.database is None
-    assert 10 <= s.max_examples <= 100
+    assert 100 <= s.max_examples <= 1000
 
 
 @given(
