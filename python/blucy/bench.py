@@ -14,6 +14,8 @@ These are measurements, not tests: they print numbers for the README and the iss
   step, written in numpy (:class:`NumpyPlant`), for a few hundred to thousand steps; and the same loop
   calling the Rust plant step (``Vehicle.rk4_step``) from Python. Their µs per step against the Rust
   closed loop's (guidance, NAISMC, allocation, thrusters, RK4 and logging) and the ratios.
+- **Floors** (:mod:`blucy.bench_floors`): the closed-loop step, ``blucy simulate`` with and without its
+  figures and ``Vehicle.derivative`` (per call and batched), each beside its floor.
 - **Monte Carlo** (``--montecarlo N``): N Case 2 runs on 1 thread and on all cores, the speed-up and the
   time of 1000 runs extrapolated from the all-core rate.
 """
@@ -427,6 +429,7 @@ def run_bench(
     montecarlo_runs: int = 0,
     python_steps: int | None = None,
     isolate: bool = True,
+    floors: bool = True,
 ) -> dict[str, Any]:
     """All the measurements of this module.
 
@@ -441,13 +444,16 @@ def run_bench(
         many).
     isolate : bool, optional
         Run each scaling point in its own process (for its peak RSS).
+    floors : bool, optional
+        Also measure the speed floors (:func:`blucy.bench_floors.bench_floors`: the closed-loop step, the
+        ``blucy simulate`` command with and without figures, ``Vehicle.derivative``).
 
     Returns
     -------
     dict
         ``case1``, ``scaling`` (rows), ``fit`` (exponents per decimation), ``python_loop`` (``numpy``,
         ``binding``), ``ratio`` (numpy-loop µs per step over the Rust closed loop's), ``ratio_binding``
-        and, if asked, ``montecarlo``.
+        and, if asked, ``floors`` and ``montecarlo``.
     """
     case1 = bench_case1(repeat=3 if quick else 5)
     scaling = bench_scaling(QUICK_STEPS if quick else FULL_STEPS, repeat=2 if quick else 3, isolate=isolate)
@@ -471,6 +477,10 @@ def run_bench(
         "ratio": loop["numpy"]["us_per_step"] / case1["us_per_step"],
         "ratio_binding": loop["binding"]["us_per_step"] / case1["us_per_step"],
     }
+    if floors:
+        from blucy.bench_floors import bench_floors
+
+        report["floors"] = bench_floors(case1, quick=quick)
     if montecarlo_runs > 0:
         report["montecarlo"] = bench_montecarlo(montecarlo_runs)
     return report
@@ -544,6 +554,10 @@ def format_report(report: dict[str, Any]) -> list[tuple[str, str, str]]:
             "Python-driven plant-only step over the whole Rust closed-loop step",
         )
     )
+    if "floors" in report:
+        from blucy.bench_floors import floor_rows
+
+        rows += floor_rows(report["floors"])
     mc = report.get("montecarlo")
     if mc:
         rows.append(

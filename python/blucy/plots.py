@@ -140,6 +140,21 @@ def _plan_axes(ax, title: str) -> None:
     ax.set_title(title)
 
 
+def _panel(ax, ylabel: str | None, *, fontsize: float | None = None, legend: dict | None = None) -> None:
+    """Finish a panel: its y label (``fontsize``), the light grid, a legend (``legend``: its keywords)."""
+    if ylabel is not None:
+        ax.set_ylabel(ylabel, **({} if fontsize is None else {"fontsize": fontsize}))
+    ax.grid(True, lw=0.3)
+    if legend is not None:
+        ax.legend(**legend)
+
+
+def _time_label(*axes) -> None:
+    """Label the time axis of ``axes`` (the bottom row of a grid sharing it)."""
+    for ax in axes:
+        ax.set_xlabel("t [s]")
+
+
 def _time_grid(
     results: Sequence[Run],
     shape: tuple[int, int],
@@ -155,16 +170,13 @@ def _time_grid(
     """
     fig = _figure(*size)
     axes = fig.subplots(*shape, sharex=True)
-    label_kw = {} if ylabel_size is None else {"fontsize": ylabel_size}
     for ax, (name, series) in zip(axes.flat, panels, strict=True):
         for i, res in enumerate(results):
             y = series(res)
             if y is not None:
                 ax.plot(res.t, y, _style(i), lw=lw, label=_label(res, i))
-        ax.set_ylabel(name, **label_kw)
-        ax.grid(True, lw=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel("t [s]")
+        _panel(ax, name, fontsize=ylabel_size)
+    _time_label(*axes[-1])
     axes[0, 0].legend(fontsize=7)
     return fig, axes
 
@@ -249,8 +261,7 @@ def path(results: Sequence[Run], mission: Mission | None = None) -> Figure:
     mark_plan(ax, results)
     if events := _events_title(results):
         fig.suptitle(f"{events}\n(x: failure, o: detected, *: fail-safe)", fontsize=8)
-    ax.grid(True, lw=0.3)
-    ax.legend(fontsize=7)
+    _panel(ax, None, legend={"fontsize": 7})
     return fig
 
 
@@ -392,12 +403,10 @@ def rpm(results: Sequence[Run]) -> Figure:
             for sign in (1, -1):
                 ax.axhline(sign * limit, color="tab:red", ls="--", lw=0.8)
         name = _ROLE_NAMES[k] if k < len(_ROLE_NAMES) else ""
-        ax.set_ylabel(f"T{k + 1} {name}\n[rpm]", fontsize=8)
-        ax.grid(True, lw=0.3)
+        _panel(ax, f"T{k + 1} {name}\n[rpm]", fontsize=8)
     for ax in list(axes.flat)[len(active) :]:
         ax.set_visible(False)
-    for ax in axes[-1]:
-        ax.set_xlabel("t [s]")
+    _time_label(*axes[-1])
     if active:
         axes.flat[0].legend(fontsize=6, ncol=2)
     title = (
@@ -442,13 +451,10 @@ def errors(results: Sequence[Run]) -> Figure:
         depth = m.get("depth_rms", math.nan)
         ax_y.plot(res.t, res.y_e, ls, lw=0.9, label=f"{lab}: RMS on straight legs {xte:.3f} m")
         ax_z.plot(res.t, res.z_e, ls, lw=0.9, label=f"{lab}: RMS after settling {depth:.3f} m")
-    ax_y.set_ylabel("cross-track error y_e [m]")
-    ax_z.set_ylabel("depth error z_e [m]")
-    ax_z.set_xlabel("t [s]")
-    for ax in (ax_y, ax_z):
+    for ax, name in ((ax_y, "cross-track error y_e [m]"), (ax_z, "depth error z_e [m]")):
         ax.axhline(0.0, color="k", lw=0.5)
-        ax.grid(True, lw=0.3)
-        ax.legend(fontsize=7)
+        _panel(ax, name, legend={"fontsize": 7})
+    _time_label(ax_z)
     for ax in (ax_y, ax_z):
         mark_times(ax, results)
     title = "path-following errors (positive y_e: starboard of the path; positive z_e: too deep)"
@@ -494,11 +500,9 @@ def tracking(results: Sequence[Run]) -> Figure:
         axes[3].plot(res.t, psi * deg, ls, lw=1.0, label=f"psi ({lab})")
         axes[3].plot(res.t, psi_d * deg, ls, lw=0.7, color="k", alpha=0.6, label=f"psi_d ({lab})")
     for ax, name in zip(axes, ("u [m/s]", "w [m/s]", "r [deg/s]", "psi [deg] (unwrapped)"), strict=True):
-        ax.set_ylabel(name)
-        ax.grid(True, lw=0.3)
-        ax.legend(fontsize=6, ncol=4)
+        _panel(ax, name, legend={"fontsize": 6, "ncol": 4})
         mark_times(ax, results)
-    axes[-1].set_xlabel("t [s]")
+    _time_label(axes[-1])
     if events := _events_title(results):
         fig.suptitle(events, fontsize=8)
     return fig
@@ -522,10 +526,8 @@ def weights(results: Sequence[Run]) -> Figure:
     ax = fig.add_subplot(1, 1, 1)
     for i, res in enumerate(results):
         ax.plot(res.t, res.w_norm, _style(i), lw=1.0, label=_label(res, i))
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("||W_hat||")
-    ax.grid(True, lw=0.3)
-    ax.legend(fontsize=7)
+    _time_label(ax)
+    _panel(ax, "||W_hat||", legend={"fontsize": 7})
     ax.set_title("RBF network weights")
     return fig
 
@@ -579,14 +581,9 @@ def estimate(results: Sequence[Run]) -> Figure:
                 bounds.add(float(d_max[j]))
         for b in sorted(bounds):
             ax_d.axhline(b * scale, color="tab:red", ls="--", lw=0.8, label=f"bound d_max = {b * scale:.3g}")
-        ax_e.set_ylabel(f"{ch} channel [{unit}]", fontsize=8)
-        ax_d.set_ylabel(f"D_hat {ch} [{unit}]", fontsize=8)
-        for ax in (ax_e, ax_d):
-            ax.grid(True, lw=0.3)
-        ax_e.legend(fontsize=6, ncol=2)
-        ax_d.legend(fontsize=6)
-    for ax in axes[-1]:
-        ax.set_xlabel("t [s]")
+        _panel(ax_e, f"{ch} channel [{unit}]", fontsize=8, legend={"fontsize": 6, "ncol": 2})
+        _panel(ax_d, f"D_hat {ch} [{unit}]", fontsize=8, legend={"fontsize": 6})
+    _time_label(*axes[-1])
     axes[0, 0].set_title("estimated uncertainty vs true external disturbance")
     axes[0, 1].set_title("observer gains D_hat and their bound")
     return fig
@@ -660,11 +657,7 @@ def comparison(results: Sequence[Run], mission: Mission | None = None) -> Figure
         ax1.plot(res.t, res.y_e, ls, lw=0.9, label=_label(res, i))
         ax2.plot(res.t, res.nu[:, 0] - res.x_r[:, 0], ls, lw=0.9, label=_label(res, i))
     _plan_axes(ax0, "path")
-    ax1.set_xlabel("t [s]")
-    ax1.set_ylabel("cross-track error y_e [m]")
-    ax2.set_xlabel("t [s]")
-    ax2.set_ylabel("u - u_r [m/s]")
-    for ax in (ax0, ax1, ax2):
-        ax.grid(True, lw=0.3)
-        ax.legend(fontsize=7)
+    _time_label(ax1, ax2)
+    for ax, name in ((ax0, None), (ax1, "cross-track error y_e [m]"), (ax2, "u - u_r [m/s]")):
+        _panel(ax, name, legend={"fontsize": 7})
     return fig

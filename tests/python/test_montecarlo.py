@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import signal
 import subprocess
@@ -18,6 +19,7 @@ from conftest import blucy_cli
 import blucy
 from blucy import _core
 from blucy.bench import NumpyPlant, fit_exponent
+from blucy.bench_floors import BATCH_STATES, FLOORS, STEP_STEPS
 from blucy.montecarlo import HIGHER_IS_BETTER, KEY_METRICS, MonteCarloResult
 
 RUNS = 8
@@ -257,9 +259,18 @@ def test_bench_quick(tmp_path):
         assert 0.95 < fit["nbytes_exponent"] < 1.05
     by = {(r["steps"], r["decimation"]): r["log_nbytes"] for r in report["scaling"]}
     assert by[(100_000, 1)] == pytest.approx(10 * by[(100_000, 10)], rel=1e-3)
+    # The floors: every figure measured (a positive, finite time), the commands wrote their files.
+    floors = report["floors"]
+    assert set(floors["values"]) == set(FLOORS)
+    assert all(math.isfinite(v) and v > 0 for v in floors["values"].values())
+    assert floors["closed_loop_step"]["steps"] == STEP_STEPS
+    assert floors["simulate"]["files"] > floors["simulate_no_plots"]["files"] > 0
+    assert floors["derivative"]["batch_states"] == BATCH_STATES
 
     table = run_cli("bench", "--quick", "--python-steps", "50", cwd=tmp_path).stdout
-    for row in ("case1 end to end", "decimation=1", "decimation=10", "growth exponent", "plain-Python loop"):
+    rows = ("case1 end to end", "decimation=1", "decimation=10", "growth exponent", "plain-Python loop")
+    rows += ("closed-loop step from Python", "blucy simulate --no-plots", "Vehicle.derivative per call")
+    for row in (*rows, "Vehicle.derivative_batch"):
         assert row in table, row
 
 

@@ -1,0 +1,234 @@
+"""The speed floors ``blucy bench`` measures from Python, beside the floor each must stay under.
+
+- **closed-loop step**: Case 1 run for :data:`STEP_STEPS` plant steps with the log kept every
+  :data:`STEP_DECIMATION`-th step, so that the time per step is guidance, NAISMC, allocation, thrusters
+  and RK4 (and the call from Python), best of a few.
+- **Case 1**: ``blucy.simulate(case=1)`` end to end (:func:`blucy.bench.bench_case1`).
+- **simulate** and **simulate --no-plots**: the command ``blucy simulate`` with its defaults (both
+  cases, logs, maps and, without ``--no-plots``, the figures), a fresh process each time, wall clock from
+  start to exit, best of a few.
+- **derivative**: ``Vehicle.derivative(x, tau)`` called from a Python loop (numpy arrays in and out), and
+  ``Vehicle.derivative_batch`` per state for :data:`BATCH_STATES` states at once.
+
+The component floors of the Rust core (NAISMC update, allocation, instructions per step) are measured by
+``cargo bench`` (criterion and instruction counts), not from here.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import tempfile
+import time
+import timeit
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "BATCH_STATES",
+    "FLOORS",
+    "STEP_DECIMATION",
+    "STEP_STEPS",
+    "bench_derivative",
+    "bench_floors",
+    "bench_simulate_command",
+    "bench_step",
+    "floor_rows",
+]
+
+#: The floors: measurement -> (floor, unit). The values are compared in the table, never asserted.
+FLOORS: dict[str, tuple[float, str]] = {
+    "closed_loop_step_us": (0.8, "µs"),
+    "case1_ms": (15.0, "ms"),
+    "simulate_s": (2.0, "s"),
+    "simulate_no_plots_s": (0.5, "s"),
+    "derivative_us": (0.3, "µs"),
+}
+
+#: Plant steps of the closed-loop step measurement.
+STEP_STEPS = 100_000
+#: Its log decimation (one row in a thousand: the log's cost out of the per-step time).
+STEP_DECIMATION = 1000
+#: States of one ``derivative_batch`` call.
+BATCH_STATES = 10_000
+
+#: A state and wrench of a vehicle under way (surge 0.5 m/s, a little heave and yaw), for the derivative.
+_X = np.array([10.0, -3.0, 5.0, 0.01, 0.05, 0.7, 0.5, 0.01, 0.05, 0.002, 0.004, 0.02])
+_TAU = np.array([20.0, 0.0, 4.0, 0.0, 0.5, 1.0])
+
+
+def bench_step(repeat: int = 3) -> dict[str, Any]:
+    """Time the closed loop per plant step from Python (Case 1, log decimated by :data:`STEP_DECIMATION`).
+
+    Parameters
+    ----------
+    repeat : int, optional
+        Runs; the best is kept.
+
+    Returns
+    -------
+    dict
+        ``steps``, ``time_s``, ``us_per_step``, ``decimation``.
+    """
+    import blucy
+    from blucy.bench import scaling_config
+
+    cfg = scaling_config(STEP_STEPS, STEP_DECIMATION)
+    mission = blucy.bundled_mission("paper_survey")
+    vehicle = blucy.Vehicle.default()
+    best, steps = math.inf, 0
+    for _ in range(max(1, repeat)):
+        t0 = time.perf_counter()
+        res = blucy.simulate(mission, vehicle, cfg)
+        best = min(best, time.perf_counter() - t0)
+        steps = int(res.status.step)
+    per_step = best / max(steps, 1) * 1e6
+    return {"steps": steps, "time_s": best, "us_per_step": per_step, "decimation": STEP_DECIMATION}
+
+
+def bench_simulate_command(no_plots: bool, repeat: int = 3) -> dict[str, Any]:
+    """Time ``blucy simulate`` with its defaults (``--no-plots`` if asked) as a user runs it.
+
+    Parameters
+    ----------
+    no_plots : bool
+        Add ``--no-plots``.
+    repeat : int, optional
+        Runs, each a fresh process writing into a fresh directory; the best wall-clock time is kept.
+
+    Returns
+    -------
+    dict
+        ``time_s`` (best), ``times_s`` (every run), ``files`` (written by the last run).
+
+    Raises
+    ------
+    RuntimeError
+        If the command fails.
+    """
+    times = []
+    files = 0
+    for _ in range(max(1, repeat)):
+        with tempfile.TemporaryDirectory(prefix="blucy-bench-") as tmp:
+            out = Path(tmp) / "out"
+            args = [sys.executable, "-m", "blucy", "simulate", "--out", str(out)]
+            args += ["--no-plots"] if no_plots else []
+            t0 = time.perf_counter()
+            proc = subprocess.run(args, capture_output=True, text=True, check=False)
+            times.append(time.perf_counter() - t0)
+            if proc.returncode != 0:
+                raise RuntimeError(f"blucy simulate failed ({proc.returncode}):\n{proc.stderr}")
+            files = sum(1 for _ in out.iterdir())
+    return {"time_s": min(times), "times_s": times, "files": files}
+
+
+def bench_derivative(calls: int = 20_000, repeat: int = 5) -> dict[str, Any]:
+    """Time ``Vehicle.derivative`` per call from a Python loop, and ``derivative_batch`` per state.
+
+    Parameters
+    ----------
+    calls : int, optional
+        Calls per timing of the single-state form.
+    repeat : int, optional
+        Timings; the best is kept.
+
+    Returns
+    -------
+    dict
+        ``per_call_us`` (loop included), ``batch_per_state_us`` and ``batch_states``.
+    """
+    import blucy
+
+    vehicle = blucy.Vehicle.default()
+    x, tau = _X.copy(), _TAU.copy()
+    derivative = vehicle.derivative
+    per_call = min(timeit.repeat(lambda: derivative(x, tau), number=calls, repeat=repeat)) / calls
+    xs = np.tile(_X, (BATCH_STATES, 1))
+    xs[:, 6] += np.linspace(0.0, 0.5, BATCH_STATES)
+    taus = np.tile(_TAU, (BATCH_STATES, 1))
+    batch = min(timeit.repeat(lambda: vehicle.derivative_batch(xs, taus), number=1, repeat=repeat))
+    return {
+        "per_call_us": per_call * 1e6,
+        "batch_per_state_us": batch / BATCH_STATES * 1e6,
+        "batch_states": BATCH_STATES,
+    }
+
+
+def bench_floors(case1: dict[str, Any], quick: bool = False) -> dict[str, Any]:
+    """Every floor measurable from Python, with ``case1`` (from :func:`blucy.bench.bench_case1`).
+
+    Parameters
+    ----------
+    case1 : dict
+        The Case 1 end-to-end measurement.
+    quick : bool, optional
+        One run of each command and fewer repeats (a smoke test).
+
+    Returns
+    -------
+    dict
+        ``closed_loop_step``, ``simulate``, ``simulate_no_plots``, ``derivative`` and ``values``: each
+        figure of :data:`FLOORS` by name.
+    """
+    repeat = 1 if quick else 3
+    step = bench_step(repeat=repeat)
+    sim = bench_simulate_command(no_plots=False, repeat=repeat)
+    sim_np = bench_simulate_command(no_plots=True, repeat=repeat)
+    der = bench_derivative(calls=2_000 if quick else 20_000, repeat=3 if quick else 5)
+    return {
+        "closed_loop_step": step,
+        "simulate": sim,
+        "simulate_no_plots": sim_np,
+        "derivative": der,
+        "values": {
+            "closed_loop_step_us": step["us_per_step"],
+            "case1_ms": case1["time_s"] * 1e3,
+            "simulate_s": sim["time_s"],
+            "simulate_no_plots_s": sim_np["time_s"],
+            "derivative_us": der["per_call_us"],
+        },
+    }
+
+
+def floor_rows(floors: dict[str, Any]) -> list[tuple[str, str, str]]:
+    """The floors as ``(measurement, value, note)`` table rows.
+
+    Parameters
+    ----------
+    floors : dict
+        From :func:`bench_floors`.
+
+    Returns
+    -------
+    list of tuple of str
+        One row per figure, its floor and whether it holds in the note.
+    """
+    notes = {
+        "closed_loop_step_us": (
+            "closed-loop step from Python",
+            f"Case 1, {floors['closed_loop_step']['steps']} steps, log every {STEP_DECIMATION}th",
+        ),
+        "case1_ms": ("Case 1 (blucy.simulate)", "end to end, full log"),
+        "simulate_s": ("blucy simulate", f"defaults, {floors['simulate']['files']} files with figures"),
+        "simulate_no_plots_s": ("blucy simulate --no-plots", f"{floors['simulate_no_plots']['files']} files"),
+        "derivative_us": ("Vehicle.derivative per call", "from a Python loop"),
+    }
+    rows = []
+    for key, value in floors["values"].items():
+        floor, unit = FLOORS[key]
+        name, note = notes[key]
+        digits = 2 if value < 10 else 1
+        verdict = "holds" if value <= floor else "over"
+        rows.append((name, f"{value:.{digits}f} {unit}", f"{note}; floor <= {floor:g} {unit}: {verdict}"))
+    der = floors["derivative"]
+    rows.append(
+        (
+            "Vehicle.derivative_batch",
+            f"{der['batch_per_state_us']:.3f} µs/state",
+            f"{der['batch_states']} states in one call (GIL released)",
+        )
+    )
+    return rows
