@@ -12,6 +12,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -245,18 +246,22 @@ def _write_outputs(
             bar.update(task, description=what)
 
         def write_logs() -> None:
+            # The CSV and .npz files side by side in threads: their formatting and compression run without
+            # the GIL. The first error is raised once every file started is finished.
+            step("writing the logs")
+            jobs = []
+            with ThreadPoolExecutor(max_workers=min(4, 2 * len(results))) as pool:
+                for res in results:
+                    slug = _slug(res.label)
+                    for name, write in ((f"{slug}.csv", res.to_csv), (f"{slug}.npz", res.to_npz)):
+                        jobs.append(pool.submit(write, out_dir / name))
+                        jobs[-1].add_done_callback(lambda _job: bar.advance(task))
+            for job in jobs:
+                job.result()
             for res in results:
                 slug = _slug(res.label)
-                step(f"writing {slug}.csv")
-                res.to_csv(out_dir / f"{slug}.csv")
-                bar.advance(task)
-                step(f"writing {slug}.npz")
-                res.to_npz(out_dir / f"{slug}.npz")
-                bar.advance(task)
                 atomic_write_text(out_dir / f"{slug}_config.toml", res.config_toml)
-                logs.extend(
-                    [out_dir / f"{slug}.csv", out_dir / f"{slug}.npz", out_dir / f"{slug}_config.toml"]
-                )
+                logs.extend([out_dir / f"{slug}{ext}" for ext in (".csv", ".npz", "_config.toml")])
                 bar.advance(task)
             atomic_write_text(out_dir / "vehicle.toml", vehicle.to_toml())
             mission.save(out_dir / "mission.toml")
