@@ -16,7 +16,7 @@ use std::hint::black_box;
 
 use blucy_core::config::RunConfig;
 use blucy_core::control::{AnyController, Controller};
-use blucy_core::integrate::{rk4_step, System};
+use blucy_core::lag_step;
 use blucy_core::model::VehicleParams;
 use blucy_core::sim::simulate;
 use iai_callgrind::{library_benchmark, library_benchmark_group, main};
@@ -56,22 +56,23 @@ fn allocate(rec: Recording) -> Recording {
     rec
 }
 
-// `WINDOW` evaluations of the closed-loop plant derivative (6-DOF plant with thrusters).
+// `WINDOW` evaluations of the rigid body's derivative with thrusters (6-DOF plant, thruster wrench,
+// free surface), what each RK4 stage of the plant step evaluates.
 #[library_benchmark]
 #[bench::window_1024(setup = record)]
 fn plant_derivative(rec: Recording) -> Recording {
     for s in &rec.samples {
-        black_box(rec.world.derivative(black_box(s.t), black_box(&s.x), black_box(&s.rpm_cmd)));
+        black_box(rec.world.body_derivative(black_box(s.t), black_box(&s.body), black_box(&s.rpm)));
     }
     rec
 }
 
-// `WINDOW` RK4 steps of the closed-loop plant.
+// `WINDOW` plant steps (`lag_step::step`: RK4 on the rigid body, the motor lag in closed form).
 #[library_benchmark]
 #[bench::window_1024(setup = record)]
 fn plant_rk4_step(rec: Recording) -> Recording {
     for s in &rec.samples {
-        black_box(rk4_step(&rec.world, black_box(s.t), black_box(&s.x), black_box(&s.rpm_cmd), rec.dt));
+        black_box(lag_step::step(&rec.world, black_box(s.t), black_box(&s.x), black_box(&s.rpm_cmd), rec.dt));
     }
     rec
 }

@@ -14,7 +14,7 @@ mod common;
 use std::hint::black_box;
 
 use blucy_core::control::{AnyController, Controller};
-use blucy_core::integrate::{rk4_step, System};
+use blucy_core::lag_step;
 use blucy_core::model::plant::Plant;
 use blucy_core::model::VehicleParams;
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -24,14 +24,14 @@ use common::{record, Recording, WINDOW};
 
 fn plant(c: &mut Criterion, rec: &Recording) {
     let mut group = c.benchmark_group("plant");
-    // The closed-loop plant: 6-DOF rigid body + hydrodynamics + six thrusters (wrench and rpm dynamics),
-    // i.e. one evaluation of what RK4 integrates.
+    // The rigid body with its thrusters: 6-DOF plant + hydrodynamics + the six thrusters' wrench at the
+    // stage's shaft speeds, i.e. one evaluation of what RK4 integrates (the motor lag is exact).
     let mut k = 0usize;
     group.bench_function("derivative", |b| {
         b.iter(|| {
             let s = &rec.samples[k % WINDOW];
             k = k.wrapping_add(1);
-            rec.world.derivative(black_box(s.t), black_box(&s.x), black_box(&s.rpm_cmd))
+            rec.world.body_derivative(black_box(s.t), black_box(&s.body), black_box(&s.rpm))
         });
     });
     // The bare 6-DOF Fossen plant derivative with the recorded thrust wrench.
@@ -55,7 +55,7 @@ fn plant(c: &mut Criterion, rec: &Recording) {
         b.iter(|| {
             let s = &rec.samples[k % WINDOW];
             k = k.wrapping_add(1);
-            rk4_step(&rec.world, black_box(s.t), black_box(&s.x), black_box(&s.rpm_cmd), black_box(rec.dt))
+            lag_step::step(&rec.world, black_box(s.t), black_box(&s.x), black_box(&s.rpm_cmd), black_box(rec.dt))
         });
     });
     group.finish();

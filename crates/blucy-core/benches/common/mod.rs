@@ -13,8 +13,8 @@ use blucy_core::autopilot::control_input;
 use blucy_core::config::RunConfig;
 use blucy_core::control::{AnyController, ControlInput, Controller};
 use blucy_core::guidance::los::LosGuidance;
-use blucy_core::integrate::rk4_step;
-use blucy_core::model::VehicleParams;
+use blucy_core::lag_step;
+use blucy_core::model::{VehicleParams, N_THRUSTERS};
 use blucy_core::sim::{ClosedLoopPlant, RpmCommand, Simulation, STATE_DIM};
 use nalgebra::{SVector, Vector3, Vector6};
 
@@ -33,6 +33,10 @@ pub struct Sample {
     pub t: f64,
     /// Full closed-loop state `[eta; nu; rpm]` at the start of the period.
     pub x: SVector<f64, STATE_DIM>,
+    /// The rigid body's part `[eta; nu]` of `x`.
+    pub body: SVector<f64, 12>,
+    /// The shaft speeds, the motors' part of `x` [rpm].
+    pub rpm: [f64; N_THRUSTERS],
     /// `eta` and `nu` as the guidance read them.
     pub eta: Vector6<f64>,
     /// Body velocities.
@@ -100,9 +104,15 @@ pub fn record() -> Recording {
         let c = controller.update(&input);
         let a = allocator.allocate_with_inflow(&c.tau, &nu);
         if k >= WARMUP_STEPS {
-            samples.push(Sample { t, x, eta, nu, input, tau: c.tau, rpm_cmd: a.rpm });
+            let body = x.fixed_rows::<12>(0).into_owned();
+            let mut rpm = [0.0; N_THRUSTERS];
+            for (r, &xi) in rpm.iter_mut().zip(x.fixed_rows::<N_THRUSTERS>(12).iter()) {
+                *r = xi;
+            }
+            samples.push(Sample { t, x, body, rpm, eta, nu, input, tau: c.tau, rpm_cmd: a.rpm });
         }
-        x = rk4_step(&world, t, &x, &a.rpm, dt);
+        // The plant step of `Simulation::plant_step`: RK4 on the rigid body, the motor lag exact.
+        x = lag_step::step(&world, t, &x, &world.effective_command(t, &a.rpm), dt);
         last = a;
     }
     assert!(x.iter().all(|v| v.is_finite()), "the recorded run must stay finite");
