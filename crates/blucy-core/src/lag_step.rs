@@ -8,43 +8,44 @@
 //! rigid body (eq 3) evaluate at their own times. The rigid body keeps RK4's fourth order; the rpm are
 //! exact and bounded by `rpm(t0)` and `c` for every positive `T_m` and every `dt`.
 //!
+//! RK4's stages sit at `h = 0`, `dt / 2` (twice) and `dt`, so the closed form needs the decay
+//! `exp(-h / T_m)` at two step lengths only; it is computed once per step and per distinct time constant
+//! (the thrusters usually share one), not at every stage.
+//!
 //! [`Thruster::rpm_after`]: crate::actuators::thruster::Thruster::rpm_after
 
 use nalgebra::SVector;
 
-use crate::integrate::{rk4_step, System};
+use crate::actuators::thruster::Thruster;
 use crate::model::N_THRUSTERS;
 use crate::sim::{ClosedLoopPlant, RpmCommand, STATE_DIM};
 
-/// The rigid body of a [`ClosedLoopPlant`] over one step, with the rpm given in closed form.
-struct BodyWithLag<'a> {
-    world: &'a ClosedLoopPlant,
-    t0: f64,
-    rpm0: [f64; N_THRUSTERS],
-    cmd: RpmCommand,
-}
-
-impl BodyWithLag<'_> {
-    fn rpm_at(&self, t: f64) -> [f64; N_THRUSTERS] {
-        let h = t - self.t0;
-        let mut out = self.rpm0;
-        for ((o, th), &c) in out.iter_mut().zip(self.world.thrusters.thrusters()).zip(&self.cmd) {
-            *o = th.rpm_after(*o, c, h);
-        }
-        out
+/// The shaft speeds `h` after `rpm0` for every thruster, with the decays `exp(-h / T_m)` of `h` computed
+/// once per distinct time constant.
+fn rpm_after(
+    thrusters: &[Thruster; N_THRUSTERS],
+    rpm0: &[f64; N_THRUSTERS],
+    cmd: &RpmCommand,
+    h: f64,
+) -> [f64; N_THRUSTERS] {
+    let mut out = [0.0; N_THRUSTERS];
+    let mut last: Option<(f64, f64)> = None;
+    for (((o, th), &r0), &c) in out.iter_mut().zip(thrusters).zip(rpm0).zip(cmd) {
+        let tc = th.time_constant();
+        let decay = match last {
+            Some((t_prev, d)) if t_prev.to_bits() == tc.to_bits() => d,
+            _ => th.lag_decay(h),
+        };
+        last = Some((tc, decay));
+        *o = th.rpm_decayed(r0, c, decay);
     }
-}
-
-impl System<12> for BodyWithLag<'_> {
-    type Input = ();
-
-    fn derivative(&self, t: f64, x: &SVector<f64, 12>, (): &()) -> SVector<f64, 12> {
-        self.world.body_derivative(t, x, &self.rpm_at(t))
-    }
+    out
 }
 
 /// One step of length `dt` from `(t, x)`, `x = [eta; nu; rpm]`, with the rpm commands `cmd` held (the
-/// failures active at `t` already applied by the caller, [`ClosedLoopPlant::effective_command`]).
+/// failures active at `t` already applied by the caller, [`ClosedLoopPlant::effective_command`]): the
+/// classical RK4 scheme of [`crate::integrate::rk4_step`] on the rigid body, each stage with the shaft
+/// speeds of the closed form at its time.
 pub fn step(
     world: &ClosedLoopPlant,
     t: f64,
@@ -56,13 +57,20 @@ pub fn step(
     for (r, &xi) in rpm0.iter_mut().zip(x.fixed_rows::<N_THRUSTERS>(12).iter()) {
         *r = xi;
     }
-    let sys = BodyWithLag { world, t0: t, rpm0, cmd: *cmd };
+    let thrusters = world.thrusters.thrusters();
+    let h2 = 0.5 * dt;
+    let rpm_half = rpm_after(thrusters, &rpm0, cmd, h2);
+    let rpm_end = rpm_after(thrusters, &rpm0, cmd, dt);
     let body: SVector<f64, 12> = x.fixed_rows::<12>(0).into_owned();
-    let next = rk4_step(&sys, t, &body, &(), dt);
-    let rpm = sys.rpm_at(t + dt);
+    // Fossen 2021, Appendix B.2 (as `integrate::rk4_step`), stages at t, t + dt/2, t + dt/2, t + dt.
+    let k1 = world.body_derivative(t, &body, &rpm0);
+    let k2 = world.body_derivative(t + h2, &(body + k1 * h2), &rpm_half);
+    let k3 = world.body_derivative(t + h2, &(body + k2 * h2), &rpm_half);
+    let k4 = world.body_derivative(t + dt, &(body + k3 * dt), &rpm_end);
+    let next = body + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
     let mut out = SVector::<f64, STATE_DIM>::zeros();
     out.fixed_rows_mut::<12>(0).copy_from(&next);
-    for (o, r) in out.fixed_rows_mut::<N_THRUSTERS>(12).iter_mut().zip(rpm) {
+    for (o, r) in out.fixed_rows_mut::<N_THRUSTERS>(12).iter_mut().zip(rpm_end) {
         *o = r;
     }
     out

@@ -320,8 +320,22 @@ impl Thruster {
     /// ±max_rpm)`. Unlike an explicit integrator it is stable for any positive time constant and any step.
     #[inline]
     pub fn rpm_after(&self, rpm0: f64, rpm_cmd: f64, h: f64) -> f64 {
+        self.rpm_decayed(rpm0, rpm_cmd, self.lag_decay(h))
+    }
+
+    /// The lag's decay `exp(-h / time_constant)` over `h` seconds, the factor of [`Thruster::rpm_after`]
+    /// (computed once per step length by a caller that advances several shaft speeds over it).
+    #[inline]
+    pub fn lag_decay(&self, h: f64) -> f64 {
+        exp(-h / self.time_constant)
+    }
+
+    /// [`Thruster::rpm_after`] with its decay `exp(-h / time_constant)` given ([`Thruster::lag_decay`]):
+    /// `c + (rpm0 - c) decay`, `c = sat(rpm_cmd, ±max_rpm)`.
+    #[inline]
+    pub fn rpm_decayed(&self, rpm0: f64, rpm_cmd: f64, decay: f64) -> f64 {
         let c = sat(rpm_cmd, -self.max_rpm, self.max_rpm);
-        c + (rpm0 - c) * exp(-h / self.time_constant)
+        c + (rpm0 - c) * decay
     }
 
     /// The rpm that produces `thrust` at the axial inflow `v_a` (same sign convention as
