@@ -119,6 +119,14 @@ pub struct Thruster {
     unit_wrench: Vector6<f64>,
     /// `spin_i e_i`: the shaft-torque reaction per unit torque is `-spin_i Q_i e_i` (eq 5).
     reaction_axis: Vector3<f64>,
+    /// `(1 - w) [e_i; l_i × e_i]`: the map from `nu_r` to the axial inflow `V_a` ([`Thruster::inflow`]).
+    inflow_axis: Vector6<f64>,
+    /// `rho D^4 thrust_factor`: thrust per `n|n| K_T` ahead [N s^2].
+    thrust_gain: f64,
+    /// `reverse_efficiency rho D^4 thrust_factor`: thrust per `n|n| K_T` astern [N s^2].
+    thrust_gain_astern: f64,
+    /// `rho D^5`: shaft torque per `n|n| K_Q` [N m s^2].
+    torque_gain: f64,
     /// `K_T(J)` at this pitch ratio, coefficients of `J^k`.
     kt_j: [f64; KT_LEN],
     /// `K_Q(J)` at this pitch ratio, coefficients of `J^k`.
@@ -135,10 +143,15 @@ impl Thruster {
         let l = Vector3::from(p.position);
         let arm = l.cross(&e);
         let pd = p.pitch_ratio;
+        let unit_wrench = Vector6::new(e.x, e.y, e.z, arm.x, arm.y, arm.z);
         Self {
             direction: e,
             position: l,
-            unit_wrench: Vector6::new(e.x, e.y, e.z, arm.x, arm.y, arm.z),
+            unit_wrench,
+            inflow_axis: unit_wrench * (1.0 - p.wake_fraction),
+            thrust_gain: 0.0,
+            thrust_gain_astern: 0.0,
+            torque_gain: 0.0,
             reaction_axis: e * p.spin,
             diameter: p.diameter,
             pitch_ratio: pd,
@@ -157,13 +170,25 @@ impl Thruster {
             kt_j: in_j(&ka470::KT_TERMS, pd),
             kq_j: in_j(&ka470::KQ_TERMS, pd),
         }
+        .with_gains()
+    }
+
+    /// The gains of [`Thruster::thrust_torque`] from `rho`, `D`, the thrust factor and the reverse
+    /// efficiency (after any of them changed).
+    fn with_gains(mut self) -> Self {
+        let d = self.diameter;
+        let d4 = d * d * d * d;
+        self.thrust_gain = self.rho * d4 * self.thrust_factor;
+        self.thrust_gain_astern = self.reverse_efficiency * self.thrust_gain;
+        self.torque_gain = self.rho * d4 * d;
+        self
     }
 
     /// The same thruster in water of density `rho` [kg/m^3].
     #[must_use]
     pub fn with_density(mut self, rho: f64) -> Self {
         self.rho = rho;
-        self
+        self.with_gains()
     }
 
     /// The same thruster with its thrust coefficient `K_T` scaled once more by `factor` (Case 2
@@ -172,7 +197,7 @@ impl Thruster {
     #[must_use]
     pub fn with_thrust_factor(mut self, factor: f64) -> Self {
         self.thrust_factor *= factor;
-        self
+        self.with_gains()
     }
 
     /// Unit direction `e_i` of positive thrust (body axes).
@@ -284,7 +309,7 @@ impl Thruster {
     pub fn inflow(&self, nu_r: &Vector6<f64>) -> f64 {
         // v_p . e_i = v . e_i + (omega × l_i) . e_i = v . e_i + omega . (l_i × e_i) (scalar triple
         // product), i.e. `[e_i; l_i × e_i] . nu_r` with the vector cached at construction.
-        (1.0 - self.wake_fraction) * self.unit_wrench.dot(nu_r)
+        self.inflow_axis.dot(nu_r)
     }
 
     /// Thrust `T` [N] and shaft torque `Q` [N m] at shaft speed `rpm` and axial inflow `v_a` [m/s]
@@ -293,19 +318,16 @@ impl Thruster {
     #[inline]
     pub fn thrust_torque(&self, rpm: f64, v_a: f64) -> (f64, f64) {
         let n = rpm / 60.0;
-        let nd = n.abs() * self.diameter;
-        // Inflow as seen by the propeller in its own sense of thrust: flipped for reverse rotation.
-        let v_own = if n < 0.0 { -v_a } else { v_a };
-        let j_raw = if nd > 0.0 { v_own / nd } else { 0.0 };
+        // J = V_own / (|n| D) with the inflow as seen by the propeller in its own sense of thrust (flipped
+        // for reverse rotation): V_own / |n| = V_a / n, so no branch on the sign of n.
+        let nd = n * self.diameter;
+        let j_raw = if nd == 0.0 { 0.0 } else { v_a / nd };
         // Outside the first quadrant: clamp (module docs). `sat` lets NaN through.
         let j = sat(j_raw, 0.0, self.j_zero);
-        let d2 = self.diameter * self.diameter;
         let nn = n * n.abs();
-        let kt = horner(&self.kt_j, j) * self.thrust_factor;
-        let kq = horner(&self.kq_j, j);
-        let eff = if n < 0.0 { self.reverse_efficiency } else { 1.0 };
-        let thrust = eff * self.rho * nn * d2 * d2 * kt;
-        let torque = self.rho * nn * d2 * d2 * self.diameter * kq;
+        let gain = if n < 0.0 { self.thrust_gain_astern } else { self.thrust_gain };
+        let thrust = gain * nn * horner(&self.kt_j, j);
+        let torque = self.torque_gain * nn * horner(&self.kq_j, j);
         (thrust, torque)
     }
 

@@ -41,6 +41,9 @@ pub struct FreeSurface {
     r_b: Vector3<f64>,
     thruster_position: [Vector3<f64>; N_THRUSTERS],
     thruster_diameter: [f64; N_THRUSTERS],
+    /// Depth of the body origin below which every thruster disc is under water whatever the attitude:
+    /// `max_i (|l_i| + D_i / 2)`, with a margin for the rounding of `k = R^T e_z` (`|k . l_i| <= |l_i|`).
+    all_wet_below: f64,
 }
 
 impl FreeSurface {
@@ -52,6 +55,13 @@ impl FreeSurface {
             r_b: Vector3::from(params.r_b),
             thruster_position: params.thrusters.each_ref().map(|t| Vector3::from(t.position)),
             thruster_diameter: params.thrusters.each_ref().map(|t| t.diameter),
+            all_wet_below: params
+                .thrusters
+                .iter()
+                .map(|t| Vector3::from(t.position).norm() + 0.5 * t.diameter)
+                .fold(0.0, f64::max)
+                * (1.0 + 1e-9)
+                + 1e-12,
         }
     }
 
@@ -91,6 +101,10 @@ impl FreeSurface {
     #[inline]
     pub fn thruster_immersion(&self, z: f64, down: &Vector3<f64>) -> [f64; N_THRUSTERS] {
         let mut out = [1.0; N_THRUSTERS];
+        // Deep enough for every disc to be under water at any attitude: all fractions are exactly 1.
+        if z > self.all_wet_below {
+            return out;
+        }
         for ((o, l), &d) in out.iter_mut().zip(&self.thruster_position).zip(&self.thruster_diameter) {
             let zi = z + down.dot(l);
             *o = sat(zi / d + 0.5, 0.0, 1.0);
@@ -127,6 +141,45 @@ mod tests {
         assert!((p.buoyancy - lost - w).abs() < 1e-9, "{z}");
         assert!(z < 0.5 * p.hull_height && z > 0.0);
         assert!(s.floating_depth(p.buoyancy + 1.0).is_none());
+    }
+
+    #[test]
+    fn deep_enough_every_disc_is_wet_at_any_attitude() {
+        // Just below the depth of the shortcut and just above it, at many attitudes, the shortcut and the
+        // per-thruster formula agree (the formula is exactly 1 wherever the shortcut applies).
+        let p = VehicleParams::blucy_default();
+        let s = FreeSurface::new(&p);
+        let formula = |z: f64, k: &Vector3<f64>| -> [f64; N_THRUSTERS] {
+            let mut out = [0.0; N_THRUSTERS];
+            for (o, t) in out.iter_mut().zip(&p.thrusters) {
+                *o = sat((z + k.dot(&Vector3::from(t.position))) / t.diameter + 0.5, 0.0, 1.0);
+            }
+            out
+        };
+        for i in 0..40 {
+            let a = f64::from(i) * 0.157;
+            for j in 0..40 {
+                let b = f64::from(j) * 0.0785 - 1.57;
+                let k = Vector3::new(-b.sin(), a.sin() * b.cos(), a.cos() * b.cos());
+                for z in [s.all_wet_below * (1.0 - 1e-6), s.all_wet_below * 1.000_001, 0.0, -0.05, 2.0] {
+                    assert_eq!(s.thruster_immersion(z, &k), formula(z, &k), "z = {z}, k = {k:?}");
+                }
+            }
+        }
+        // The bound is tight: with the farthest disc straight up, 1 cm above the bound it is partly dry.
+        let far = p
+            .thrusters
+            .iter()
+            .max_by(|a, b| {
+                let reach =
+                    |t: &crate::model::params::ThrusterParams| Vector3::from(t.position).norm() + 0.5 * t.diameter;
+                reach(a).total_cmp(&reach(b))
+            })
+            .unwrap();
+        let l = Vector3::from(far.position);
+        let up = -l / l.norm();
+        let idx = p.thrusters.iter().position(|t| core::ptr::eq(t, far)).unwrap();
+        assert!(s.thruster_immersion(s.all_wet_below - 0.01, &up)[idx] < 1.0);
     }
 
     #[test]
