@@ -16,12 +16,12 @@
 
 use nalgebra::SVector;
 
-use crate::actuators::thruster::Thruster;
+use crate::actuators::thruster::{lag_decays, Thruster};
 use crate::model::N_THRUSTERS;
 use crate::sim::{ClosedLoopPlant, RpmCommand, STATE_DIM};
 
 /// The shaft speeds `h` after `rpm0` for every thruster, with the decays `exp(-h / T_m)` of `h` computed
-/// once per distinct time constant.
+/// once per distinct time constant ([`lag_decays`]).
 fn rpm_after(
     thrusters: &[Thruster; N_THRUSTERS],
     rpm0: &[f64; N_THRUSTERS],
@@ -29,14 +29,8 @@ fn rpm_after(
     h: f64,
 ) -> [f64; N_THRUSTERS] {
     let mut out = [0.0; N_THRUSTERS];
-    let mut last: Option<(f64, f64)> = None;
-    for (((o, th), &r0), &c) in out.iter_mut().zip(thrusters).zip(rpm0).zip(cmd) {
-        let tc = th.time_constant();
-        let decay = match last {
-            Some((t_prev, d)) if t_prev.to_bits() == tc.to_bits() => d,
-            _ => th.lag_decay(h),
-        };
-        last = Some((tc, decay));
+    for ((((o, th), &r0), &c), decay) in out.iter_mut().zip(thrusters).zip(rpm0).zip(cmd).zip(lag_decays(thrusters, h))
+    {
         *o = th.rpm_decayed(r0, c, decay);
     }
     out

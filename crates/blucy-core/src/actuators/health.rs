@@ -11,7 +11,7 @@
 //!
 //! A failed thruster stays failed (no recovery within a run).
 
-use super::thruster::Thruster;
+use super::thruster::{lag_decays, Thruster};
 use crate::error::{positive, Result};
 use crate::math::sat;
 use crate::model::N_THRUSTERS;
@@ -74,7 +74,8 @@ impl ThrusterMonitor {
         reported: &[f64; N_THRUSTERS],
     ) -> [bool; N_THRUSTERS] {
         let mut newly = [false; N_THRUSTERS];
-        for (((((e, dev), failed), new), th), (&c, &r)) in self
+        let decays = lag_decays(thrusters, dt);
+        for ((((((e, dev), failed), new), th), (&c, &r)), decay) in self
             .expected
             .iter_mut()
             .zip(&mut self.deviating_for)
@@ -82,11 +83,13 @@ impl ThrusterMonitor {
             .zip(&mut newly)
             .zip(thrusters)
             .zip(commanded.iter().zip(reported))
+            .zip(decays)
         {
             if failed.is_some() {
                 continue;
             }
-            *e = th.rpm_after(*e, c, dt);
+            // The lag's exact response over dt (`Thruster::rpm_after`, its decay shared by equal motors).
+            *e = th.rpm_decayed(*e, c, decay);
             // A non-finite report is a failed sensor or motor controller: it counts as deviating.
             let off = !(r - *e).is_finite() || (r - *e).abs() > self.config.threshold * th.max_rpm();
             *dev = if off { *dev + dt } else { 0.0 };

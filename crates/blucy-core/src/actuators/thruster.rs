@@ -415,6 +415,23 @@ impl Thruster {
     }
 }
 
+/// The motor-lag decays `exp(-h / T_i)` of every thruster over `h` seconds ([`Thruster::lag_decay`]), the
+/// exponential evaluated once per run of equal time constants (the thrusters usually share one).
+pub fn lag_decays(thrusters: &[Thruster; N_THRUSTERS], h: f64) -> [f64; N_THRUSTERS] {
+    let mut out = [0.0; N_THRUSTERS];
+    let mut last: Option<(u64, f64)> = None;
+    for (o, th) in out.iter_mut().zip(thrusters) {
+        let tc = th.time_constant().to_bits();
+        let decay = match last {
+            Some((prev, d)) if prev == tc => d,
+            _ => th.lag_decay(h),
+        };
+        last = Some((tc, decay));
+        *o = decay;
+    }
+    out
+}
+
 /// The thrusters' combined effect on the hull at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ThrusterWrench {
