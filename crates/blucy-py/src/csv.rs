@@ -33,20 +33,16 @@ struct Decimal {
 }
 
 impl Decimal {
-    /// Reads the digits and exponent of a number printed as `[-]ddd[.ddd][e[+-]XX]`.
+    /// Reads the digits and exponent of a number printed as `[-]ddd[.ddd][e[+-]XX]`, in one pass.
     fn parse(text: &str) -> Self {
         let mut out = Self { digits: [b'0'; 24], len: 0, exponent: 0 };
-        let (mantissa, e) = match text.find(['e', 'E']) {
-            Some(at) => (text.get(..at).unwrap_or_default(), text.get(at + 1..).unwrap_or_default()),
-            None => (text, ""),
-        };
-        let e: i32 = e.trim_start_matches('+').parse().unwrap_or(0);
         let mut before_point: i32 = 0;
         let mut seen_point = false;
         let mut leading_zeros: i32 = 0;
-        for c in mantissa.bytes() {
+        let mut e: i32 = 0;
+        let mut bytes = text.as_bytes().iter();
+        while let Some(&c) = bytes.next() {
             match c {
-                b'.' => seen_point = true,
                 b'0'..=b'9' => {
                     if !seen_point {
                         before_point += 1;
@@ -56,6 +52,20 @@ impl Decimal {
                     } else if let Some(d) = out.digits.get_mut(out.len) {
                         *d = c;
                         out.len += 1;
+                    }
+                }
+                b'.' => seen_point = true,
+                b'e' | b'E' => {
+                    let mut negative = false;
+                    for &c in bytes.by_ref() {
+                        match c {
+                            b'-' => negative = true,
+                            b'0'..=b'9' => e = 10 * e + i32::from(c - b'0'),
+                            _ => {}
+                        }
+                    }
+                    if negative {
+                        e = -e;
                     }
                 }
                 _ => {}
