@@ -13,6 +13,7 @@ terminates them.
 
 from __future__ import annotations
 
+import glob
 import multiprocessing
 import os
 import sys
@@ -204,7 +205,7 @@ def write_figures(
     try:
         futures: list[Future[Path]] = [pool.submit(_render_job, i) for i in range(len(figures))]
         for fut in futures:
-            fut.add_done_callback(lambda f: done(f.result()) if f.exception() is None else None)
+            fut.add_done_callback(lambda f: None if f.cancelled() or f.exception() else done(f.result()))
         first_error = _call(while_rendering)
         for fut in futures:
             exc = fut.exception()
@@ -212,10 +213,17 @@ def write_figures(
                 first_error = exc
         pool.shutdown(wait=True)
     except BaseException:
-        # Ctrl-C a second time, or anything unexpected: stop the workers now.
+        # Ctrl-C a second time, or anything unexpected: stop the workers now, and remove the temporary
+        # files of the figures they were writing (a terminated worker cannot remove its own).
         pool.shutdown(wait=False, cancel_futures=True)
-        for proc in set(multiprocessing.active_children()) - before:
+        workers = set(multiprocessing.active_children()) - before
+        for proc in workers:
             proc.terminate()
+        for proc in workers:
+            proc.join(timeout=5)
+        for target, _ in figures:
+            for tmp in target.parent.glob(glob.escape(f".{target.name}.") + "*"):
+                tmp.unlink(missing_ok=True)
         raise
     finally:
         _JOBS = []

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -175,3 +176,31 @@ def test_a_failing_figure_is_raised_after_the_others_are_written(short, tmp_path
         assert not (tmp_path / "bad.png").exists()
         assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
     assert logs == ["logs", "logs"]
+
+
+class _SlowFigure:
+    """A figure whose file takes a minute to write (half of it is there at once)."""
+
+    def savefig(self, path: Path, **_kw: object) -> None:
+        Path(path).write_bytes(b"half a figure")
+        time.sleep(60)
+
+
+def _slow_figure() -> _SlowFigure:
+    return _SlowFigure()
+
+
+def test_an_abort_while_figures_render_stops_the_workers_and_leaves_no_half_file(tmp_path):
+    import multiprocessing
+
+    def interrupted() -> None:
+        time.sleep(1.0)  # the workers are writing by now
+        raise KeyboardInterrupt
+
+    jobs = [(tmp_path / f"slow{i}.svg", _slow_figure) for i in range(3)]
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        write_figures(jobs, workers=2, while_rendering=interrupted)
+    assert time.perf_counter() - t0 < 30  # not the minute each figure would take
+    assert multiprocessing.active_children() == []
+    assert list(tmp_path.iterdir()) == []

@@ -247,17 +247,21 @@ def _write_outputs(
 
         def write_logs() -> None:
             # The CSV and .npz files side by side in threads: their formatting and compression run without
-            # the GIL. The first error is raised once every file started is finished.
+            # the GIL. The first error is raised once every file started is finished; after a Ctrl-C too,
+            # the files being written are finished (each takes a fraction of a second), the others not begun.
             step("writing the logs")
-            jobs = []
-            with ThreadPoolExecutor(max_workers=min(4, 2 * len(results))) as pool:
+            pool = ThreadPoolExecutor(max_workers=min(4, 2 * len(results)))
+            try:
+                jobs = []
                 for res in results:
                     slug = _slug(res.label)
                     for name, write in ((f"{slug}.csv", res.to_csv), (f"{slug}.npz", res.to_npz)):
                         jobs.append(pool.submit(write, out_dir / name))
                         jobs[-1].add_done_callback(lambda _job: bar.advance(task))
-            for job in jobs:
-                job.result()
+                for job in jobs:
+                    job.result()
+            finally:
+                pool.shutdown(wait=True, cancel_futures=True)
             for res in results:
                 slug = _slug(res.label)
                 atomic_write_text(out_dir / f"{slug}_config.toml", res.config_toml)
