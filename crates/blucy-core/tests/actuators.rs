@@ -62,3 +62,28 @@ fn bollard_coefficients_and_thrust_follow_the_ka470_regression() {
         assert!((torque.abs() - expect_q).abs() <= 1e-9 * expect_q, "torque {torque} vs {expect_q}");
     }
 }
+
+#[test]
+fn a_thruster_at_its_rpm_limit_is_saturated_even_below_its_bollard_thrust() {
+    // At speed the inflow lowers K_T(J) (eq 5): a thrust below the bollard limit can need more than the
+    // largest rpm, and the allocation must say that thruster is saturated although its thrust is in range.
+    let p = VehicleParams::blucy_default();
+    let alloc = Allocator::new(&p).unwrap();
+    let set = ThrusterSet::new(&p);
+    let bollard_x = alloc.allocate(&Vector3::new(1e4, 0.0, 0.0)).tau.x;
+    // 1 m/s ahead: the surge thrusters see an advance ratio J = V_a / (n D) > 0.
+    let nu = Vector6::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let out = alloc.allocate_with_inflow(&Vector3::new(0.98 * bollard_x, 0.0, 0.0), &nu);
+    let mut at_rpm_limit_only = 0;
+    for (i, th) in set.thrusters().iter().enumerate() {
+        let (lo, hi) = th.thrust_limits();
+        let at_rpm_limit = out.rpm[i].abs() >= th.max_rpm() * (1.0 - 1e-9);
+        if at_rpm_limit {
+            assert!(out.saturated[i], "thruster {i} at {} rpm not flagged", out.rpm[i]);
+            if out.thrust[i] < 0.99 * hi && out.thrust[i] > 0.99 * lo {
+                at_rpm_limit_only += 1;
+            }
+        }
+    }
+    assert!(at_rpm_limit_only > 0, "no thruster reached its rpm limit below its thrust limit: {out:?}");
+}
