@@ -30,7 +30,7 @@ from rich.progress import (
 from rich.table import Table
 
 from blucy import _json
-from blucy.cli.common import EXIT_INTERRUPTED, err, fmt, handle_errors
+from blucy.cli.common import EXIT_INTERRUPTED, DebugOpt, NoPlotsOpt, err, fmt, handle_errors
 from blucy.cli.common import out as console
 from blucy.cli.outdir import output_dir
 
@@ -77,7 +77,7 @@ def run(
     resume: Annotated[bool, typer.Option("--resume", help="Continue the runs already in --out.")] = False,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Discard results already in --out.")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print the summary as JSON on stdout.")] = False,
-    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+    debug: DebugOpt = False,
 ) -> None:
     """Run (or --resume) a campaign; write runs.csv as runs finish, then summary.csv/json and figures.
 
@@ -181,9 +181,9 @@ def resimulate_cmd(
     overwrite: Annotated[
         bool, typer.Option("--overwrite", help="Write into a non-empty output directory.")
     ] = False,
-    no_plots: Annotated[bool, typer.Option("--no-plots", help="Do not write figures.")] = False,
+    no_plots: NoPlotsOpt = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print the metrics as JSON on stdout.")] = False,
-    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+    debug: DebugOpt = False,
 ) -> None:
     """Fly one run of a campaign again with its full log; write its files, figures and metrics."""
     with handle_errors(debug):
@@ -215,7 +215,7 @@ def resimulate_cmd(
 @campaign_app.command("show")
 def show(
     file: Annotated[Path, typer.Argument(help="The campaign file (TOML).")],
-    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+    debug: DebugOpt = False,
 ) -> None:
     """Validate a campaign file and print its factors, cells and number of runs (nothing is run)."""
     with handle_errors(debug):
@@ -249,7 +249,7 @@ def bench(
         int | None, typer.Option("--workers", min=1, help="Dask worker processes (default: one per core).")
     ] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print the timings as JSON on stdout.")] = False,
-    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+    debug: DebugOpt = False,
 ) -> None:
     """Time the same Case 2 campaign (random disturbance phase) on the local and the Dask engine.
 

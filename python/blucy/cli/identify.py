@@ -19,7 +19,7 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from blucy.cli.common import err, fmt, handle_errors, prepare_out
+from blucy.cli.common import DebugOpt, err, fmt, handle_errors, prepare_out
 from blucy.cli.common import out as console
 
 __all__ = ["identify_cmd", "trials_cmd"]
@@ -51,7 +51,7 @@ def trials_cmd(
     overwrite: Annotated[
         bool, typer.Option("--overwrite", help="Write into a non-empty output directory.")
     ] = False,
-    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+    debug: DebugOpt = False,
 ) -> None:
     """Fly identification manoeuvres open loop and write their logs (trial_NAME.csv and .npz)."""
     with handle_errors(debug):
@@ -109,7 +109,7 @@ def identify_cmd(
     ] = "estimate",
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace an existing --out file.")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print the estimates as JSON on stdout.")] = False,
-    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+    debug: DebugOpt = False,
 ) -> None:
     """Identify a vehicle's model from trial logs; write it as a commented vehicle file."""
     with handle_errors(debug):

@@ -20,7 +20,7 @@ from rich.table import Table
 
 from blucy import _json
 from blucy._io import atomic_write_text
-from blucy.cli.common import EXIT_INTERRUPTED, err, fmt, handle_errors
+from blucy.cli.common import EXIT_INTERRUPTED, DebugOpt, NoPlotsOpt, err, fmt, handle_errors
 from blucy.cli.common import out as console
 from blucy.cli.outdir import output_dir
 from blucy.errors import BlucyError
@@ -84,9 +84,9 @@ def montecarlo(
     overwrite: Annotated[
         bool, typer.Option("--overwrite", help="Write into a non-empty output directory, replacing files.")
     ] = False,
-    no_plots: Annotated[bool, typer.Option("--no-plots", help="Do not write figures.")] = False,
+    no_plots: NoPlotsOpt = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print the summary as JSON on stdout.")] = False,
-    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+    debug: DebugOpt = False,
 ) -> None:
     """Run N seeded Case 2 variants in parallel; print each metric's distribution, write CSV and plots.
 
