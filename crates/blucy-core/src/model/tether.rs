@@ -286,11 +286,30 @@ impl Tether {
     /// Drag on node `i`'s share `share * l0` of the cable moving at `v` (eq T3): the force, and the
     /// scalar damping coefficients of its normal and tangential parts.
     fn drag_at(&self, i: usize, v: &Vector3<f64>, v_c: &Vector3<f64>, share: f64) -> (Vector3<f64>, f64, f64) {
-        // Tangent: the chord of the node's neighbours (one-sided at the ends).
+        self.drag_along(&self.tangent(i), v, v_c, share)
+    }
+
+    /// Unit tangent at node `i`: the chord of its neighbours (one-sided at the ends; zero if they meet).
+    fn tangent(&self, i: usize) -> Vector3<f64> {
         let prev = self.pos.get(i.saturating_sub(1)).copied().unwrap_or_else(Vector3::zeros);
         let next = self.pos.get((i + 1).min(self.n)).copied().unwrap_or_else(Vector3::zeros);
         let d = next - prev;
-        let t = if d.norm() > 0.0 { d / d.norm() } else { Vector3::zeros() };
+        let len = d.norm();
+        if len > 0.0 {
+            d / len
+        } else {
+            Vector3::zeros()
+        }
+    }
+
+    /// Eq T3 for a share `share * l0` of cable with unit tangent `t` moving at `v`.
+    fn drag_along(
+        &self,
+        t: &Vector3<f64>,
+        v: &Vector3<f64>,
+        v_c: &Vector3<f64>,
+        share: f64,
+    ) -> (Vector3<f64>, f64, f64) {
         let vr = v - v_c;
         let vt = t * t.dot(&vr);
         let vn = vr - vt;
@@ -404,11 +423,10 @@ impl Tether {
                 let (e_out, t_out) = tension.get(i).copied().unwrap_or((Vector3::zeros(), 0.0));
                 // Eq T1 without drag; the drag is implicit below.
                 let f_other = e_out * t_out - e_in * t_in + weight;
-                let (_, cn, ct) = self.drag(i, v_c, 1.0);
-                let prev = self.pos.get(i - 1).copied().unwrap_or_else(Vector3::zeros);
-                let next = self.pos.get(i + 1).copied().unwrap_or_else(Vector3::zeros);
-                let d = next - prev;
-                let tang = if d.norm() > 0.0 { d / d.norm() } else { Vector3::zeros() };
+                // One tangent for the drag coefficients and the implicit split (eq T3).
+                let tang = self.tangent(i);
+                let v_now = self.vel.get(i).copied().unwrap_or_else(Vector3::zeros);
+                let (_, cn, ct) = self.drag_along(&tang, &v_now, v_c, 1.0);
                 let Some(v) = self.vel.get_mut(i) else { continue };
                 // Relative velocity after the explicit forces, then the drag as an implicit damper on its
                 // tangential and normal components: v_r+ = v_r* / (1 + h c / m).
