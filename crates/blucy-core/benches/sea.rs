@@ -1,6 +1,6 @@
 //! Cost of the sea per plant step: stepping the Gauss–Markov current and evaluating the waves at the
 //! vehicle (`Sea::advance`), the fluid-inertia force, and a whole closed-loop step (`Simulation`: control
-//! update, sea, RK4) in Case 1 and in Case 3.
+//! update, sea, RK4) in Case 1, in Case 3 and in Case 1 on the default tether (docs/tether.md).
 //!
 //! Run with `cargo bench -p blucy-core --bench sea` (add `-- --warm-up-time 1 --measurement-time 3` for a
 //! short run).
@@ -43,7 +43,9 @@ fn sea(c: &mut Criterion) {
     group.finish();
 
     let mut group = c.benchmark_group("closed_loop_step");
-    for (name, cfg) in [("case1", RunConfig::case1()), ("case3", RunConfig::case3())] {
+    let mut tethered = RunConfig::case1();
+    tethered.scenario.tether = blucy_core::tether_coupling::TetherConfig::default_cable();
+    for (name, cfg) in [("case1", RunConfig::case1()), ("case3", RunConfig::case3()), ("case1_tether", tethered)] {
         let start = Simulation::new(&PAPER_SURVEY, &VehicleParams::blucy_default(), &cfg).expect("valid run");
         let mut sim = start.clone();
         group.bench_function(name, |b| {

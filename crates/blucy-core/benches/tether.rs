@@ -1,17 +1,13 @@
 //! Cost of the tether per plant step: one cable step (`Tether::step` over `dt = 0.05 s`, its sub-steps
-//! below the axial stability limit) for the default cable and coarser and finer ones, and a whole
-//! closed-loop step (`Simulation`: control update, RK4, cable) of Case 1 with and without the tether.
+//! below the axial stability limit) for the default cable and coarser and finer ones. The whole
+//! closed-loop step of Case 1 with the tether is `closed_loop_step/case1_tether` of `benches/sea.rs`.
 //!
 //! Run with `cargo bench -p blucy-core --bench tether` (add `-- --warm-up-time 1 --measurement-time 3`
 //! for a short run).
 
 use std::hint::black_box;
 
-use blucy_core::config::{RunConfig, PAPER_SURVEY};
 use blucy_core::model::tether::{Tether, TetherParams};
-use blucy_core::model::VehicleParams;
-use blucy_core::sim::Simulation;
-use blucy_core::tether_coupling::TetherConfig;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
 
@@ -35,29 +31,6 @@ fn tether(c: &mut Criterion) {
                 k += 1;
                 let bottom = bottom0 + v * (k as f64 * dt);
                 cable.step(black_box(dt), &top, &Vector3::zeros(), black_box(&bottom), &v, &current)
-            });
-        });
-    }
-    group.finish();
-
-    let mut group = c.benchmark_group("closed_loop_step");
-    let tethered = RunConfig {
-        scenario: blucy_core::config::ScenarioConfig {
-            tether: TetherConfig::default_cable(),
-            ..RunConfig::case1().scenario
-        },
-        ..RunConfig::case1()
-    };
-    for (name, cfg) in [("case1", RunConfig::case1()), ("case1_tether", tethered)] {
-        let start = Simulation::new(&PAPER_SURVEY, &VehicleParams::blucy_default(), &cfg).expect("valid run");
-        let mut sim = start.clone();
-        group.bench_function(name, |b| {
-            b.iter(|| {
-                if sim.step >= 10_000 {
-                    sim = start.clone();
-                }
-                sim.control_update();
-                sim.plant_step();
             });
         });
     }
