@@ -156,3 +156,39 @@ fn a_survey_beyond_the_cables_reach_is_refused() {
     config.sim.duration = Some(5.0);
     assert!(simulate(&PAPER_SURVEY, &VehicleParams::blucy_default(), &config, &mut |_| true).is_ok());
 }
+
+#[test]
+fn a_drifting_vehicle_is_held_by_a_taut_cable_stably_at_the_plant_step() {
+    // Thrusters off in a 0.3 m/s current flowing east: the vehicle drifts downstream until the 30 m cable
+    // is taut and then hangs on it. The coupling is explicit (the cable's pull held over each 0.05 s
+    // step), so this is where it would go unstable: the last segment's stiffness EA / l0 acts on the
+    // vehicle at once. It must settle, with the cable's pull balancing the drag of the current, for the
+    // default 20 segments and for the stiffest discretisation, 64.
+    for segments in [20, 64] {
+        let mut config = tethered(RunConfig::case1());
+        config.scenario.tether.cable.length = 30.0;
+        config.scenario.tether.cable.segments = segments;
+        config.scenario.current = [0.0, 0.3, 0.0].into();
+        let wps = [[0.0, 0.0, 5.0], [20.0, 0.0, 5.0]];
+        let mut sim = blucy_core::sim::Simulation::new(&wps, &VehicleParams::blucy_default(), &config).expect("valid");
+        let mut east_max: f64 = 0.0;
+        for _ in 0..(400.0 / config.sim.dt) as usize {
+            sim.plant_step_with(&[0.0; 6]);
+            east_max = east_max.max(sim.eta().y);
+            assert!(sim.x.iter().all(|v| v.is_finite()), "{segments} segments: the state became non-finite");
+        }
+        let tether = sim.tether.as_ref().expect("tethered");
+        let top = tether.anchor(sim.t);
+        let bottom = *tether.cable().nodes().last().expect("nodes");
+        let dist = (bottom - top).norm();
+        let speed = sim.nu().fixed_rows::<3>(0).norm();
+        let pull = tether.force();
+        println!("{segments} segments: {dist:.3} m from the anchor, speed {speed:.2e} m/s, pull {pull:?} N");
+        // Taut: as far as the cable reaches (stretched by at most 0.1 %), never beyond.
+        assert!(dist > 29.0 && dist < 30.0 * 1.001, "{segments}: {dist} m");
+        assert!(east_max < 30.0 * 1.001 + 1.0, "{segments}: overshot to {east_max} m east");
+        // At rest on the cable, which pulls upstream (west) against the current's drag.
+        assert!(speed < 1e-3, "{segments}: still moving at {speed} m/s");
+        assert!(pull.y < -1.0, "{segments}: pull {pull:?}");
+    }
+}
