@@ -31,7 +31,7 @@ TABLES: dict[str, str] = {
     "scenario.waves": "Linear (Airy) irregular waves from a JONSWAP or Pierson-Moskowitz spectrum (docs/sea.md).",
     "scenario.disturbance": "External disturbance A sin(omega t + phase) (docs/scenarios.md#case-2-uncertainty-and-disturbance).",
     "scenario.thruster_failures": "An injected thruster failure, one table each (also --fail-thruster N@T[:stuck=RPM]).",
-    "scenario.tether": "The fibre-optic tether: a lumped-mass cable from a surface attachment to the vehicle (docs/tether.md; also --tether).",
+    "scenario.tether": "The fibre-optic tether: a lumped-mass cable from a surface attachment to the vehicle (docs/tether.md; also --tether). anchor = [north, east, down] sets the surface attachment at t = 0 (unset: above the first waypoint).",
     "scenario.tether.cable": "The cable; the defaults are a thin fibre-optic ROV tether (docs/tether.md#default-cable).",
     "metrics": "How the metrics are measured (docs/metrics.md).",
     "health": "When the autopilot declares a thruster failed from its rpm feedback (docs/honest-runs.md).",
