@@ -230,3 +230,44 @@ fn segment_heading_near_180_degrees_keeps_psi_e_continuous() {
         assert!(last.y_e.abs() < 1e-3 && last.psi_e.abs() < 1e-3, "{last:?}");
     }
 }
+
+#[test]
+fn the_current_observer_converges_to_a_constant_current_from_legs_in_two_directions() {
+    use blucy_core::guidance::drift::{Drift, DriftInput, DriftParams, DriftState};
+    // A vehicle that crabs through the water without sideslip sees the current's lateral component as its
+    // sway over ground, v = n(psi) . V_c. One heading observes one component; legs north, east, south and
+    // west observe both, and the observer (x_hat += g dt n (v - n . x_hat)) converges to the current.
+    let p = DriftParams {
+        law: Drift::Current,
+        integral_gain: 1.0,
+        crab_adaptation_gain: 0.05,
+        crab_max: 0.7,
+        sideslip_time_constant: 1.0,
+        current_observer_gain: 0.1,
+        current_gate_rate: 0.05,
+    };
+    let (cn, ce) = (0.12, -0.07);
+    let mut s = DriftState::default();
+    let dt = 0.05;
+    for (leg, psi) in [0.0, 0.5, 1.0, -0.5].map(|q: f64| q * core::f64::consts::PI).into_iter().enumerate() {
+        for k in 0..4000 {
+            let (c, sn) = (psi.cos(), psi.sin());
+            let i = DriftInput {
+                y_e: 0.0,
+                delta: 3.0,
+                psi,
+                psi_p: psi,
+                psi_p_dot: 0.0,
+                u: 0.5 + c * cn + sn * ce,
+                v: -sn * cn + c * ce,
+                r: 0.0,
+                on_arc: false,
+                first: leg == 0 && k == 0,
+                restart: k == 0,
+                dt,
+            };
+            s.step(&p, &i);
+        }
+    }
+    assert!((s.current.0 - cn).abs() < 1e-3 && (s.current.1 - ce).abs() < 1e-3, "{:?}", s.current);
+}
