@@ -43,11 +43,11 @@ pub struct Plant {
     r_g: Vector3<f64>,
     /// Inertia about the body origin, `I_b = I_g - m S(r_g)^2` (parallel-axis theorem, Fossen 2021, §3.3; the (3,3) block of eq 3.44).
     i_b: Matrix3<f64>,
-    /// Blocks of `M_A = [[A11, A12], [A21, A22]]`.
-    a11: Matrix3<f64>,
-    a12: Matrix3<f64>,
-    a21: Matrix3<f64>,
-    a22: Matrix3<f64>,
+    /// Diagonals of the blocks `A11`, `A22` of `M_A = [[A11, A12], [A21, A22]]`. The vehicle's added mass is
+    /// diagonal (`M_A = -diag(added_mass)`, docs/vehicle.md), so `A12 = A21 = 0` and `A11`, `A22` act
+    /// element-wise.
+    a11: Vector3<f64>,
+    a22: Vector3<f64>,
     d_lin: Vector6<f64>,
     d_quad: Vector6<f64>,
     weight: f64,
@@ -114,10 +114,8 @@ impl Plant {
             mass: params.mass,
             r_g,
             i_b: block(&m_rb, 3, 3),
-            a11: block(&m_a, 0, 0),
-            a12: block(&m_a, 0, 3),
-            a21: block(&m_a, 3, 0),
-            a22: block(&m_a, 3, 3),
+            a11: block(&m_a, 0, 0).diagonal(),
+            a22: block(&m_a, 3, 3).diagonal(),
             d_lin: Vector6::from(params.linear_damping),
             d_quad: Vector6::from(params.quadratic_damping),
             weight,
@@ -192,8 +190,9 @@ impl Plant {
     #[inline]
     pub fn c_a_times(&self, nu_r: &Vector6<f64>) -> Vector6<f64> {
         let (v, w) = split(nu_r);
-        let a = self.a11 * v + self.a12 * w;
-        let b = self.a21 * v + self.a22 * w;
+        // A12 = A21 = 0 and A11, A22 diagonal (the field's docs).
+        let a = self.a11.component_mul(&v);
+        let b = self.a22.component_mul(&w);
         join(&w.cross(&a), &(v.cross(&a) + w.cross(&b)))
     }
 
@@ -273,7 +272,8 @@ impl Plant {
         // M_A nu_r_dot = M_A nu_dot + M_A [omega x v_c^b; 0], so the known part moves to the right-hand side
         // with a minus sign.
         let wxc = w.cross(&vc_b);
-        let current_term = join(&(self.a11 * wxc), &(self.a21 * wxc));
+        // [A11; A21] (omega x v_c^b) with A21 = 0 and A11 diagonal.
+        let current_term = join(&self.a11.component_mul(&wxc), &Vector3::zeros());
         let rhs = tau
             - self.c_rb_times(nu)
             - self.c_a_times(&nu_r)
