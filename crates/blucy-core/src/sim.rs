@@ -172,9 +172,9 @@ impl ClosedLoopPlant {
         // Depth below the (wave-displaced) free surface.
         let z = self.depth_below_surface(eta.z);
         let wet = self.surface.thruster_immersion(z, &down);
-        let wrench = self.thrusters.wrench_immersed(rpm, &nu_r, &wet);
+        let thrust = self.thrusters.tau_immersed(rpm, &nu_r, &wet);
         // Buoyancy B (1 - f(z)) in g(eta) (Fossen 2021, eqs 4.5-4.6): the lost part as a generalised force.
-        let mut tau = wrench.tau + self.external_tau(t) + self.surface.buoyancy_loss(z, &down);
+        let mut tau = thrust + self.external_tau(t) + self.surface.buoyancy_loss(z, &down);
         if let Some(w) = &self.accelerating_water {
             // Froude-Krylov plus added-mass force of accelerating water (Morison form, environment::morison),
             // on the submerged part of the hull only.

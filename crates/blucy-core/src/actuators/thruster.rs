@@ -493,25 +493,53 @@ impl ThrusterSet {
         nu_r: &Vector6<f64>,
         immersion: &[f64; N_THRUSTERS],
     ) -> ThrusterWrench {
-        // tau = Σ T_i [e_i; l_i × e_i] - [0; Σ spin_i Q_i e_i] (eqs 4-5, the same sums as
-        // `F = Σ T_i e_i`, `M = Σ l_i × (T_i e_i) - spin_i Q_i e_i`, with the unit wrenches cached).
-        let mut tau = Vector6::zeros();
-        let mut reaction = Vector3::zeros();
         let mut thrust = [0.0; N_THRUSTERS];
         let mut torque = [0.0; N_THRUSTERS];
-        for ((((th, &n), t_out), q_out), &wet) in
-            self.thrusters.iter().zip(rpm).zip(&mut thrust).zip(&mut torque).zip(immersion)
-        {
+        let mut outs = thrust.iter_mut().zip(torque.iter_mut());
+        let tau = self.accumulate(rpm, nu_r, immersion, |t, q| {
+            if let Some((t_out, q_out)) = outs.next() {
+                *t_out = t;
+                *q_out = q;
+            }
+        });
+        ThrusterWrench { tau, thrust, torque }
+    }
+
+    /// The generalised force of [`ThrusterSet::wrench_immersed`] alone, without the per-thruster thrusts and
+    /// torques (what the plant's derivative needs).
+    #[inline]
+    pub fn tau_immersed(
+        &self,
+        rpm: &[f64; N_THRUSTERS],
+        nu_r: &Vector6<f64>,
+        immersion: &[f64; N_THRUSTERS],
+    ) -> Vector6<f64> {
+        self.accumulate(rpm, nu_r, immersion, |_, _| {})
+    }
+
+    /// `tau = Σ T_i [e_i; l_i × e_i] - [0; Σ spin_i Q_i e_i]` (eqs 4-5, the same sums as
+    /// `F = Σ T_i e_i`, `M = Σ l_i × (T_i e_i) - spin_i Q_i e_i`, with the unit wrenches cached), each
+    /// thruster's immersed thrust and torque passed to `each` in order.
+    #[inline]
+    fn accumulate(
+        &self,
+        rpm: &[f64; N_THRUSTERS],
+        nu_r: &Vector6<f64>,
+        immersion: &[f64; N_THRUSTERS],
+        mut each: impl FnMut(f64, f64),
+    ) -> Vector6<f64> {
+        let mut tau = Vector6::zeros();
+        let mut reaction = Vector3::zeros();
+        for ((th, &n), &wet) in self.thrusters.iter().zip(rpm).zip(immersion) {
             let (t, q) = th.thrust_torque(n, th.inflow(nu_r));
             let (t, q) = (t * wet, q * wet);
             tau += th.unit_wrench * t;
             reaction += th.reaction_axis * q;
-            *t_out = t;
-            *q_out = q;
+            each(t, q);
         }
         let mut moment = tau.fixed_rows_mut::<3>(3);
         moment -= reaction;
-        ThrusterWrench { tau, thrust, torque }
+        tau
     }
 
     /// First-order rpm dynamics of every thruster (see [`Thruster::rpm_rate`]) [rpm/s].
