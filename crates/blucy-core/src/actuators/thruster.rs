@@ -369,10 +369,11 @@ impl Thruster {
     /// (that is `J = v / n`) the thrust equation `n^2 K_T(v / n) = T'` (`T'` the thrust over
     /// `eff rho D^4 thrust_factor`) times `n` is the cubic
     /// `f(n) = a_0 n^3 + a_1 v n^2 + (a_2 v^2 - T') n + a_3 v^3 = 0`, valid on the first quadrant
-    /// `n >= n_min = v / J_0`, where `n^2 K_T` increases monotonically (`K_T' < 0`). It is solved by four
+    /// `n >= n_min = v / J_0`, where `n^2 K_T` increases monotonically (`K_T' < 0`). It is solved by three
     /// Halley steps (cubic convergence) from the root of its quadratic part (the `a_3` term dropped), which
-    /// is within about 20 % on the whole operating range: the result is the root to rounding (checked
-    /// against bisection by the tests), with a fixed amount of work and no data-dependent branch.
+    /// is within about 20 % on the whole operating range (the error cubed, roughly, at each step): the result
+    /// is the root to rounding (checked against bisection to 1e-12 by the tests), with a fixed amount of work
+    /// and no data-dependent branch.
     pub fn rpm_for_thrust_at(&self, thrust: f64, v_a: f64) -> f64 {
         if thrust == 0.0 || !thrust.is_finite() || !v_a.is_finite() {
             return self.rpm_for_thrust(thrust);
@@ -393,7 +394,7 @@ impl Thruster {
         // Root of a0 n^2 + b n + c (the quadratic part; no real root: its vertex).
         let disc = (b * b - 4.0 * a0 * c).max(0.0);
         let mut n = ((-b + sqrt(disc)) / (2.0 * a0)).max(n_min);
-        for _ in 0..4 {
+        for _ in 0..3 {
             let f = ((a0 * n + b) * n + c) * n + e;
             let f1 = (3.0 * a0 * n + 2.0 * b) * n + c;
             let f2 = 6.0 * a0 * n + 2.0 * b;
