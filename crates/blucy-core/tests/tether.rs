@@ -241,3 +241,18 @@ fn a_new_cable_starts_unstretched_whatever_the_chords_slope() {
         assert!((t.nodes()[p.segments] - bottom).norm() < 1e-12);
     }
 }
+
+#[test]
+fn a_cable_too_stiff_for_the_plant_step_is_refused_by_name() {
+    // The sub-step is bounded by the axial mode (h < 0.4 sqrt(m / k)); a plant step that needs more
+    // than the cap of sub-steps is refused, not silently integrated unstably.
+    let p = TetherParams::default();
+    assert!(p.check_step(0.05).is_ok());
+    let needed = 0.05 / p.max_substep();
+    assert!(needed > 1.0 && needed < 2000.0, "{needed}");
+    let stiff = TetherParams { axial_stiffness: p.axial_stiffness * 1e5, ..p };
+    let err = stiff.check_step(0.05).unwrap_err().to_string();
+    assert!(err.contains("scenario.tether.cable.axial_stiffness"), "{err}");
+    // The same cable at a small enough plant step is fine again: the bound is on dt / h, not on k alone.
+    assert!(stiff.check_step(0.05 * 1e-3).is_ok());
+}
