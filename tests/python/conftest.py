@@ -93,3 +93,53 @@ def blucy_cli(
     if expect is not None and proc.returncode != expect:
         raise AssertionError(f"blucy {' '.join(args)} -> {proc.returncode}\n{proc.stdout}\n{proc.stderr}")
     return proc
+
+
+def interrupt_cli(
+    *args: str, cwd: Path, after: float, timeout: float, columns: int = 300
+) -> subprocess.CompletedProcess[str]:
+    """Start ``python -m blucy ARGS``, press Ctrl-C once after ``after`` seconds, wait for it to end.
+
+    The command must still be running when Ctrl-C comes, and must end within ``timeout`` seconds of it
+    (``AssertionError`` otherwise, the process killed).
+
+    Parameters
+    ----------
+    *args : str
+        The command line after ``blucy``.
+    cwd : pathlib.Path
+        Working directory.
+    after : float
+        Seconds before the SIGINT.
+    timeout : float
+        Seconds the command has to stop after it.
+    columns : int, optional
+        Terminal width the run sees (``COLUMNS``).
+
+    Returns
+    -------
+    subprocess.CompletedProcess
+        Exit status, stdout and stderr (text).
+    """
+    import signal
+    import time
+
+    env = dict(os.environ, COLUMNS=str(columns))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "blucy", *args],
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(after)
+    assert proc.poll() is None, f"blucy {' '.join(args)} should still be going after {after} s"
+    proc.send_signal(signal.SIGINT)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise AssertionError(f"Ctrl-C did not stop blucy {' '.join(args)} within {timeout} s") from None
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)

@@ -6,13 +6,12 @@ import io
 import json
 import shutil
 import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import blucy_cli
+from conftest import blucy_cli, interrupt_cli
 
 import blucy
 from blucy import Config, Mission, Vehicle
@@ -268,42 +267,16 @@ def test_console_script_is_installed():
 
 
 def test_ctrl_c_interrupts_a_run(tmp_path):
-    import signal
-    import time
-
     mission = tmp_path / "long.toml"
     Mission([[0, 0, 0], [100000, 0, 2]], name="long").save(mission)
     config = tmp_path / "run.toml"
     # Decimated log and no figures: the interrupted run's partial log is written, and it should be small.
     config.write_text("[sim]\nduration = 200000.0\ndecimation = 100\n")
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "blucy",
-            "simulate",
-            "--mission",
-            str(mission),
-            "--config",
-            str(config),
-            "--no-plots",
-        ],
-        cwd=tmp_path,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    time.sleep(3.0)
-    assert proc.poll() is None, "the run should still be going"
-    proc.send_signal(signal.SIGINT)
-    try:
-        _out, err = proc.communicate(timeout=30)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        raise AssertionError("Ctrl-C did not stop the run within 30 s") from None
+    args = ["simulate", "--mission", str(mission), "--config", str(config), "--no-plots"]
+    proc = interrupt_cli(*args, cwd=tmp_path, after=3.0, timeout=30)
     assert proc.returncode == 130
-    assert "interrupted" in err
-    assert "Traceback" not in err
+    assert "interrupted" in proc.stderr
+    assert "Traceback" not in proc.stderr
 
 
 def _assert_fits_80_columns(text: str, names: list[str], labels: list[str]) -> None:

@@ -13,16 +13,12 @@
 from __future__ import annotations
 
 import json
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from conftest import blucy_cli
+from conftest import blucy_cli, interrupt_cli
 from typer.testing import CliRunner
 
 import blucy
@@ -144,21 +140,8 @@ def test_cli_ctrl_c_writes_the_finished_and_the_interrupted_runs(tmp_path):
     # A long run, logged sparsely so that writing what was done stays quick.
     config.write_text("[sim]\nduration = 200000.0\ndecimation = 100\n")
     args = ["simulate", "--mission", str(mission), "--config", str(config), "--case", "both", "--no-plots"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "blucy", *args],
-        cwd=tmp_path,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    time.sleep(4.0)
-    assert proc.poll() is None, "the run should still be going"
-    proc.send_signal(signal.SIGINT)
-    try:
-        _out, err = proc.communicate(timeout=120)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        raise AssertionError("Ctrl-C did not stop the run and write its files within 120 s") from None
+    proc = interrupt_cli(*args, cwd=tmp_path, after=4.0, timeout=120)
+    err = proc.stderr
     assert proc.returncode == EXIT_INTERRUPTED == 130, err
     assert "Traceback" not in err
     assert "interrupted: Case 1 at step" in err

@@ -5,16 +5,12 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
-import signal
 import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import blucy_cli
+from conftest import blucy_cli, interrupt_cli
 
 import blucy
 from blucy import _core
@@ -275,23 +271,9 @@ def test_bench_quick(tmp_path):
 
 
 def test_ctrl_c_stops_the_study_and_keeps_the_finished_runs(tmp_path):
-    env = dict(os.environ, COLUMNS="200")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "blucy", "montecarlo", "--runs", "5000", "--threads", "2", "--no-plots"],
-        cwd=tmp_path,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    time.sleep(4.0)
-    assert proc.poll() is None, "the study should still be going"
-    proc.send_signal(signal.SIGINT)
-    try:
-        _out, err = proc.communicate(timeout=30)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        raise AssertionError("Ctrl-C did not stop the study within 30 s") from None
+    args = ("montecarlo", "--runs", "5000", "--threads", "2", "--no-plots")
+    proc = interrupt_cli(*args, cwd=tmp_path, after=4.0, timeout=30)
+    err = proc.stderr
     assert proc.returncode == 130
     assert "interrupted" in err
     assert "Traceback" not in err
