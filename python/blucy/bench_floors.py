@@ -7,7 +7,7 @@
 - **simulate** and **simulate --no-plots**: the command ``blucy simulate`` with its defaults (both
   cases, logs, maps and, without ``--no-plots``, the figures), a fresh process each time, wall clock from
   start to exit, best of a few.
-- **derivative**: ``Vehicle.derivative(x, tau)`` called from a Python loop (numpy arrays in and out), and
+- **derivative**: the statement ``vehicle.derivative(x, tau)`` in a Python loop (numpy arrays in and out), and
   ``Vehicle.derivative_batch`` per state for :data:`BATCH_STATES` states at once.
 
 The component floors of the Rust core (NAISMC update, allocation, instructions per step) are measured by
@@ -144,8 +144,9 @@ def bench_derivative(calls: int = 20_000, repeat: int = 5) -> dict[str, Any]:
 
     vehicle = blucy.Vehicle.default()
     x, tau = _X.copy(), _TAU.copy()
-    derivative = vehicle.derivative
-    per_call = min(timeit.repeat(lambda: derivative(x, tau), number=calls, repeat=repeat)) / calls
+    # The statement itself in timeit's loop (no wrapping function call).
+    timer = timeit.Timer("derivative(x, tau)", globals={"derivative": vehicle.derivative, "x": x, "tau": tau})
+    per_call = min(timer.repeat(number=calls, repeat=repeat)) / calls
     xs = np.tile(_X, (BATCH_STATES, 1))
     xs[:, 6] += np.linspace(0.0, 0.5, BATCH_STATES)
     taus = np.tile(_TAU, (BATCH_STATES, 1))
