@@ -198,9 +198,10 @@ def test_an_abort_while_figures_render_stops_the_workers_and_leaves_no_half_file
         raise KeyboardInterrupt
 
     jobs = [(tmp_path / f"slow{i}.svg", _slow_figure) for i in range(3)]
+    before = set(multiprocessing.active_children())  # another test's processes, if any
     t0 = time.perf_counter()
     with pytest.raises(KeyboardInterrupt):
         write_figures(jobs, workers=2, while_rendering=interrupted)
     assert time.perf_counter() - t0 < 30  # not the minute each figure would take
-    assert multiprocessing.active_children() == []
+    assert set(multiprocessing.active_children()) <= before
     assert list(tmp_path.iterdir()) == []
