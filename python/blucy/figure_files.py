@@ -27,7 +27,7 @@ from blucy._io import atomic_path
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["save", "save_png", "workers_for", "write_figures"]
+__all__ = ["FigureWriter", "save", "save_png", "workers_for", "write_figures"]
 
 #: The figures a pool renders: ``(make figure, target, dpi)`` by index; set in the parent before the
 #: workers are forked, so the workers find the factories (closures, which do not pickle) in their copy.
@@ -154,6 +154,124 @@ def workers_for(jobs: int) -> int:
     return min(cpus, jobs) if cpus > 1 else 0
 
 
+class FigureWriter:
+    """Independent figures handed to worker processes at once, collected by :meth:`wait`.
+
+    The workers are forked when the writer is made: make it before starting any thread (a progress
+    display's refresh thread, a thread pool), as a fork copies the locks other threads hold. With no
+    workers (see :func:`workers_for`) the figures are rendered here, by :meth:`wait`.
+
+    Parameters
+    ----------
+    figures : sequence of (pathlib.Path, callable)
+        Target files and the functions that make their figures (independent of each other).
+    dpi : int, optional
+        Resolution.
+    workers : int, optional
+        Worker processes; default :func:`workers_for`; 0 renders in this process, one after another.
+    """
+
+    def __init__(
+        self,
+        figures: Sequence[tuple[Path, Callable[[], Any]]],
+        *,
+        dpi: int = 120,
+        workers: int | None = None,
+    ) -> None:
+        global _JOBS
+        self._figures = list(figures)
+        self._dpi = dpi
+        n = workers_for(len(self._figures)) if workers is None else min(workers, len(self._figures))
+        self._pool: ProcessPoolExecutor | None = None
+        self._futures: list[Future[Path]] = []
+        self._before = set(multiprocessing.active_children())
+        if n <= 1:
+            return
+        _JOBS = [(make, target, dpi) for target, make in self._figures]
+        try:
+            self._pool = ProcessPoolExecutor(
+                n, mp_context=multiprocessing.get_context("fork"), initializer=_ignore_sigint
+            )
+            # The first submission forks every worker; each finds the jobs in its copy of _JOBS.
+            self._futures = [self._pool.submit(_render_job, i) for i in range(len(self._figures))]
+        except BaseException:
+            self.abort()
+            raise
+        finally:
+            _JOBS = []
+
+    def wait(
+        self,
+        on_done: Callable[[Path], None] | None = None,
+        while_rendering: Callable[[], None] | None = None,
+    ) -> list[Path]:
+        """Wait for every figure (rendering them here if there are no workers).
+
+        Parameters
+        ----------
+        on_done : callable, optional
+            Called with each target as it is written (in the order they finish).
+        while_rendering : callable, optional
+            Work for this process to do while the workers render (e.g. writing the logs); any exception
+            it raises is raised after the figures are finished.
+
+        Returns
+        -------
+        list of pathlib.Path
+            The files written, in the order of the figures.
+
+        Raises
+        ------
+        Exception
+            The first figure's error (after every other figure was finished), or that of
+            ``while_rendering``. A ``KeyboardInterrupt`` (or any other ``BaseException``) stops the
+            workers at once (:meth:`abort`).
+        """
+        done = on_done or (lambda _target: None)
+        targets = [target for target, _ in self._figures]
+        if self._pool is None:
+            first_error = _call(while_rendering)
+            for target, make in self._figures:
+                done(_render(make, target, self._dpi))
+            if first_error is not None:
+                raise first_error
+            return targets
+        try:
+            for fut in self._futures:
+                fut.add_done_callback(lambda f: None if f.cancelled() or f.exception() else done(f.result()))
+            first_error = _call(while_rendering)
+            for fut in self._futures:
+                exc = fut.exception()
+                if exc is not None and first_error is None:
+                    first_error = exc
+            self._pool.shutdown(wait=True)
+        except BaseException:
+            self.abort()
+            raise
+        if first_error is not None:
+            raise first_error
+        return targets
+
+    def abort(self) -> None:
+        """Stop the workers now and remove the temporary files of the figures they were writing.
+
+        A terminated worker cannot remove its own temporary file; finished figures stay. Calling it again,
+        or without workers, does nothing.
+        """
+        if self._pool is None:
+            return
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = None
+        workers = set(multiprocessing.active_children()) - self._before
+        for proc in workers:
+            proc.terminate()
+        for proc in workers:
+            proc.join(timeout=5)
+        for target, _ in self._figures:
+            for tmp in target.parent.glob(glob.escape(f".{target.name}.") + "*"):
+                tmp.unlink(missing_ok=True)
+
+
 def write_figures(
     figures: Sequence[tuple[Path, Callable[[], Any]]],
     *,
@@ -163,6 +281,8 @@ def write_figures(
     while_rendering: Callable[[], None] | None = None,
 ) -> list[Path]:
     """Make and write each ``(target, make figure)`` of ``figures``, in parallel where it pays.
+
+    :class:`FigureWriter` made and waited for at once (see there).
 
     Parameters
     ----------
@@ -175,58 +295,13 @@ def write_figures(
     on_done : callable, optional
         Called with each target as it is written (in the order they finish).
     while_rendering : callable, optional
-        Work for this process to do while the workers render (e.g. writing the logs); it runs after
-        the figures are handed out, and any exception it raises is raised after the workers finished.
+        Work for this process to do while the workers render; its exception is raised after them.
 
     Returns
     -------
     list of pathlib.Path
         The files written, in the order of ``figures``.
-
-    Raises
-    ------
-    Exception
-        The first figure's error (after every other figure was finished), or that of ``while_rendering``.
     """
-    n = workers_for(len(figures)) if workers is None else min(workers, len(figures))
-    done = on_done or (lambda _target: None)
-    if n <= 1:
-        first_error = _call(while_rendering)
-        for target, make in figures:
-            done(_render(make, target, dpi))
-        if first_error is not None:
-            raise first_error
-        return [target for target, _ in figures]
-
-    global _JOBS
-    _JOBS = [(make, target, dpi) for target, make in figures]
-    before = set(multiprocessing.active_children())
-    pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("fork"), initializer=_ignore_sigint)
-    try:
-        futures: list[Future[Path]] = [pool.submit(_render_job, i) for i in range(len(figures))]
-        for fut in futures:
-            fut.add_done_callback(lambda f: None if f.cancelled() or f.exception() else done(f.result()))
-        first_error = _call(while_rendering)
-        for fut in futures:
-            exc = fut.exception()
-            if exc is not None and first_error is None:
-                first_error = exc
-        pool.shutdown(wait=True)
-    except BaseException:
-        # Ctrl-C a second time, or anything unexpected: stop the workers now, and remove the temporary
-        # files of the figures they were writing (a terminated worker cannot remove its own).
-        pool.shutdown(wait=False, cancel_futures=True)
-        workers = set(multiprocessing.active_children()) - before
-        for proc in workers:
-            proc.terminate()
-        for proc in workers:
-            proc.join(timeout=5)
-        for target, _ in figures:
-            for tmp in target.parent.glob(glob.escape(f".{target.name}.") + "*"):
-                tmp.unlink(missing_ok=True)
-        raise
-    finally:
-        _JOBS = []
-    if first_error is not None:
-        raise first_error
-    return [target for target, _ in figures]
+    return FigureWriter(figures, dpi=dpi, workers=workers).wait(
+        on_done=on_done, while_rendering=while_rendering
+    )

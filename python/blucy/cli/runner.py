@@ -235,12 +235,36 @@ def _write_outputs(
     The figures are rendered by worker processes (:func:`blucy.figure_files.write_figures`) while this
     process writes the logs (the CSV formatting and the ``.npz`` compression run without the GIL).
     """
-    from blucy import export
+    from blucy.figure_files import FigureWriter
 
     logs: list[Path] = []
+    # The figure workers are forked first, before the progress display starts its refresh thread.
+    writer = FigureWriter([(out_dir / f"{name}.png", make) for name, make in plots]) if plots else None
+    try:
+        figures = _write_with_progress(out_dir, results, mission, vehicle, writer, logs, quiet, len(plots))
+    except BaseException:
+        if writer is not None:
+            writer.abort()
+        raise
+    return [*logs, *figures]
+
+
+def _write_with_progress(
+    out_dir: Path,
+    results: Sequence[SimulationResult],
+    mission: Mission,
+    vehicle: _core.Vehicle,
+    writer: Any,
+    logs: list[Path],
+    quiet: bool,
+    n_figures: int,
+) -> list[Path]:
+    """The logs (appended to ``logs``) and ``writer``'s figures, with one progress display; the figures."""
+    from blucy import export
+
     # One progress step per log, per figure and for the maps: long missions take seconds in each.
     with _progress(quiet, 24) as bar:
-        task = bar.add_task("writing", total=3 * len(results) + 2 + len(plots))
+        task = bar.add_task("writing", total=3 * len(results) + 2 + n_figures)
 
         def step(what: str) -> None:
             bar.update(task, description=what)
@@ -276,19 +300,13 @@ def _write_outputs(
             logs.extend(export.write_map_files(out_dir, mission, results))
             bar.advance(task)
 
-        if plots:
-            from blucy.figure_files import write_figures
-
-            figures = write_figures(
-                [(out_dir / f"{name}.png", make) for name, make in plots],
-                on_done=lambda _target: bar.advance(task),
-                while_rendering=write_logs,
-            )
+        if writer is not None:
+            figures = writer.wait(on_done=lambda _target: bar.advance(task), while_rendering=write_logs)
         else:
             write_logs()
             figures = []
         step("written")
-    return [*logs, *figures]
+    return figures
 
 
 def _summary_json(results: Sequence[SimulationResult]) -> str:
