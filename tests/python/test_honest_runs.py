@@ -6,15 +6,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-from conftest import blucy_cli
+from conftest import blucy_cli, interrupt_cli
 
 import blucy
-from blucy import _json
+from blucy import Mission, _json
 from blucy.cli import EXIT_BAD_INPUT, EXIT_FAILSAFE, EXIT_TIME_LIMIT
 from blucy.config import config_from_toml, load_config, load_vehicle
 from blucy.errors import BlucyError, ConfigError, ParameterError
@@ -231,32 +229,17 @@ def test_a_second_run_into_a_held_directory_is_refused(tmp_path):
 # Not earlier than ~0.2 s: before that the interpreter itself is still importing `site`, outside blucy.
 @pytest.mark.parametrize("delay", [0.3, 1.0])
 def test_ctrl_c_during_start_up_is_exit_130_without_a_traceback(tmp_path, delay):
-    import signal
-    import time
-
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "blucy",
-            "simulate",
-            "--case",
-            "1",
-            "--no-plots",
-            "--out",
-            str(tmp_path / "o"),
-        ],
-        cwd=tmp_path,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    time.sleep(delay)
-    proc.send_signal(signal.SIGINT)
-    _out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err
-    assert "interrupted" in err
+    # A long mission, so that the command is still going at either delay (the survey's Case 1 alone, logs
+    # included, is over in less than a second on a quiet machine).
+    mission = tmp_path / "long.toml"
+    Mission([[0, 0, 0], [100000, 0, 2]], name="long").save(mission)
+    config = tmp_path / "run.toml"
+    config.write_text("[sim]\nduration = 200000.0\ndecimation = 100\n")
+    args = ["simulate", "--mission", str(mission), "--config", str(config), "--no-plots", "--out", "o"]
+    proc = interrupt_cli(*args, cwd=tmp_path, after=delay, timeout=120)
+    assert proc.returncode == 130, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert "interrupted" in proc.stderr
 
 
 NAMES = ["[/]", "[bold]x[/bold", "Survey $$ costs", "$\\frac{1}{0}$", "a\\b[red]"]
