@@ -622,8 +622,9 @@ def _validate_local(wp: npt.NDArray[np.float64], source: str | None) -> None:
         raise MissionError(
             f"waypoint above the surface (down = {wp[i, 2]} < 0)", file=source, field="waypoints", index=i
         )
-    d = np.diff(wp, axis=0)
+    # Coordinates near the float limit overflow in the difference itself: inf, refused just below.
     with np.errstate(over="ignore", invalid="ignore"):
+        d = np.diff(wp, axis=0)
         length = np.hypot(np.hypot(d[:, 0], d[:, 1]), d[:, 2])
     for i in np.flatnonzero(~np.isfinite(length))[:1]:
         raise MissionError(
