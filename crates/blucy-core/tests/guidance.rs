@@ -234,18 +234,10 @@ fn segment_heading_near_180_degrees_keeps_psi_e_continuous() {
 #[test]
 fn the_current_observer_converges_to_a_constant_current_from_legs_in_two_directions() {
     use blucy_core::guidance::drift::{Drift, DriftInput, DriftParams, DriftState};
-    // A vehicle that crabs through the water without sideslip sees the current's lateral component as its
+    // The default observer gain (0.1 1/s) and gate. A vehicle that crabs through the water without sideslip sees the current's lateral component as its
     // sway over ground, v = n(psi) . V_c. One heading observes one component; legs north, east, south and
     // west observe both, and the observer (x_hat += g dt n (v - n . x_hat)) converges to the current.
-    let p = DriftParams {
-        law: Drift::Current,
-        integral_gain: 1.0,
-        crab_adaptation_gain: 0.05,
-        crab_max: 0.7,
-        sideslip_time_constant: 1.0,
-        current_observer_gain: 0.1,
-        current_gate_rate: 0.05,
-    };
+    let p = DriftParams { law: Drift::Current, ..GuidanceConfig::default().drift_params() };
     let (cn, ce) = (0.12, -0.07);
     let mut s = DriftState::default();
     let dt = 0.05;
