@@ -1,7 +1,9 @@
 //! Only creation allocates: a whole survey of `blucy_autopilot_update` calls (with telemetry reads, a
 //! path replacement within the capacity and a reset) makes no heap allocation. A counting global
-//! allocator (`stats_alloc`) counts every `alloc` and `realloc` of the process; everything runs in one
-//! `#[test]` so that nothing else allocates meanwhile.
+//! allocator (`stats_alloc`) counts every `alloc` and `realloc` of the process, so this test binary has no
+//! test harness (`harness = false` in `Cargo.toml`): `main` runs on the only thread, and nothing else can
+//! allocate while the region is counted (libtest's own threads did, and made a `#[test]` version of this
+//! check fail about once in fifty runs).
 
 mod common;
 
@@ -32,7 +34,11 @@ fn advance(eta: &mut [f64; 6], nu: &mut [f64; 6], tel: &BlucyTelemetry, dt: f64)
     *nu = [u, 0.0, w, 0.0, 0.0, tel.guidance.x_r[2]];
 }
 
-#[test]
+fn main() {
+    updates_telemetry_path_replacement_and_reset_allocate_nothing();
+    println!("ok   updates, telemetry, path replacement and reset allocate nothing");
+}
+
 fn updates_telemetry_path_replacement_and_reset_allocate_nothing() {
     let config = CString::new(common::CASE2).unwrap();
     let wp = common::survey();
