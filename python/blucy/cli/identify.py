@@ -185,6 +185,4 @@ def _delays(text: str) -> str | tuple[float, float]:
         raise ParameterError(
             f"must be estimate or LINEAR,ANGULAR in seconds, not {text!r}", field="--delays"
         ) from None
-    if not (math.isfinite(lin) and math.isfinite(ang) and lin >= 0.0 and ang >= 0.0):
-        raise ParameterError(f"must be two finite, non-negative seconds, not {text!r}", field="--delays")
-    return (lin, ang)
+    return (lin, ang)  # identify() checks the values (finite) and names the field
