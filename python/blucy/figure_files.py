@@ -83,6 +83,8 @@ def save_png(fig: Figure, target: Path, dpi: int = 120) -> None:
 def save(fig: Figure, target: Path, dpi: int = 120) -> Path:
     """Write ``fig`` to ``target`` atomically, as PNG by :func:`save_png` or by its suffix's format.
 
+    Legends left at ``loc="best"`` are placed first, once (:func:`blucy.plot_legend.place_legends`).
+
     Parameters
     ----------
     fig : matplotlib.figure.Figure
@@ -97,6 +99,9 @@ def save(fig: Figure, target: Path, dpi: int = 120) -> Path:
     pathlib.Path
         ``target``.
     """
+    from blucy.plot_legend import place_legends
+
+    place_legends(fig)
     with atomic_path(target, suffix=target.suffix or ".png") as tmp:
         if target.suffix in ("", ".png"):
             save_png(fig, tmp, dpi)

@@ -282,16 +282,21 @@ class SimulationResult:
         with atomic_path(Path(path)) as tmp:
             _core.write_csv(tmp, head, columns)
 
-    def to_npz(self, path: str | os.PathLike[str]) -> None:
-        """Write the log columns, status and metrics to a compressed ``.npz``, atomically.
+    def to_npz(self, path: str | os.PathLike[str], compressed: bool = False) -> None:
+        """Write the log columns, status and metrics to an ``.npz``, atomically.
 
         The arrays keep their shapes (``eta`` is (n, 6)); ``status`` and ``metrics`` are JSON strings,
-        ``config`` and ``vehicle`` the TOML used.
+        ``config`` and ``vehicle`` the TOML used. By default the archive is stored as ``numpy.savez``
+        stores it (the members uncompressed: a log of floats deflates to only about half its size, at
+        about ten times the cost of writing it); ``compressed=True`` deflates it as
+        ``numpy.savez_compressed`` does, at zlib level :data:`NPZ_COMPRESSLEVEL`.
 
         Parameters
         ----------
         path : str or os.PathLike
             Target file (``.npz``).
+        compressed : bool, optional
+            Deflate the members.
         """
         extra = {
             "status": np.array(_json.dumps(asdict(self.status))),
@@ -302,7 +307,7 @@ class SimulationResult:
             "vehicle": np.array(self.vehicle_toml),
         }
         with atomic_path(Path(path), suffix=".npz") as tmp:
-            _savez(tmp, {**self._columns, **self.geodetic_columns(), **extra})
+            _savez(tmp, {**self._columns, **self.geodetic_columns(), **extra}, compressed)
 
     @classmethod
     def from_npz(cls, path: str | os.PathLike[str]) -> SimulationResult:
@@ -408,18 +413,23 @@ class SimulationResult:
         return plots.environment([self], **kwargs)
 
 
-#: zlib level of the ``.npz`` members: level 1 compresses a log to within 1 % of the default level's
-#: size in about half the time.
+#: zlib level of a compressed ``.npz``'s members: level 1 compresses a log to within 1 % of the default
+#: level's size in about half the time.
 NPZ_COMPRESSLEVEL = 1
 
 
-def _savez(path: Path, arrays: Mapping[str, Any]) -> None:
-    """Write ``arrays`` as a compressed ``.npz`` for :func:`numpy.load`, as ``numpy.savez_compressed`` does.
+def _savez(path: Path, arrays: Mapping[str, Any], compressed: bool = False) -> None:
+    """Write ``arrays`` as an ``.npz`` for :func:`numpy.load`, as ``numpy.savez`` does.
 
-    The same archive layout as numpy's (one ``NAME.npy`` member per array, zip64, deflate), at zlib level
-    :data:`NPZ_COMPRESSLEVEL`; zlib releases the GIL while it compresses.
+    The same archive layout as numpy's (one ``NAME.npy`` member per array, zip64); with ``compressed``
+    deflated at zlib level :data:`NPZ_COMPRESSLEVEL` (zlib releases the GIL while it compresses), as
+    ``numpy.savez_compressed`` does, otherwise stored.
     """
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=NPZ_COMPRESSLEVEL) as zf:
+    if compressed:
+        zf = zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=NPZ_COMPRESSLEVEL)
+    else:
+        zf = zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED)
+    with zf:
         for name, value in arrays.items():
             with zf.open(f"{name}.npy", "w", force_zip64=True) as member:
                 np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)

@@ -1,8 +1,8 @@
 """The fast writers of the output files write what the plain numpy/matplotlib calls write.
 
-The CSV logs (Rust, ``%.10g``) against ``numpy.savetxt``; the ``.npz`` archives against
-``numpy.savez_compressed`` (as arrays: the archives' bytes carry time stamps); the one-pass PNG against
-``Figure.savefig``; figures rendered by worker processes against the same figures rendered here.
+The CSV logs (Rust, ``%.10g``) against ``numpy.savetxt``; the ``.npz`` archives against ``numpy.savez``
+and ``numpy.savez_compressed`` (as arrays: the archives' bytes carry time stamps); the one-pass PNG
+against ``Figure.savefig``; figures rendered by worker processes against the same figures rendered here.
 """
 
 from __future__ import annotations
@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import math
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -120,9 +121,14 @@ def test_result_csv_is_the_savetxt_table(short, tmp_path):
     assert (tmp_path / "r.csv").read_bytes() == _savetxt(np.hstack(arrays), head)
 
 
-def test_result_npz_holds_what_savez_compressed_holds(short, tmp_path):
-    short.to_npz(tmp_path / "fast.npz")
-    np.savez_compressed(tmp_path / "numpy.npz", **short.columns)
+@pytest.mark.parametrize("compressed", [False, True])
+def test_result_npz_holds_what_numpy_savez_holds(short, tmp_path, compressed):
+    short.to_npz(tmp_path / "fast.npz", compressed=compressed)
+    save = np.savez_compressed if compressed else np.savez
+    save(tmp_path / "numpy.npz", **short.columns)
+    with zipfile.ZipFile(tmp_path / "fast.npz") as zf:
+        kinds = {info.compress_type for info in zf.infolist()}
+    assert kinds == {zipfile.ZIP_DEFLATED if compressed else zipfile.ZIP_STORED}
     with np.load(tmp_path / "fast.npz") as fast, np.load(tmp_path / "numpy.npz") as ref:
         for name in ref.files:
             assert fast[name].dtype == ref[name].dtype

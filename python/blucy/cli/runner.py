@@ -233,7 +233,7 @@ def _write_outputs(
     """Write the logs, configurations, metrics, maps and figures of ``results`` into ``out_dir``.
 
     The figures are rendered by worker processes (:func:`blucy.figure_files.write_figures`) while this
-    process writes the logs (the CSV formatting and the ``.npz`` compression run without the GIL).
+    process writes the logs (the CSV formatting runs without the GIL).
     """
     from blucy.figure_files import FigureWriter
 
@@ -270,9 +270,9 @@ def _write_with_progress(
             bar.update(task, description=what)
 
         def write_logs() -> None:
-            # The CSV and .npz files side by side in threads: their formatting and compression run without
-            # the GIL. The first error is raised once every file started is finished; after a Ctrl-C too,
-            # the files being written are finished (each takes a fraction of a second), the others not begun.
+            # The CSV and .npz files side by side in threads: the CSV formatting runs without the GIL. The
+            # first error is raised once every file started is finished; after a Ctrl-C too, the files
+            # being written are finished (each takes a fraction of a second), the others not begun.
             step("writing the logs")
             pool = ThreadPoolExecutor(max_workers=min(4, 2 * len(results)))
             try:
