@@ -135,7 +135,9 @@ impl Formatter {
 
     /// Appends `x` to `out` as `printf("%.10g", x)` prints it (C11 7.21.6.1, the `g` conversion).
     ///
-    /// The ten significant digits are those of the exact binary value, correctly rounded. They come from
+    /// The ten significant digits are those of the exact binary value, correctly rounded. Mostly they come
+    /// from one scaling by an exact power of ten ([`scaled_g10`]); near a rounding midpoint, and for
+    /// magnitudes beyond `1e-13 ..= 1e31`, they come from
     /// the shortest digits that read back as `x` (Żmij): when those are at most ten, they are the answer;
     /// when they are twelve or more, no decimal of eleven digits lies in `x`'s rounding interval, so no
     /// rounding midpoint does either and rounding the shortest digits gives the same ten digits as
@@ -159,50 +161,124 @@ impl Formatter {
             out.push(b'0');
             return;
         }
-        let shortest = Decimal::parse(self.shortest.format_finite(x.abs()));
-        let decimal = if shortest.len == SIGNIFICANT + 1 || x.abs() < f64::MIN_POSITIVE {
-            self.scratch.clear();
-            // Writing to a String cannot fail.
-            let _ = write!(self.scratch, "{:.*e}", SIGNIFICANT - 1, x.abs());
-            Decimal::parse(&self.scratch)
+        let decimal = if let Some(decimal) = scaled_g10(x.abs()) {
+            decimal
         } else {
-            shortest.round()
+            let shortest = Decimal::parse(self.shortest.format_finite(x.abs()));
+            if shortest.len == SIGNIFICANT + 1 || x.abs() < f64::MIN_POSITIVE {
+                self.scratch.clear();
+                // Writing to a String cannot fail.
+                let _ = write!(self.scratch, "{:.*e}", SIGNIFICANT - 1, x.abs());
+                Decimal::parse(&self.scratch)
+            } else {
+                shortest.round()
+            }
         };
-        let digits = decimal.digits();
-        let exponent = decimal.exponent;
-        if !(-4..SIGNIFICANT_EXPONENT).contains(&exponent) {
-            let (first, rest) = digits.split_at(1);
-            out.extend_from_slice(first);
-            if !rest.is_empty() {
-                out.push(b'.');
-                out.extend_from_slice(rest);
-            }
-            out.push(b'e');
-            out.push(if exponent < 0 { b'-' } else { b'+' });
-            let magnitude = exponent.unsigned_abs();
-            if magnitude < 10 {
-                out.push(b'0');
-            }
-            self.scratch.clear();
-            // Writing to a String cannot fail.
-            let _ = write!(self.scratch, "{magnitude}");
-            out.extend_from_slice(self.scratch.as_bytes());
-        } else if exponent >= 0 {
-            let whole = exponent as usize + 1;
-            for k in 0..whole {
-                out.push(digits.get(k).copied().unwrap_or(b'0'));
-            }
-            if let Some(fraction) = digits.get(whole..).filter(|f| !f.is_empty()) {
-                out.push(b'.');
-                out.extend_from_slice(fraction);
-            }
+        push_decimal(out, &decimal, &mut self.scratch);
+    }
+}
+
+/// Powers of ten exact in `f64`: `1e0` to `1e22`.
+const EXACT_POWERS_OF_TEN: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20,
+    1e21, 1e22,
+];
+
+/// How far from a rounding midpoint the scaled value must lie for its rounding to be the exact value's:
+/// the one rounding of the scaling moves it by at most half an ulp of a number below `1e10`, `2^-20`.
+const MIDPOINT_MARGIN: f64 = 1e-5;
+
+/// The ten significant digits of `a` (finite, positive, normal) by one exact-power-of-ten scaling, when
+/// that gives the correctly rounded digits, else `None` (then the shortest-digits path decides).
+///
+/// `a` is scaled by `10^k` into `[1e9, 1e10)` with `10^k` exact (`|k| <= 22`), i.e. with a single
+/// rounding of at most half an ulp (below `2^-20` there); unless the scaled value lies within
+/// [`MIDPOINT_MARGIN`] of a midpoint `n + 1/2`, rounding it to the nearest integer gives the same integer
+/// as rounding the exact `a * 10^k`, so its digits are `%.10g`'s.
+fn scaled_g10(a: f64) -> Option<Decimal> {
+    const LOW: f64 = 1e9;
+    const HIGH: f64 = 1e10;
+    // An estimate of the decimal exponent from the binary one, corrected below by at most one step.
+    let binary = ((a.to_bits() >> 52) & 0x7ff) as i32 - 1023;
+    // floor(binary * log10(2)) as 78913 / 2^18 gives it for |binary| < 1650 (the shift floors negatives too),
+    // without a call to `floor`, which x86-64's baseline instruction set lacks.
+    let mut exponent = (binary * 78_913) >> 18;
+    let mut scaled = 0.0;
+    for _ in 0..3 {
+        let k = (SIGNIFICANT_EXPONENT - 1) - exponent;
+        let power = EXACT_POWERS_OF_TEN.get(k.unsigned_abs() as usize)?;
+        scaled = if k >= 0 { a * power } else { a / power };
+        if scaled < LOW {
+            exponent -= 1;
+        } else if scaled >= HIGH {
+            exponent += 1;
         } else {
-            out.extend_from_slice(b"0.");
-            for _ in 0..(-exponent - 1) {
-                out.push(b'0');
-            }
-            out.extend_from_slice(digits);
+            break;
         }
+    }
+    if !(LOW..HIGH).contains(&scaled) {
+        return None;
+    }
+    // In [1e9, 1e10) the conversion truncates, i.e. floors, and the difference is exact.
+    let whole = scaled as u64;
+    let fraction = scaled - whole as f64;
+    if (fraction - 0.5).abs() < MIDPOINT_MARGIN {
+        return None;
+    }
+    let mut n = whole + u64::from(fraction > 0.5);
+    if n >= 10_000_000_000 {
+        // 9999999999.5 and above: one decade up.
+        n /= 10;
+        exponent += 1;
+    }
+    let mut out = Decimal { digits: [b'0'; 24], len: SIGNIFICANT, exponent };
+    for slot in out.digits.iter_mut().take(SIGNIFICANT).rev() {
+        *slot = b'0' + (n % 10) as u8;
+        n /= 10;
+    }
+    while out.len > 1 && out.digits.get(out.len - 1) == Some(&b'0') {
+        out.len -= 1;
+    }
+    Some(out)
+}
+
+/// Appends `decimal` (trailing zeros removed) as `%g` lays it out: the fixed form when its exponent `X` is
+/// `-4 <= X < 10`, the exponent form with at least two exponent digits otherwise (C11 7.21.6.1).
+fn push_decimal(out: &mut Vec<u8>, decimal: &Decimal, scratch: &mut String) {
+    let digits = decimal.digits();
+    let exponent = decimal.exponent;
+    if !(-4..SIGNIFICANT_EXPONENT).contains(&exponent) {
+        let (first, rest) = digits.split_at(1);
+        out.extend_from_slice(first);
+        if !rest.is_empty() {
+            out.push(b'.');
+            out.extend_from_slice(rest);
+        }
+        out.push(b'e');
+        out.push(if exponent < 0 { b'-' } else { b'+' });
+        let magnitude = exponent.unsigned_abs();
+        if magnitude < 10 {
+            out.push(b'0');
+        }
+        scratch.clear();
+        // Writing to a String cannot fail.
+        let _ = write!(scratch, "{magnitude}");
+        out.extend_from_slice(scratch.as_bytes());
+    } else if exponent >= 0 {
+        let whole = exponent as usize + 1;
+        for k in 0..whole {
+            out.push(digits.get(k).copied().unwrap_or(b'0'));
+        }
+        if let Some(fraction) = digits.get(whole..).filter(|f| !f.is_empty()) {
+            out.push(b'.');
+            out.extend_from_slice(fraction);
+        }
+    } else {
+        out.extend_from_slice(b"0.");
+        for _ in 0..(-exponent - 1) {
+            out.push(b'0');
+        }
+        out.extend_from_slice(digits);
     }
 }
 
@@ -285,6 +361,42 @@ mod tests {
         let mut out = Vec::new();
         Formatter::new().push_g10(&mut out, x);
         String::from_utf8(out).unwrap_or_default()
+    }
+
+    /// The ten digits and exponent of `x`'s exact value, correctly rounded (Rust's exact `{:.9e}`).
+    fn exact(x: f64) -> (Vec<u8>, i32) {
+        let d = Decimal::parse(&format!("{:.*e}", SIGNIFICANT - 1, x));
+        (d.digits().to_vec(), d.exponent)
+    }
+
+    #[test]
+    fn the_scaled_digits_are_the_exact_values_digits() {
+        // Values spread over every decade the scaling covers (a linear congruential walk over the bits), and
+        // values one ulp either side of ten-digit rounding midpoints, where the scaling must decline.
+        let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+        let (mut scaled, mut declined) = (0, 0);
+        let mut check = |x: f64| {
+            if let Some(d) = scaled_g10(x) {
+                assert_eq!((d.digits().to_vec(), d.exponent), exact(x), "{x:e}");
+                scaled += 1;
+            } else {
+                declined += 1;
+            }
+        };
+        for _ in 0..200_000 {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            let mantissa = 1.0 + (state >> 11) as f64 / (1u64 << 53) as f64;
+            let decade = ((state >> 3) % 46) as i32 - 14;
+            check(mantissa * 10f64.powi(decade));
+        }
+        for k in 0..2000_u32 {
+            let midpoint = (1.0 + f64::from(k) * 4.5e-4 + 5e-10) * 10f64.powi(i32::try_from(k % 20).unwrap_or(0) - 6);
+            for x in [midpoint, f64::from_bits(midpoint.to_bits() + 1), f64::from_bits(midpoint.to_bits() - 1)] {
+                check(x);
+            }
+        }
+        assert!(scaled > 190_000, "the scaling should decide almost every value ({scaled} did)");
+        assert!(declined > 0, "values at midpoints must be left to the exact path");
     }
 
     #[test]
