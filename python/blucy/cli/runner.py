@@ -260,8 +260,6 @@ def _write_with_progress(
     n_figures: int,
 ) -> list[Path]:
     """The logs (appended to ``logs``) and ``writer``'s figures, with one progress display; the figures."""
-    from blucy import export
-
     # One progress step per log, per figure and for the maps: long missions take seconds in each.
     with _progress(quiet, 24) as bar:
         task = bar.add_task("writing", total=3 * len(results) + 2 + n_figures)
@@ -269,36 +267,47 @@ def _write_with_progress(
         def step(what: str) -> None:
             bar.update(task, description=what)
 
+        def small_files() -> list[Path]:
+            # The configurations, vehicle, mission, metrics and maps: small, but each synced to disk, so
+            # written in a thread of their own while the logs are formatted (shapely imported there too).
+            from blucy import export
+
+            files = []
+            for res in results:
+                slug = _slug(res.label)
+                atomic_write_text(out_dir / f"{slug}_config.toml", res.config_toml)
+                files.append(out_dir / f"{slug}_config.toml")
+            atomic_write_text(out_dir / "vehicle.toml", vehicle.to_toml())
+            mission.save(out_dir / "mission.toml")
+            atomic_write_text(out_dir / "metrics.json", _summary_json(results) + "\n")
+            files += [out_dir / "vehicle.toml", out_dir / "mission.toml", out_dir / "metrics.json"]
+            return files + export.write_map_files(out_dir, mission, results)
+
         def write_logs() -> None:
-            # The CSV and .npz files side by side in threads: the CSV formatting runs without the GIL. The
-            # first error is raised once every file started is finished; after a Ctrl-C too, the files
-            # being written are finished (each takes a fraction of a second), the others not begun.
+            # The CSV and .npz files side by side in threads (the CSV formatting runs without the GIL), the
+            # small files in one more. The first error is raised once every file started is finished;
+            # after a Ctrl-C too, the files being written are finished (each takes a fraction of a
+            # second), the others not begun.
             step("writing the logs")
-            pool = ThreadPoolExecutor(max_workers=min(4, 2 * len(results)))
+            pool = ThreadPoolExecutor(max_workers=min(4, 2 * len(results)) + 1)
             try:
                 jobs = []
+                small = pool.submit(small_files)
+                small.add_done_callback(lambda _job: bar.advance(task, len(results) + 2))
                 for res in results:
                     slug = _slug(res.label)
                     for name, write in ((f"{slug}.csv", res.to_csv), (f"{slug}.npz", res.to_npz)):
                         jobs.append(pool.submit(write, out_dir / name))
                         jobs[-1].add_done_callback(lambda _job: bar.advance(task))
-                for job in jobs:
+                for job in [*jobs, small]:
                     job.result()
             finally:
                 pool.shutdown(wait=True, cancel_futures=True)
-            for res in results:
+            configs, rest = small.result()[: len(results)], small.result()[len(results) :]
+            for res, config in zip(results, configs, strict=True):
                 slug = _slug(res.label)
-                atomic_write_text(out_dir / f"{slug}_config.toml", res.config_toml)
-                logs.extend([out_dir / f"{slug}{ext}" for ext in (".csv", ".npz", "_config.toml")])
-                bar.advance(task)
-            atomic_write_text(out_dir / "vehicle.toml", vehicle.to_toml())
-            mission.save(out_dir / "mission.toml")
-            atomic_write_text(out_dir / "metrics.json", _summary_json(results) + "\n")
-            logs.extend([out_dir / "vehicle.toml", out_dir / "mission.toml", out_dir / "metrics.json"])
-            bar.advance(task)
-            step("writing lines.csv and maps")
-            logs.extend(export.write_map_files(out_dir, mission, results))
-            bar.advance(task)
+                logs.extend([out_dir / f"{slug}.csv", out_dir / f"{slug}.npz", config])
+            logs.extend(rest)
 
         if writer is not None:
             figures = writer.wait(on_done=lambda _target: bar.advance(task), while_rendering=write_logs)
@@ -394,15 +403,19 @@ def run_and_write(
         if results:
             figs = [] if figures is None else figures(results)
             before = {p.name for p in out_dir.iterdir()}
+
+            def new_files() -> list[Path]:
+                own = (LOCK, MANIFEST)
+                return [p for p in out_dir.iterdir() if p.name not in before and p.name not in own]
+
             try:
                 written = _write_outputs(out_dir, results, mis, veh, figs, quiet=json_out)
-            finally:
-                # What this run wrote, even if a later write failed (new files; replaced ones: `written`).
-                new = [
-                    p for p in out_dir.iterdir() if p.name not in before and p.name not in (LOCK, MANIFEST)
-                ]
-                held.record(new)
-            held.record(written)
+            except BaseException:
+                # What this run wrote, even if a later write failed.
+                held.record(new_files())
+                raise
+            # The new files and the replaced ones (`written`), in one update of the manifest.
+            held.record(new_files() + written)
             if json_out:
                 sys.stdout.write(_summary_json(results) + "\n")
             else:
