@@ -34,10 +34,17 @@
 //! ("scale Z + N, drop X"): stages 2 and 3 still run after a saturated stage 1, so that a channel whose
 //! thrusters have room keeps its command (e.g. surge while the vertical thrusters saturate in heave).
 //! Finally `rpm_i = rpm_for_thrust(T_i)`, the inverse of the bollard characteristic
-//! ([`Thruster::rpm_for_thrust`]); thrusters with `allocate = false` get rpm 0.
+//! ([`Thruster::rpm_for_thrust`]), or with the inflow [`Thruster::rpm_for_thrust_at`], evaluated for four
+//! thrusters at a time with the same operations (`thrust_inverse`); thrusters with `allocate = false` get
+//! rpm 0.
+//!
+//! When the heave + yaw part fits at full scale with some share of surge (the usual case), stage 1
+//! keeps it whole and stage 2 does not run, so the stages reduce to one interval test and stage 3: the
+//! same operations on the same values as the full stages, without their bisection.
 
 use nalgebra::{Matrix6, SMatrix, Vector3, Vector6};
 
+use super::thrust_inverse::ThrustInverse;
 use super::thruster::{Thruster, ThrusterSet};
 use crate::error::{each, positive, Error, Result};
 use crate::math::sat;
@@ -92,8 +99,16 @@ pub struct Allocator {
     b_c: SMatrix<f64, 3, N_THRUSTERS>,
     /// Allocation matrix `A` (columns for `X, Z, N`).
     a: SMatrix<f64, N_THRUSTERS, 3>,
+    /// The columns of `a` (the per-channel thrust of a unit `X`, `Z`, `N`) as arrays.
+    a_cols: [[f64; N_THRUSTERS]; 3],
     lo: [f64; N_THRUSTERS],
     hi: [f64; N_THRUSTERS],
+    /// `hi (1 - TOL)`, `lo (1 - TOL)` and `max_rpm (1 - TOL)`: where a thruster counts as saturated.
+    hi_sat: [f64; N_THRUSTERS],
+    lo_sat: [f64; N_THRUSTERS],
+    rpm_sat: [f64; N_THRUSTERS],
+    /// The thrust-to-rpm inversion of the allocated thrusters, laid out by lane.
+    inverse: ThrustInverse,
     decoupled: bool,
 }
 
@@ -232,7 +247,27 @@ impl Allocator {
                 (*l, *h) = th.thrust_limits();
             }
         }
-        Ok(Self { thrusters, allocated, b_full, b, b_c, a, lo, hi, decoupled })
+        let a_cols = [0, 1, 2].map(|c| column_times(&a, c, 1.0));
+        let hi_sat = hi.map(|h| h * (1.0 - TOL));
+        let lo_sat = lo.map(|l| l * (1.0 - TOL));
+        let rpm_sat = thrusters.each_ref().map(|th| th.max_rpm() * (1.0 - TOL));
+        let inverse = ThrustInverse::new(&thrusters, allocated);
+        Ok(Self {
+            thrusters,
+            allocated,
+            b_full,
+            b,
+            b_c,
+            a,
+            a_cols,
+            lo,
+            hi,
+            hi_sat,
+            lo_sat,
+            rpm_sat,
+            inverse,
+            decoupled,
+        })
     }
 
     /// The allocator after a thruster failure: every thruster with `usable[i]` is allocated, including
@@ -314,55 +349,67 @@ impl Allocator {
         if !tau_cmd.iter().all(|x| x.is_finite()) {
             return Allocation::idle();
         }
-        let (x, z, n) = (tau_cmd.x, tau_cmd.y, tau_cmd.z);
-        let t_x = column_times(&self.a, 0, x);
-        let t_z = column_times(&self.a, 1, z);
-        let t_n = column_times(&self.a, 2, n);
+        let [a_x, a_z, a_n] = &self.a_cols;
+        let times = |col: &[f64; N_THRUSTERS], v: f64| col.map(|a| a * v);
+        let (t_x, t_z, t_n) = (times(a_x, tau_cmd.x), times(a_z, tau_cmd.y), times(a_n, tau_cmd.z));
         let (lo, hi) = (&self.lo, &self.hi);
 
         // Stage 1: heave + yaw together, direction-preserving, as much as fits with surge free to take any
         // share of its command (surge may be reduced to make room for yaw, never the other way round).
         let mut t_zn = t_z;
         add_scaled(&mut t_zn, &t_n, 1.0);
+        // The heave + yaw part at full scale, `0 + 1 t_zn` as the stages compute it, and the interval of surge
+        // shares that fit on top of it: when it is not empty, stage 1 keeps the whole part (`s = 1`, no
+        // stage 2) and stage 3 takes the largest share of it, so the stages reduce to this one test.
         let mut t = [0.0; N_THRUSTERS];
-        let s = max_scale_with_free(&t, &t_zn, &t_x, lo, hi);
-        add_scaled(&mut t, &t_zn, s);
-        // Stage 2: where stage 1 had to scale, restore yaw, then heave, towards their full command, each as far
-        // as it fits with surge still free.
-        if s < 1.0 {
-            for part in [&t_n, &t_z] {
-                let mut rest = *part;
-                for v in &mut rest {
-                    *v *= 1.0 - s;
+        add_scaled(&mut t, &t_zn, 1.0);
+        let alpha = if let Some((_, a_max)) = step_interval(&t, &t_x, lo, hi) {
+            a_max
+        } else {
+            t = [0.0; N_THRUSTERS];
+            let s = max_scale_with_free(&t, &t_zn, &t_x, lo, hi);
+            add_scaled(&mut t, &t_zn, s);
+            // Stage 2: where stage 1 had to scale, restore yaw, then heave, towards their full command, each
+            // as far as it fits with surge still free.
+            if s < 1.0 {
+                for part in [&t_n, &t_z] {
+                    let mut rest = *part;
+                    for v in &mut rest {
+                        *v *= 1.0 - s;
+                    }
+                    let k = max_scale_with_free(&t, &rest, &t_x, lo, hi);
+                    add_scaled(&mut t, &rest, k);
                 }
-                let k = max_scale_with_free(&t, &rest, &t_x, lo, hi);
-                add_scaled(&mut t, &rest, k);
             }
-        }
-        // Stage 3: the largest share of the surge command that fits on top.
-        let alpha = step_interval(&t, &t_x, lo, hi).map_or(0.0, |(_, a_max)| a_max);
+            // Stage 3: the largest share of the surge command that fits on top.
+            step_interval(&t, &t_x, lo, hi).map_or(0.0, |(_, a_max)| a_max)
+        };
         add_scaled(&mut t, &t_x, alpha);
 
         let mut out = Allocation::idle();
-        for (i, (((ti, th), &on), (&l, &h))) in
-            t.iter().zip(&self.thrusters).zip(&self.allocated).zip(lo.iter().zip(hi)).enumerate()
-        {
-            if !on {
-                continue;
-            }
+        for (((to, ti), &on), (&l, &h)) in out.thrust.iter_mut().zip(&t).zip(&self.allocated).zip(lo.iter().zip(hi)) {
             // Guard against the last-ulp overshoot of the step computation.
-            let ti = sat(*ti, l, h);
-            let rpm = match nu {
-                Some(nu) => th.rpm_for_thrust_at(ti, th.inflow(nu)),
-                None => th.rpm_for_thrust(ti),
-            };
-            if let (Some(to), Some(ro), Some(so)) =
-                (out.thrust.get_mut(i), out.rpm.get_mut(i), out.saturated.get_mut(i))
-            {
-                *to = ti;
-                *ro = rpm;
-                *so = ti >= h * (1.0 - TOL) || ti <= l * (1.0 - TOL) || rpm.abs() >= th.max_rpm() * (1.0 - TOL);
+            if on {
+                *to = sat(*ti, l, h);
             }
+        }
+        match nu {
+            Some(nu) => self.inverse.rpm(&self.thrusters, &out.thrust, nu, &mut out.rpm),
+            None => {
+                for (((ro, &ti), th), &on) in
+                    out.rpm.iter_mut().zip(&out.thrust).zip(&self.thrusters).zip(&self.allocated)
+                {
+                    if on {
+                        *ro = th.rpm_for_thrust(ti);
+                    }
+                }
+            }
+        }
+        let limits = self.hi_sat.iter().zip(&self.lo_sat).zip(&self.rpm_sat);
+        for ((((so, &ti), &rpm), &on), ((&h, &l), &r)) in
+            out.saturated.iter_mut().zip(&out.thrust).zip(&out.rpm).zip(&self.allocated).zip(limits)
+        {
+            *so = on && (ti >= h || ti <= l || rpm.abs() >= r);
         }
         out.tau = self.b_c * nalgebra::SVector::<f64, N_THRUSTERS>::from(out.thrust);
         let cmd_scale = tau_cmd.amax();
@@ -482,6 +529,52 @@ mod tests {
         assert_eq!(out.channel_saturated, [false, true, false]);
         assert!(out.saturated[2] && out.saturated[3]);
         assert_within_limits(&al, &out);
+    }
+
+    /// The three stages run in full, always (the allocation without its shortcut), as the reference.
+    fn staged_thrust(al: &Allocator, cmd: &Vector3<f64>) -> [f64; N_THRUSTERS] {
+        let (t_x, t_z, t_n) =
+            (column_times(&al.a, 0, cmd.x), column_times(&al.a, 1, cmd.y), column_times(&al.a, 2, cmd.z));
+        let (lo, hi) = (&al.lo, &al.hi);
+        let mut t_zn = t_z;
+        add_scaled(&mut t_zn, &t_n, 1.0);
+        let mut t = [0.0; N_THRUSTERS];
+        let s = max_scale_with_free(&t, &t_zn, &t_x, lo, hi);
+        add_scaled(&mut t, &t_zn, s);
+        if s < 1.0 {
+            for part in [&t_n, &t_z] {
+                let rest = part.map(|v| v * (1.0 - s));
+                let k = max_scale_with_free(&t, &rest, &t_x, lo, hi);
+                add_scaled(&mut t, &rest, k);
+            }
+        }
+        let alpha = step_interval(&t, &t_x, lo, hi).map_or(0.0, |(_, a_max)| a_max);
+        add_scaled(&mut t, &t_x, alpha);
+        core::array::from_fn(|i| if al.allocated[i] { sat(t[i], lo[i], hi[i]) } else { 0.0 })
+    }
+
+    /// The shortcut for a command whose heave and yaw fit at full scale gives the thrust of the full
+    /// stages to the last bit, within the limits and beyond them, on the nominal and a reconfigured set.
+    #[test]
+    fn shortcut_equals_the_full_stages_bit_for_bit() {
+        let nominal = alloc();
+        let failed = nominal.reconfigured([false, true, true, true, true, true]).unwrap();
+        let mut saturating = 0;
+        for al in [&nominal, &failed] {
+            for i in -6..=6 {
+                for j in -6..=6 {
+                    for k in -6..=6 {
+                        let cmd = Vector3::new(15.0 * f64::from(i), 9.0 * f64::from(j), 2.5 * f64::from(k));
+                        let out = al.allocate(&cmd);
+                        let expect = staged_thrust(al, &cmd);
+                        assert_eq!(out.thrust.map(f64::to_bits), expect.map(f64::to_bits), "{cmd:?}");
+                        saturating += usize::from(out.channel_saturated.iter().any(|&c| c));
+                    }
+                }
+            }
+        }
+        // Both paths were taken: commands within reach and beyond it.
+        assert!(saturating > 100 && saturating < 2 * 13 * 13 * 13 - 100, "{saturating}");
     }
 
     #[test]

@@ -3,4 +3,5 @@
 pub mod allocation;
 pub mod health;
 pub mod ka470;
+mod thrust_inverse;
 pub mod thruster;

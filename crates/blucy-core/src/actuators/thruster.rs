@@ -300,6 +300,17 @@ impl Thruster {
         (-self.max_thrust.min(rev), self.max_thrust.min(fwd))
     }
 
+    /// The coefficients `[a_0, a_1, a_2, a_3]` of `K_T(J) = a_0 + a_1 J + a_2 J^2 + a_3 J^3` at this pitch
+    /// ratio (the Ka 4-70 regression with the `(P/D)^x` factors folded in).
+    pub fn kt_coefficients(&self) -> [f64; 4] {
+        self.kt_j
+    }
+
+    /// `(1 - w) [e_i; l_i × e_i]`, the map from `nu_r` to the axial inflow of [`Thruster::inflow`].
+    pub fn inflow_axis(&self) -> Vector6<f64> {
+        self.inflow_axis
+    }
+
     /// Axial inflow `V_a = (1 - w) (v_p . e_i)` [m/s] from the water-relative body velocity
     /// `nu_r = [u_r, v_r, w_r, p, q, r]`.
     ///

@@ -1,0 +1,204 @@
+//! The allocator's thrust-to-rpm inversion at the thrusters' inflow, four thrusters at a time.
+//!
+//! Each lane computes exactly what [`Thruster::rpm_for_thrust_at`] computes for its thruster (the cubic
+//! in the shaft speed `n` of `n^2 K_T(v / n) = T'`, docs/model.md, solved by three Halley steps from
+//! the root of its quadratic part), with the same operations in the same order, so the result is the
+//! same to the last bit; only the lanes run side by side (`wide::f64x4`), with the per-thruster
+//! constants laid out by lane once, when the allocator is built. Lanes whose case the scalar inverse
+//! handles apart (no thrust, no inflow in the propeller's own sense, non-finite input: the bollard
+//! inverse) are handed to it.
+
+use nalgebra::Vector6;
+use wide::f64x4;
+
+use super::thruster::Thruster;
+use crate::math::sat;
+use crate::model::params::N_THRUSTERS;
+
+/// Lanes per group.
+const LANES: usize = 4;
+/// Groups needed for every thruster.
+const GROUPS: usize = N_THRUSTERS.div_ceil(LANES);
+
+/// Four thrusters' constants of the inversion, one per lane.
+#[derive(Clone, Debug, PartialEq)]
+struct Group {
+    /// Thruster index of each lane (`N_THRUSTERS` for an empty lane).
+    slot: [usize; LANES],
+    /// `K_T(J) = a_0 + a_1 J + a_2 J^2 + a_3 J^3` at each thruster's pitch ratio.
+    a0: [f64; LANES],
+    a1: [f64; LANES],
+    a2: [f64; LANES],
+    a3: [f64; LANES],
+    /// Diameter `D` [m].
+    d: [f64; LANES],
+    /// `J_0`, where `K_T` vanishes.
+    j_zero: [f64; LANES],
+    /// `rho D^4 thrust_factor` ahead and `reverse_efficiency rho D^4 thrust_factor` astern [N s^2].
+    den_ahead: [f64; LANES],
+    den_astern: [f64; LANES],
+    /// `(1 - w) [e_i; l_i x e_i]` by component: the map from `nu` to the axial inflow.
+    axis: [[f64; LANES]; 6],
+}
+
+/// The inversion for a set of thrusters (those the allocator uses), lanes filled in thruster order.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct ThrustInverse {
+    groups: [Group; GROUPS],
+    /// Groups with at least one thruster.
+    used: usize,
+}
+
+impl ThrustInverse {
+    /// The lanes of the thrusters with `on[i]`.
+    pub(crate) fn new(thrusters: &[Thruster; N_THRUSTERS], on: [bool; N_THRUSTERS]) -> Self {
+        let empty = Group {
+            slot: [N_THRUSTERS; LANES],
+            a0: [1.0; LANES],
+            a1: [0.0; LANES],
+            a2: [0.0; LANES],
+            a3: [0.0; LANES],
+            d: [1.0; LANES],
+            j_zero: [1.0; LANES],
+            den_ahead: [1.0; LANES],
+            den_astern: [1.0; LANES],
+            axis: [[0.0; LANES]; 6],
+        };
+        let mut groups = [empty.clone(), empty];
+        let mut k = 0;
+        for (i, th) in thrusters.iter().enumerate().filter(|(i, _)| on.get(*i).copied().unwrap_or(false)) {
+            let (Some(g), l) = (groups.get_mut(k / LANES), k % LANES) else { break };
+            let [a0, a1, a2, a3] = th.kt_coefficients();
+            let d = th.diameter();
+            let (rho, tf, eff) = (th.rho(), th.thrust_factor(), th.reverse_efficiency());
+            // The same products, in the same order, as `Thruster::rpm_for_thrust_at`.
+            let den = |e: f64| e * rho * d * d * d * d * tf;
+            let axis = th.inflow_axis();
+            let lane = |arr: &mut [f64; LANES], v: f64| {
+                if let Some(x) = arr.get_mut(l) {
+                    *x = v;
+                }
+            };
+            if let Some(s) = g.slot.get_mut(l) {
+                *s = i;
+            }
+            lane(&mut g.a0, a0);
+            lane(&mut g.a1, a1);
+            lane(&mut g.a2, a2);
+            lane(&mut g.a3, a3);
+            lane(&mut g.d, d);
+            lane(&mut g.j_zero, th.j_zero());
+            lane(&mut g.den_ahead, den(1.0));
+            lane(&mut g.den_astern, den(eff));
+            for (row, &v) in g.axis.iter_mut().zip(axis.iter()) {
+                lane(row, v);
+            }
+            k += 1;
+        }
+        Self { groups, used: k.div_ceil(LANES) }
+    }
+
+    /// The rpm of each lane's thruster for `thrust` [N] at the inflow the body velocity `nu` gives it:
+    /// [`Thruster::rpm_for_thrust_at`] of every used thruster, written into `rpm` (other entries
+    /// untouched).
+    pub(crate) fn rpm(
+        &self,
+        thrusters: &[Thruster; N_THRUSTERS],
+        thrust: &[f64; N_THRUSTERS],
+        nu: &Vector6<f64>,
+        rpm: &mut [f64; N_THRUSTERS],
+    ) {
+        for g in self.groups.iter().take(self.used) {
+            let t = g.slot.map(|i| thrust.get(i).copied().unwrap_or(0.0));
+            let n = lanes_rpm(g, f64x4::from(t), nu).to_array();
+            for ((&i, &ti), &ni) in g.slot.iter().zip(&t).zip(&n) {
+                if let (Some(r), Some(th)) = (rpm.get_mut(i), thrusters.get(i)) {
+                    *r = if ni.is_nan() {
+                        th.rpm_for_thrust_at(ti, th.inflow(nu))
+                    } else {
+                        sat(ni, -th.max_rpm(), th.max_rpm())
+                    };
+                }
+            }
+        }
+    }
+}
+
+/// The shaft speeds [rpm, unsaturated] of one group's lanes; NaN in a lane that the scalar inverse
+/// must take (no thrust, no inflow in the propeller's own sense, non-finite input).
+#[inline]
+fn lanes_rpm(g: &Group, thrust: f64x4, nu: &Vector6<f64>) -> f64x4 {
+    let v = |a: [f64; LANES]| f64x4::from(a);
+    // V_a = (1 - w) [e; l x e] . nu, summed from zero in the order of `Thruster::inflow` (nalgebra's dot).
+    let [n0, n1, n2, n3, n4, n5] = [nu.x, nu.y, nu.z, nu.w, nu.a, nu.b].map(f64x4::splat);
+    let [x0, x1, x2, x3, x4, x5] = g.axis.map(v);
+    let v_a = f64x4::ZERO + x0 * n0 + x1 * n1 + x2 * n2 + x3 * n3 + x4 * n4 + x5 * n5;
+    let zero = f64x4::ZERO;
+    let reverse = thrust.simd_lt(zero);
+    let v_own = reverse.bitselect(-v_a, v_a);
+    let special = thrust.simd_eq(zero) | !thrust.is_finite() | !v_a.is_finite() | v_own.simd_le(zero);
+    let den = reverse.bitselect(v(g.den_astern), v(g.den_ahead));
+    let target = thrust.abs() / den;
+    let (a0, a1, a2, a3) = (v(g.a0), v(g.a1), v(g.a2), v(g.a3));
+    let vv = v_own / v(g.d);
+    let n_min = (vv / v(g.j_zero)) * f64x4::splat(1.0 + 1e-9);
+    let (b, c, e) = (a1 * vv, a2 * vv * vv - target, a3 * vv * vv * vv);
+    let two = f64x4::splat(2.0);
+    let disc = (b * b - f64x4::splat(4.0) * a0 * c).max(zero);
+    let mut n = ((-b + disc.sqrt()) / (two * a0)).max(n_min);
+    let (a0_3, a0_6, b2) = (f64x4::splat(3.0) * a0, f64x4::splat(6.0) * a0, two * b);
+    for _ in 0..3 {
+        let f = ((a0 * n + b) * n + c) * n + e;
+        let f1 = (a0_3 * n + b2) * n + c;
+        let f2 = a0_6 * n + b2;
+        let step = two * f * f1 / (two * f1 * f1 - f * f2);
+        n = step.is_finite().bitselect((n - step).max(n_min), n);
+    }
+    let n = reverse.bitselect(-n, n);
+    special.bitselect(f64x4::splat(f64::NAN), f64x4::splat(60.0) * n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::actuators::thruster::ThrusterSet;
+    use crate::model::params::VehicleParams;
+
+    /// Every lane gives the scalar inverse's rpm to the last bit, on every path of it (ahead, astern,
+    /// no thrust, inflow against the propeller, saturation, non-finite input), for any set of thrusters.
+    #[test]
+    fn lanes_equal_the_scalar_inverse_bit_for_bit() {
+        let set = ThrusterSet::with_thrust_factor(&VehicleParams::blucy_default(), [1.04, 0.96, 1.0, 0.9, 1.1, 1.0]);
+        let th = set.thrusters();
+        let nus = [
+            Vector6::zeros(),
+            Vector6::new(0.5, 0.0, 0.05, 0.0, 0.0, 0.02),
+            Vector6::new(-0.4, 0.1, -0.3, 0.01, -0.02, -0.1),
+            Vector6::new(1.4, -0.2, 0.4, 0.1, 0.1, 0.4),
+            Vector6::new(f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0),
+            Vector6::new(3.0, 0.0, 3.0, 0.0, 0.0, 0.0),
+        ];
+        let thrusts = [0.0, -0.0, 1e-6, 0.3, 7.0, 25.0, 40.0, 1e3, -1e-6, -2.0, -19.0, -30.0, f64::INFINITY, f64::NAN];
+        for on in [[true, true, true, true, false, false], [true; 6], [false, true, true, false, true, true]] {
+            let inv = ThrustInverse::new(th, on);
+            for nu in &nus {
+                for (k, &t0) in thrusts.iter().enumerate() {
+                    // A different thrust on every thruster, from the list, with the sign of the lane.
+                    let t: [f64; N_THRUSTERS] =
+                        core::array::from_fn(|i| thrusts.get((k + 3 * i) % thrusts.len()).copied().unwrap_or(t0));
+                    let mut rpm = [7.0; N_THRUSTERS];
+                    inv.rpm(th, &t, nu, &mut rpm);
+                    for i in 0..N_THRUSTERS {
+                        let expect = if on[i] { th[i].rpm_for_thrust_at(t[i], th[i].inflow(nu)) } else { 7.0 };
+                        assert!(
+                            rpm[i].to_bits() == expect.to_bits() || (rpm[i].is_nan() && expect.is_nan()),
+                            "thruster {i}, T = {}, nu = {nu:?}: {} vs {expect}",
+                            t[i],
+                            rpm[i]
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
