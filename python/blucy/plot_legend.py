@@ -73,7 +73,8 @@ def best_location(ax: Axes, legend: Legend, renderer: object) -> str:
     ax : matplotlib.axes.Axes
         The axes (2-D) the legend belongs to.
     legend : matplotlib.legend.Legend
-        The legend.
+        The legend, at a fixed location (its size is measured, and at ``"best"`` that would run
+        matplotlib's search).
     renderer : matplotlib.backend_bases.RendererBase
         The figure canvas's renderer (for the legend's size).
 
@@ -126,4 +127,6 @@ def place_legends(fig: Figure) -> None:
             continue
         ax.get_xlim()  # settles the autoscaled limits
         ax.apply_aspect()
+        # Measured at a fixed place: measuring it at "best" would run matplotlib's own search.
+        legend.set_loc(CANDIDATES[0][0])
         legend.set_loc(best_location(ax, legend, renderer))

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 import blucy
 from blucy import _core
 from blucy.errors import ParameterError
-from blucy.figure_files import save_png, write_figures
+from blucy.figure_files import PNG_OPTIONS, save_png, write_figures
 from blucy.results import SimulationResult
 
 
@@ -143,7 +143,7 @@ def test_one_pass_png_is_the_savefig_png(short, tmp_path):
 
     for make in (plots.estimate, plots.rpm, plots.path):
         fig = make([short])
-        fig.savefig(tmp_path / "savefig.png", dpi=120)
+        fig.savefig(tmp_path / "savefig.png", dpi=120, pil_kwargs=dict(PNG_OPTIONS))
         fig = make([short])
         save_png(fig, tmp_path / "one.png", 120)
         assert (tmp_path / "one.png").read_bytes() == (tmp_path / "savefig.png").read_bytes(), make.__name__

@@ -44,6 +44,7 @@ def test_legend_avoids_the_data_as_best_does(shape, avoid):
     t = np.linspace(0.0, 1.0, 20 * MAX_VERTICES)
     fig, ax = _axes_with(t, shape(t))
     renderer = fig.canvas.get_renderer()
+    ax.get_legend().set_loc("upper right")
     chosen = best_location(ax, ax.get_legend(), renderer)
     assert chosen not in avoid
     fig_ref, ax_ref = _axes_with(t, shape(t))
@@ -78,3 +79,18 @@ def test_the_weights_stand_for_the_thinned_vertices():
     assert abs(weight.sum() - n) < weight.max()
     # In axes fractions: the limits are the axes' edges.
     np.testing.assert_allclose(xy[0], [0.0, 0.0], atol=1e-12)
+
+
+def test_placing_and_drawing_never_run_matplotlibs_search(monkeypatch):
+    from matplotlib.legend import Legend
+
+    t = np.linspace(0.0, 1.0, 5000)
+    fig, ax = _axes_with(t, np.sin(6 * t))
+
+    def searched(*_args, **_kwargs):
+        raise AssertionError("matplotlib searched for the best place")
+
+    monkeypatch.setattr(Legend, "_find_best_position", searched)
+    place_legends(fig)
+    fig.canvas.draw()
+    assert ax.get_legend()._get_loc() != 0
