@@ -17,6 +17,7 @@ The component floors of the Rust core (NAISMC update, allocation, instructions p
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 import tempfile
@@ -171,15 +172,20 @@ def bench_floors(case1: dict[str, Any], quick: bool = False) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``closed_loop_step``, ``simulate``, ``simulate_no_plots``, ``derivative`` and ``values``: each
-        figure of :data:`FLOORS` by name.
+        ``closed_loop_step``, ``simulate``, ``simulate_no_plots``, ``derivative``, ``values`` (each figure
+        of :data:`FLOORS` by name), ``repeat`` (runs of each, the best kept) and ``load`` (the 1-minute
+        load average ``before`` and ``after``, and the number of ``cpus``: wall-clock figures measured
+        beside other work are not the machine's).
     """
     repeat = 1 if quick else 3
+    load_before = _load()
     step = bench_step(repeat=repeat)
     sim = bench_simulate_command(no_plots=False, repeat=repeat)
     sim_np = bench_simulate_command(no_plots=True, repeat=repeat)
     der = bench_derivative(calls=2_000 if quick else 20_000, repeat=3 if quick else 5)
     return {
+        "repeat": repeat,
+        "load": {"before": load_before, "after": _load(), "cpus": os.cpu_count() or 1},
         "closed_loop_step": step,
         "simulate": sim,
         "simulate_no_plots": sim_np,
@@ -192,6 +198,14 @@ def bench_floors(case1: dict[str, Any], quick: bool = False) -> dict[str, Any]:
             "derivative_us": der["per_call_us"],
         },
     }
+
+
+def _load() -> float | None:
+    """The 1-minute load average (None where the system does not report it)."""
+    try:
+        return os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return None
 
 
 def floor_rows(floors: dict[str, Any]) -> list[tuple[str, str, str]]:
@@ -225,6 +239,28 @@ def floor_rows(floors: dict[str, Any]) -> list[tuple[str, str, str]]:
         verdict = "holds" if value <= floor else "over"
         rows.append((name, f"{value:.{digits}f} {unit}", f"{note}; floor <= {floor:g} {unit}: {verdict}"))
     der = floors["derivative"]
+    load = floors["load"]
+
+    def fmt_load(value: float | None) -> str:
+        return "n/a" if value is None else f"{value:.2f}"
+
+    rows.append(
+        (
+            "machine load while measuring",
+            f"{fmt_load(load['before'])} -> {fmt_load(load['after'])}",
+            f"1-minute load average before and after, {load['cpus']} CPUs; each wall-clock figure is the "
+            f"best of {floors['repeat']} run(s); a load above about half the CPUs means other work "
+            "inflated them",
+        )
+    )
+    rows.append(
+        (
+            "NAISMC update, allocation, instructions per step",
+            "cargo bench",
+            "the core's component floors: criterion (--bench step) and instruction counts "
+            "(--bench instructions)",
+        )
+    )
     rows.append(
         (
             "Vehicle.derivative_batch",

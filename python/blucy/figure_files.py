@@ -59,8 +59,9 @@ def save_png(fig: Figure, target: Path, dpi: int = 120) -> None:
 
     The figure is laid out (its layout engine runs at the start of the draw) and rendered in one pass,
     then the canvas is encoded as ``savefig(..., pil_kwargs=PNG_OPTIONS)`` encodes it
-    (:func:`matplotlib.image.imsave`, the same metadata, the encoder options :data:`PNG_OPTIONS`). A figure that ``savefig`` would treat differently (not on an Agg canvas, or with
-    non-default ``savefig.*`` settings) is written by ``savefig`` itself.
+    (:func:`matplotlib.image.imsave`, the same metadata, the encoder options :data:`PNG_OPTIONS`). A
+    figure that ``savefig`` would treat differently (not on an Agg canvas, or with non-default
+    ``savefig.*`` settings) is written by ``savefig`` itself.
 
     Parameters
     ----------

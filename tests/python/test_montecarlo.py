@@ -262,11 +262,14 @@ def test_bench_quick(tmp_path):
     assert floors["closed_loop_step"]["steps"] == STEP_STEPS
     assert floors["simulate"]["files"] > floors["simulate_no_plots"]["files"] > 0
     assert floors["derivative"]["batch_states"] == BATCH_STATES
+    assert floors["repeat"] == 1
+    assert floors["load"]["cpus"] >= 1
+    assert all(v is None or v >= 0 for v in (floors["load"]["before"], floors["load"]["after"]))
 
     table = run_cli("bench", "--quick", "--python-steps", "50", cwd=tmp_path).stdout
     rows = ("case1 end to end", "decimation=1", "decimation=10", "growth exponent", "plain-Python loop")
     rows += ("closed-loop step from Python", "blucy simulate --no-plots", "Vehicle.derivative per call")
-    for row in (*rows, "Vehicle.derivative_batch"):
+    for row in (*rows, "Vehicle.derivative_batch", "machine load while measuring"):
         assert row in table, row
 
 
