@@ -42,17 +42,22 @@ __all__ = ["simulate", "standard_figures"]
 
 
 def standard_figures(results: list[SimulationResult], mis: Mission) -> Figures:
-    """The figures ``blucy simulate`` writes for ``results`` flown on ``mis`` (name, factory) pairs."""
+    """The figures ``blucy simulate`` writes for ``results`` flown on ``mis`` (name, factory) pairs.
+
+    The longest to draw come first: the worker processes take them in this order, so that the short ones
+    fill the gaps at the end rather than one long figure drawing alone (the files are the same in any
+    order).
+    """
     from blucy import plots, plots_tether
 
     return [
-        ("path", lambda: plots.path(results, mis)),
-        ("errors", lambda: plots.errors(results)),
         ("states", lambda: plots.states(results)),
+        ("estimate", lambda: plots.estimate(results)),
         ("rpm", lambda: plots.rpm(results)),
         ("tracking", lambda: plots.tracking(results)),
+        ("path", lambda: plots.path(results, mis)),
+        ("errors", lambda: plots.errors(results)),
         ("weights", lambda: plots.weights(results)),
-        ("estimate", lambda: plots.estimate(results)),
         *([("environment", lambda: plots.environment(results))] if plots.has_sea(results) else []),
         *([("tether", lambda: plots_tether.tether(results))] if plots_tether.has_tether(results) else []),
     ]
