@@ -29,6 +29,8 @@ wrong type, file too large) and name the file, the field and, where it can be fo
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 import os
 import tomllib
@@ -489,6 +491,13 @@ def bundled_mission(name: str = "paper_survey") -> Mission:
     Mission
         The mission.
     """
+    # Read and validated once per process; each caller gets its own copy (the waypoints are read-only).
+    return copy.copy(_bundled(name))
+
+
+@functools.cache
+def _bundled(name: str) -> Mission:
+    """The bundled mission ``name``, read once (the package's data do not change while it runs)."""
     path = _DATA / f"{name}.toml"
     if not path.exists():
         avail = ", ".join(sorted(p.stem for p in _DATA.glob("*.toml")))

@@ -244,3 +244,15 @@ def test_legs():
     assert legs[0].length_xy == 30.0
     assert legs[2].course_deg == pytest.approx(90.0)
     assert legs[3].course_deg == pytest.approx(180.0)
+
+
+def test_bundled_missions_are_read_once_and_handed_out_as_copies():
+    a = blucy.bundled_mission("paper_survey")
+    a.name = "renamed by a caller"
+    b = blucy.bundled_mission("paper_survey")
+    assert b.name != a.name
+    assert b is not a
+    # The waypoints are shared, and nobody can change them.
+    assert not b.waypoints.flags.writeable
+    with pytest.raises(ValueError):
+        a.waypoints[0, 0] = 1.0
