@@ -44,6 +44,7 @@ When several runs end differently, the exit status is the most severe: 130, then
 from __future__ import annotations
 
 import functools
+import gc
 from collections.abc import Callable
 from typing import Any
 
@@ -130,5 +131,14 @@ def _main() -> None:
 
 
 def main() -> None:
-    """Entry point for ``python -m blucy``."""
-    app()
+    """Entry point of the ``blucy`` command and of ``python -m blucy``.
+
+    When the command ends (normally or not) every object left is frozen out of the garbage collector
+    (:func:`gc.freeze`): the interpreter's shutdown then no longer walks them all (numpy, typer, rich and a
+    run's logs: a tenth of a second of a ``blucy simulate --no-plots``). Every file the command wrote is
+    closed and synced by then.
+    """
+    try:
+        app()
+    finally:
+        gc.freeze()
