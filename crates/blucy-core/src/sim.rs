@@ -23,7 +23,7 @@ use crate::leg_metrics::LegMetrics;
 use crate::log::Log;
 use crate::metrics::Metrics;
 use crate::model::design::DesignModel;
-use crate::model::kinematics::{eta_dot as kinematics_eta_dot, rotation, EulerTrig};
+use crate::model::kinematics::{eta_dot_rotated as kinematics_eta_dot_rotated, rotation, EulerTrig};
 use crate::model::plant::Plant;
 use crate::model::surface::FreeSurface;
 use crate::model::uncertainty::{perturbation, Disturbance};
@@ -161,32 +161,46 @@ impl ClosedLoopPlant {
     /// the current and waves (the water's velocity, and the force of its acceleration), and the buoyancy
     /// lost at the free surface (`model::surface`, the surface displaced by the waves).
     pub fn body_derivative(&self, t: f64, x: &SVector<f64, 12>, rpm: &[f64; N_THRUSTERS]) -> SVector<f64, 12> {
-        let eta: Vector6<f64> = x.fixed_rows::<6>(0).into_owned();
-        let nu: Vector6<f64> = x.fixed_rows::<6>(6).into_owned();
-        // The attitude's sines and cosines once for R (current), the plant and J (kinematics).
-        let trig = EulerTrig::from_eta(&eta);
+        let [_, _, pz, phi, theta, psi, u, v, w, p, q, r] = x.data.0[0];
+        let nu = [u, v, w, p, q, r];
+        // The attitude's sines and cosines, and R(Theta) (Fossen 2021, eq 2.18), once for the current, the
+        // plant and J (kinematics).
+        let trig = EulerTrig::new(phi, theta, psi);
+        let rot = trig.rotation();
         let down = trig.down_in_body();
         // Body-frame current nu_c = [R^T v_c; 0] (Fossen 2021, eq 10.4, irrotational).
-        let vc = trig.rotation().transpose() * self.current;
-        let nu_r = nu - Vector6::new(vc.x, vc.y, vc.z, 0.0, 0.0, 0.0);
+        let c = &self.current;
+        let vc = [
+            (rot.m11 * c.x + rot.m21 * c.y) + rot.m31 * c.z,
+            (rot.m12 * c.x + rot.m22 * c.y) + rot.m32 * c.z,
+            (rot.m13 * c.x + rot.m23 * c.y) + rot.m33 * c.z,
+        ];
+        let nu_r = [u - vc[0], v - vc[1], w - vc[2], p, q, r];
         // Depth below the (wave-displaced) free surface.
-        let z = self.depth_below_surface(eta.z);
+        let z = self.depth_below_surface(pz);
         let wet = self.surface.thruster_immersion(z, &down);
         let thrust = self.thrusters.tau_immersed(rpm, &nu_r, &wet);
         // Buoyancy B (1 - f(z)) in g(eta) (Fossen 2021, eqs 4.5-4.6): the lost part as a generalised force.
-        let mut tau = thrust + self.external_tau(t) + self.surface.buoyancy_loss(z, &down);
-        if let Some(w) = &self.accelerating_water {
+        let external = self.external_tau(t);
+        let lost = self.surface.buoyancy_loss(z, &down);
+        let mut tau = [0.0; 6];
+        for (((o, &th), &e), &l) in tau.iter_mut().zip(&thrust).zip(external.iter()).zip(lost.iter()) {
+            *o = (th + e) + l;
+        }
+        if let Some(water) = &self.accelerating_water {
             // Froude-Krylov plus added-mass force of accelerating water (Morison form, environment::morison),
             // on the submerged part of the hull only.
-            tau += w.inertia.force(&trig, &w.acceleration) * (1.0 - self.surface.emerged_fraction(z));
+            let f = water.inertia.force(&trig, &water.acceleration) * (1.0 - self.surface.emerged_fraction(z));
+            for (o, &fi) in tau.iter_mut().zip(f.iter()) {
+                *o += fi;
+            }
         }
-        let nu_dot = self.plant.accelerations_trig(&trig, &nu, &tau, &self.current);
+        let nu_dot = self.plant.accelerations_body_current(&trig, &nu, &vc, &tau);
         // Fossen 2021, eq 2.40: eta_dot = J_Theta(eta) nu, block-wise.
-        let eta_dot = kinematics_eta_dot(&trig, &nu);
-        let mut dx = SVector::<f64, 12>::zeros();
-        dx.fixed_rows_mut::<6>(0).copy_from(&eta_dot);
-        dx.fixed_rows_mut::<6>(6).copy_from(&nu_dot);
-        dx
+        let eta_dot = kinematics_eta_dot_rotated(&trig, &rot, &nu);
+        let [e0, e1, e2, e3, e4, e5] = eta_dot;
+        let [a0, a1, a2, a3, a4, a5] = nu_dot;
+        SVector::<f64, 12>::from([e0, e1, e2, e3, e4, e5, a0, a1, a2, a3, a4, a5])
     }
 }
 
@@ -588,9 +602,17 @@ impl Simulation {
         let sim = self.config.sim.clone();
         let n_max = (self.time_limit / sim.dt).ceil() as usize;
         let ratio = sim.control_ratio();
-        // The log grows with the run (amortised doubling); only a modest start is reserved, so that a long
-        // time limit costs nothing until it is used.
-        let mut log = Log::with_capacity((n_max / sim.decimation + 2).min(1 << 14));
+        // Room for the rows of the mission's own time limit (its legs at the guidance's speeds with the
+        // derived margin, `SimConfig::auto_duration`), or of `sim.duration` if that is shorter: a run that
+        // ends within it never moves its log (a doubling copy of every column, and the pages of both
+        // copies faulted in, cost about a fifth of a Case 1 run when it crossed a fixed reservation). The
+        // reservation is address space only, pages are touched as rows are written; a longer explicit
+        // `sim.duration` is not reserved, the log grows by doubling beyond the mission's own limit.
+        let reserve_time =
+            self.time_limit.min(SimConfig::auto_duration(self.autopilot.guidance.path(), &self.config.guidance));
+        let mut log = Log::with_capacity(
+            ((reserve_time / sim.dt).ceil() as usize / sim.decimation + 2).min(n_max / sim.decimation + 2),
+        );
         let mut g = self.control_update();
         self.record(&mut log, &g);
         let mut shapes = Vec::new();

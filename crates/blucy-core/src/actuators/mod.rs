@@ -5,3 +5,4 @@ pub mod health;
 pub mod ka470;
 mod thrust_inverse;
 pub mod thruster;
+pub mod thruster_lanes;

@@ -41,6 +41,7 @@ use core::f64::consts::PI;
 use nalgebra::{Vector3, Vector6};
 
 use super::ka470;
+use super::thruster_lanes::ThrusterLanes;
 use crate::math::{exp, powi, sat, sqrt};
 use crate::model::params::{ThrusterParams, VehicleParams, N_THRUSTERS};
 
@@ -58,12 +59,12 @@ const fn j_degree(terms: &[ka470::Term]) -> usize {
 }
 
 /// Number of coefficients of `K_T` as a polynomial in `J` alone.
-const KT_LEN: usize = j_degree(&ka470::KT_TERMS) + 1;
+pub(super) const KT_LEN: usize = j_degree(&ka470::KT_TERMS) + 1;
 // The closed-form inverse of `rpm_for_thrust_at` relies on `K_T` being a cubic in `J`.
 const _: () = assert!(KT_LEN == 4);
 
 /// Number of coefficients of `K_Q` as a polynomial in `J` alone.
-const KQ_LEN: usize = j_degree(&ka470::KQ_TERMS) + 1;
+pub(super) const KQ_LEN: usize = j_degree(&ka470::KQ_TERMS) + 1;
 
 /// A Ka 4-70 polynomial `Σ c (P/D)^x J^y` at a fixed pitch ratio, as coefficients `a_k` of `Σ a_k J^k`
 /// (the `(P/D)^x` factors folded in once at construction). Same polynomial as [`ka470::polynomial`],
@@ -280,6 +281,36 @@ impl Thruster {
         self.j_zero
     }
 
+    /// `K_T(J)` at this pitch ratio as coefficients of `J^k`.
+    pub(super) fn kt_j(&self) -> &[f64; KT_LEN] {
+        &self.kt_j
+    }
+
+    /// `K_Q(J)` at this pitch ratio as coefficients of `J^k`.
+    pub(super) fn kq_j(&self) -> &[f64; KQ_LEN] {
+        &self.kq_j
+    }
+
+    /// `spin_i e_i`, the shaft-torque reaction per unit torque (negated, eq 5).
+    pub(super) fn reaction_axis(&self) -> Vector3<f64> {
+        self.reaction_axis
+    }
+
+    /// `(1 - w) [e_i; l_i × e_i]`, the map from `nu_r` to the axial inflow.
+    pub(super) fn inflow_axis(&self) -> Vector6<f64> {
+        self.inflow_axis
+    }
+
+    /// `[e_i; l_i × e_i]`, the wrench of a unit thrust (eqs 4-5).
+    pub(super) fn unit_wrench(&self) -> Vector6<f64> {
+        self.unit_wrench
+    }
+
+    /// `(thrust gain ahead, thrust gain astern, torque gain)` of [`Thruster::thrust_torque`].
+    pub(super) fn gains(&self) -> (f64, f64, f64) {
+        (self.thrust_gain, self.thrust_gain_astern, self.torque_gain)
+    }
+
     /// Bollard thrust per `n|n|`: `rho D^4 K_T(0) * thrust_factor` [N s^2].
     fn bollard_gain(&self) -> f64 {
         self.rho * self.diameter * self.diameter * self.diameter * self.diameter * self.kt0 * self.thrust_factor
@@ -459,6 +490,8 @@ pub struct ThrusterWrench {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ThrusterSet {
     thrusters: [Thruster; N_THRUSTERS],
+    /// The same thrusters' coefficients side by side, what the per-step wrench evaluates.
+    lanes: ThrusterLanes,
     rho: f64,
 }
 
@@ -477,7 +510,7 @@ impl ThrusterSet {
             k += 1;
             Thruster::new(p).with_density(rho).with_thrust_factor(f)
         });
-        Self { thrusters, rho }
+        Self { lanes: ThrusterLanes::new(&thrusters), thrusters, rho }
     }
 
     /// The individual thrusters.
@@ -505,53 +538,19 @@ impl ThrusterSet {
         nu_r: &Vector6<f64>,
         immersion: &[f64; N_THRUSTERS],
     ) -> ThrusterWrench {
-        let mut thrust = [0.0; N_THRUSTERS];
-        let mut torque = [0.0; N_THRUSTERS];
-        let mut outs = thrust.iter_mut().zip(torque.iter_mut());
-        let tau = self.accumulate(rpm, nu_r, immersion, |t, q| {
-            if let Some((t_out, q_out)) = outs.next() {
-                *t_out = t;
-                *q_out = q;
-            }
-        });
-        ThrusterWrench { tau, thrust, torque }
+        let nu = [nu_r.x, nu_r.y, nu_r.z, nu_r.w, nu_r.a, nu_r.b];
+        let (thrust, torque) = self.lanes.thrust_torque(rpm, &nu, immersion);
+        ThrusterWrench { tau: Vector6::from(self.lanes.wrench(&thrust, &torque)), thrust, torque }
     }
 
-    /// The generalised force of [`ThrusterSet::wrench_immersed`] alone, without the per-thruster thrusts and
-    /// torques (what the plant's derivative needs).
+    /// The generalised force of [`ThrusterSet::wrench_immersed`] alone, `tau = Σ T_i [e_i; l_i × e_i] -
+    /// [0; Σ spin_i Q_i e_i]` (eqs 4-5, the same sums as `F = Σ T_i e_i`, `M = Σ l_i × (T_i e_i) - spin_i
+    /// Q_i e_i`, with the unit wrenches cached; all six thrusters side by side, [`ThrusterLanes`]), from
+    /// `nu_r` as an array `[u_r, v_r, w_r, p, q, r]`: what the plant's derivative needs.
     #[inline]
-    pub fn tau_immersed(
-        &self,
-        rpm: &[f64; N_THRUSTERS],
-        nu_r: &Vector6<f64>,
-        immersion: &[f64; N_THRUSTERS],
-    ) -> Vector6<f64> {
-        self.accumulate(rpm, nu_r, immersion, |_, _| {})
-    }
-
-    /// `tau = Σ T_i [e_i; l_i × e_i] - [0; Σ spin_i Q_i e_i]` (eqs 4-5, the same sums as
-    /// `F = Σ T_i e_i`, `M = Σ l_i × (T_i e_i) - spin_i Q_i e_i`, with the unit wrenches cached), each
-    /// thruster's immersed thrust and torque passed to `each` in order.
-    #[inline]
-    fn accumulate(
-        &self,
-        rpm: &[f64; N_THRUSTERS],
-        nu_r: &Vector6<f64>,
-        immersion: &[f64; N_THRUSTERS],
-        mut each: impl FnMut(f64, f64),
-    ) -> Vector6<f64> {
-        let mut tau = Vector6::zeros();
-        let mut reaction = Vector3::zeros();
-        for ((th, &n), &wet) in self.thrusters.iter().zip(rpm).zip(immersion) {
-            let (t, q) = th.thrust_torque(n, th.inflow(nu_r));
-            let (t, q) = (t * wet, q * wet);
-            tau += th.unit_wrench * t;
-            reaction += th.reaction_axis * q;
-            each(t, q);
-        }
-        let mut moment = tau.fixed_rows_mut::<3>(3);
-        moment -= reaction;
-        tau
+    pub fn tau_immersed(&self, rpm: &[f64; N_THRUSTERS], nu_r: &[f64; 6], immersion: &[f64; N_THRUSTERS]) -> [f64; 6] {
+        let (thrust, torque) = self.lanes.thrust_torque(rpm, nu_r, immersion);
+        self.lanes.wrench(&thrust, &torque)
     }
 
     /// First-order rpm dynamics of every thruster (see [`Thruster::rpm_rate`]) [rpm/s].

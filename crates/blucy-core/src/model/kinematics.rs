@@ -108,6 +108,24 @@ pub fn eta_dot(trig: &EulerTrig, nu: &Vector6<f64>) -> Vector6<f64> {
     Vector6::new(p.x, p.y, p.z, a.x, a.y, a.z)
 }
 
+/// [`eta_dot`] from the rotation `R(Theta)` already evaluated (`rot`, [`EulerTrig::rotation`]) and `nu` as
+/// an array: `[R v; T(Theta) omega]` (Fossen 2021, eqs 2.18, 2.28, 2.40) written out, the same operations
+/// as the matrix products of [`eta_dot`] without their multiplications by the zeros and ones of `T`.
+#[inline]
+pub fn eta_dot_rotated(trig: &EulerTrig, rot: &Matrix3<f64>, nu: &[f64; 6]) -> [f64; 6] {
+    let [u, v, w, p, q, r] = *nu;
+    let EulerTrig { sphi, cphi, sth, cth, .. } = *trig;
+    let tth = sth / cth;
+    [
+        (rot.m11 * u + rot.m12 * v) + rot.m13 * w,
+        (rot.m21 * u + rot.m22 * v) + rot.m23 * w,
+        (rot.m31 * u + rot.m32 * v) + rot.m33 * w,
+        (p + sphi * tth * q) + cphi * tth * r,
+        cphi * q + -sphi * r,
+        (sphi / cth) * q + (cphi / cth) * r,
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -168,6 +186,9 @@ mod tests {
             let eta = Vector6::new(1.0, 2.0, 3.0, phi, theta, psi);
             let fast = eta_dot(&EulerTrig::from_eta(&eta), &nu);
             assert!((fast - j_theta(&eta) * nu).norm() < 1e-12 * (1.0 + fast.norm()));
+            let trig = EulerTrig::from_eta(&eta);
+            let rotated = eta_dot_rotated(&trig, &trig.rotation(), &[nu.x, nu.y, nu.z, nu.w, nu.a, nu.b]);
+            assert_eq!(rotated, [fast[0], fast[1], fast[2], fast[3], fast[4], fast[5]], "{phi} {theta} {psi}");
         }
     }
 }

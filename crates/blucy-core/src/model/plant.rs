@@ -68,6 +68,14 @@ fn join(a: &Vector3<f64>, b: &Vector3<f64>) -> Vector6<f64> {
     Vector6::new(a.x, a.y, a.z, b.x, b.y, b.z)
 }
 
+/// `a x b` of two 3-arrays (the same operations as nalgebra's `cross`).
+#[inline]
+fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    let [ax, ay, az] = *a;
+    let [bx, by, bz] = *b;
+    [ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx]
+}
+
 /// The 3 x 3 block of `m` at `(r, c)`.
 fn block(m: &Matrix6<f64>, r: usize, c: usize) -> Matrix3<f64> {
     m.fixed_view::<3, 3>(r, c).into_owned()
@@ -283,6 +291,82 @@ impl Plant {
         self.m_inv * rhs
     }
 
+    /// [`Plant::accelerations_trig`] in the per-step form: the current already in body axes, `vc_b = R^T
+    /// v_c` (Fossen 2021, §10.3), and every term written out over scalars, the cross products of `C_RB(nu)
+    /// nu` and `C_A(nu_r) nu_r` (eqs 3.63, 6.51 / 6.43), `D(nu_r) nu_r` (§6.4), `g(eta)` (eq 4.5) and the
+    /// current's `M_A [omega x v_c^b; 0]`, then `M^-1` times their sum. The same operations in the same
+    /// order as [`Plant::c_rb_times`], [`Plant::c_a_times`], [`Plant::damping_times`] and the restoring
+    /// vector, so the result is that of [`Plant::accelerations_trig`] to the last bit (tested); it only
+    /// skips the 6-vector joins and the second evaluation of `R^T v_c`.
+    #[inline]
+    pub fn accelerations_body_current(
+        &self,
+        trig: &EulerTrig,
+        nu: &[f64; 6],
+        vc_b: &[f64; 3],
+        tau: &[f64; 6],
+    ) -> [f64; 6] {
+        let [u, v, w, p, q, r] = *nu;
+        let vel = [u, v, w];
+        let om = [p, q, r];
+        let [cx, cy, cz] = *vc_b;
+        let vr = [u - cx, v - cy, w - cz];
+        let m = self.mass;
+        let rg = [self.r_g.x, self.r_g.y, self.r_g.z];
+        // C_RB(nu) nu = [omega x p; v x p + omega x h], p = m (v + omega x r_g), h = m r_g x v + I_b omega.
+        let wxrg = cross(&om, &rg);
+        let pm = [(u + wxrg[0]) * m, (v + wxrg[1]) * m, (w + wxrg[2]) * m];
+        let rgxv = cross(&rg, &vel);
+        let ib = &self.i_b;
+        let ibw = [
+            (ib.m11 * p + ib.m12 * q) + ib.m13 * r,
+            (ib.m21 * p + ib.m22 * q) + ib.m23 * r,
+            (ib.m31 * p + ib.m32 * q) + ib.m33 * r,
+        ];
+        let h = [rgxv[0] * m + ibw[0], rgxv[1] * m + ibw[1], rgxv[2] * m + ibw[2]];
+        let crb_lin = cross(&om, &pm);
+        let vxp = cross(&vel, &pm);
+        let wxh = cross(&om, &h);
+        // C_A(nu_r) nu_r = [omega x a; v_r x a + omega x b], a = A11 v_r, b = A22 omega.
+        let a = [self.a11.x * vr[0], self.a11.y * vr[1], self.a11.z * vr[2]];
+        let b = [self.a22.x * p, self.a22.y * q, self.a22.z * r];
+        let ca_lin = cross(&om, &a);
+        let vrxa = cross(&vr, &a);
+        let wxb = cross(&om, &b);
+        // D(nu_r) nu_r element-wise.
+        let nu_r = [vr[0], vr[1], vr[2], p, q, r];
+        let mut damp = [0.0; 6];
+        for (((d, &x), &dl), &dq) in damp.iter_mut().zip(&nu_r).zip(self.d_lin.iter()).zip(self.d_quad.iter()) {
+            *d = (dl + dq * x.abs()) * x;
+        }
+        // g(eta) = -[(W - B) k; (W r_g - B r_b) x k], k = R^T e_z.
+        let k = [-trig.sth, trig.cth * trig.sphi, trig.cth * trig.cphi];
+        let wb = self.weight - self.buoyancy;
+        let arm = [self.restoring_moment_arm.x, self.restoring_moment_arm.y, self.restoring_moment_arm.z];
+        let mom = cross(&arm, &k);
+        // The current's term A11 (omega x v_c^b) (see accelerations_trig).
+        let wxc = cross(&om, vc_b);
+        let a11 = [self.a11.x, self.a11.y, self.a11.z];
+        let [t0, t1, t2, t3, t4, t5] = *tau;
+        // tau - C_RB nu - C_A nu_r - D nu_r - g - A11 (omega x v_c^b), with -g = [(W - B) k; arm x k].
+        let rhs = [
+            ((((t0 - crb_lin[0]) - ca_lin[0]) - damp[0]) + k[0] * wb) - a11[0] * wxc[0],
+            ((((t1 - crb_lin[1]) - ca_lin[1]) - damp[1]) + k[1] * wb) - a11[1] * wxc[1],
+            ((((t2 - crb_lin[2]) - ca_lin[2]) - damp[2]) + k[2] * wb) - a11[2] * wxc[2],
+            (((t3 - (vxp[0] + wxh[0])) - (vrxa[0] + wxb[0])) - damp[3]) + mom[0],
+            (((t4 - (vxp[1] + wxh[1])) - (vrxa[1] + wxb[1])) - damp[4]) + mom[1],
+            (((t5 - (vxp[2] + wxh[2])) - (vrxa[2] + wxb[2])) - damp[5]) + mom[2],
+        ];
+        // M^-1 rhs, summed column by column (as nalgebra's matrix-vector product).
+        let mut out = [0.0; 6];
+        for (col, &x) in self.m_inv.column_iter().zip(&rhs) {
+            for (o, &c) in out.iter_mut().zip(col.iter()) {
+                *o += c * x;
+            }
+        }
+        out
+    }
+
     /// The state derivative `x_dot = [J(eta) nu; nu_dot]` for `x = [eta; nu]` (eq 3; Fossen 2021, eqs 2.40, 6.1-6.2).
     #[inline]
     pub fn state_derivative(
@@ -389,6 +473,29 @@ mod tests {
             assert!((c_a * nu - plant.c_a_times(&nu)).norm() < 1e-12);
             let d = plant.damping(&nu);
             assert!((d * nu - plant.damping_times(&nu)).norm() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn the_scalar_accelerations_equal_the_vector_form_to_the_last_bit() {
+        let v_c = Vector3::new(0.3, -0.25, 0.05);
+        let tau = Vector6::new(20.0, -5.0, 10.0, 1.0, -2.0, 3.0);
+        for plant in [Plant::new(&coupled_params()).unwrap(), plant()] {
+            for (k, nu) in velocities().iter().enumerate() {
+                let eta = Vector6::new(0.0, 0.0, 3.0, 0.2 - 0.1 * k as f64, -0.15 + 0.05 * k as f64, 0.5 * k as f64);
+                let trig = EulerTrig::from_eta(&eta);
+                let vc = trig.rotation().transpose() * v_c;
+                let fast = plant.accelerations_body_current(
+                    &trig,
+                    &[nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]],
+                    &[vc.x, vc.y, vc.z],
+                    &[tau[0], tau[1], tau[2], tau[3], tau[4], tau[5]],
+                );
+                let slow = plant.accelerations_trig(&trig, nu, &tau, &v_c);
+                for i in 0..6 {
+                    assert_eq!(fast[i].to_bits(), slow[i].to_bits(), "nu_dot[{i}] at {nu}");
+                }
+            }
         }
     }
 
