@@ -9,28 +9,28 @@
 //! exact and bounded by `rpm(t0)` and `c` for every positive `T_m` and every `dt`.
 //!
 //! RK4's stages sit at `h = 0`, `dt / 2` (twice) and `dt`, so the closed form needs the decay
-//! `exp(-h / T_m)` at two step lengths only; it is computed once per step and per distinct time constant
-//! (the thrusters usually share one), not at every stage.
+//! `exp(-h / T_m)` at two step lengths only; it is computed once per run for the simulation's fixed step
+//! ([`ThrusterSet::with_lag_step`](crate::actuators::thruster::ThrusterSet::with_lag_step)), or once per step and per distinct time constant (the thrusters usually
+//! share one) for any other step, never at every stage.
 //!
 //! [`Thruster::rpm_after`]: crate::actuators::thruster::Thruster::rpm_after
 
 use nalgebra::SVector;
 
-use crate::actuators::thruster::{lag_decays, Thruster};
+use crate::actuators::thruster::Thruster;
 use crate::model::N_THRUSTERS;
 use crate::sim::{ClosedLoopPlant, RpmCommand, STATE_DIM};
 
-/// The shaft speeds `h` after `rpm0` for every thruster, with the decays `exp(-h / T_m)` of `h` computed
-/// once per distinct time constant ([`lag_decays`]).
+/// The shaft speeds after `rpm0` for every thruster, with the decays `exp(-h / T_m)` of the elapsed time
+/// given ([`ThrusterSet::step_decays`](crate::actuators::thruster::ThrusterSet::step_decays)).
 fn rpm_after(
     thrusters: &[Thruster; N_THRUSTERS],
     rpm0: &[f64; N_THRUSTERS],
     cmd: &RpmCommand,
-    h: f64,
+    decays: &[f64; N_THRUSTERS],
 ) -> [f64; N_THRUSTERS] {
     let mut out = [0.0; N_THRUSTERS];
-    for ((((o, th), &r0), &c), decay) in out.iter_mut().zip(thrusters).zip(rpm0).zip(cmd).zip(lag_decays(thrusters, h))
-    {
+    for ((((o, th), &r0), &c), &decay) in out.iter_mut().zip(thrusters).zip(rpm0).zip(cmd).zip(decays) {
         *o = th.rpm_decayed(r0, c, decay);
     }
     out
@@ -53,8 +53,9 @@ pub fn step(
     }
     let thrusters = world.thrusters.thrusters();
     let h2 = 0.5 * dt;
-    let rpm_half = rpm_after(thrusters, &rpm0, cmd, h2);
-    let rpm_end = rpm_after(thrusters, &rpm0, cmd, dt);
+    let (decay_half, decay_end) = world.thrusters.step_decays(dt);
+    let rpm_half = rpm_after(thrusters, &rpm0, cmd, &decay_half);
+    let rpm_end = rpm_after(thrusters, &rpm0, cmd, &decay_end);
     let body: SVector<f64, 12> = x.fixed_rows::<12>(0).into_owned();
     // Fossen 2021, Appendix B.2 (as `integrate::rk4_step`), stages at t, t + dt/2, t + dt/2, t + dt.
     let k1 = world.body_derivative(t, &body, &rpm0);

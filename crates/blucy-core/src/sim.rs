@@ -147,13 +147,24 @@ impl ClosedLoopPlant {
 
     /// Thruster wrench (eqs 4-5) at the state `x`, thrusters out of the water giving nothing.
     pub fn thruster_wrench(&self, x: &SVector<f64, STATE_DIM>) -> crate::actuators::thruster::ThrusterWrench {
-        let eta: Vector6<f64> = x.fixed_rows::<6>(0).into_owned();
-        let nu: Vector6<f64> = x.fixed_rows::<6>(6).into_owned();
-        let rpm = rpm_of(x);
-        let trig = EulerTrig::from_eta(&eta);
-        let nu_r = nu - self.nu_current(&eta);
-        let wet = self.surface.thruster_immersion(self.depth_below_surface(eta.z), &trig.down_in_body());
-        self.thrusters.wrench_immersed(&rpm, &nu_r, &wet)
+        let [_, _, pz, phi, theta, psi, u, v, w, p, q, r, n0, n1, n2, n3, n4, n5] = x.data.0[0];
+        let trig = EulerTrig::new(phi, theta, psi);
+        let vc = self.current_in_body(&trig.rotation());
+        let nu_r = Vector6::new(u - vc[0], v - vc[1], w - vc[2], p, q, r);
+        let wet = self.surface.thruster_immersion(self.depth_below_surface(pz), &trig.down_in_body());
+        self.thrusters.wrench_immersed(&[n0, n1, n2, n3, n4, n5], &nu_r, &wet)
+    }
+
+    /// The water's velocity in body axes, `v_c^b = R^T v_c` with `rot = R(Theta)` (Fossen 2021, eq 10.4),
+    /// the sums in the order of the matrix product.
+    #[inline]
+    fn current_in_body(&self, rot: &nalgebra::Matrix3<f64>) -> [f64; 3] {
+        let c = &self.current;
+        [
+            (rot.m11 * c.x + rot.m21 * c.y) + rot.m31 * c.z,
+            (rot.m12 * c.x + rot.m22 * c.y) + rot.m32 * c.z,
+            (rot.m13 * c.x + rot.m23 * c.y) + rot.m33 * c.z,
+        ]
     }
 
     /// `[eta_dot; nu_dot]` of the rigid body at time `t`, state `x = [eta; nu]` and shaft speeds `rpm`:
@@ -169,12 +180,7 @@ impl ClosedLoopPlant {
         let rot = trig.rotation();
         let down = trig.down_in_body();
         // Body-frame current nu_c = [R^T v_c; 0] (Fossen 2021, eq 10.4, irrotational).
-        let c = &self.current;
-        let vc = [
-            (rot.m11 * c.x + rot.m21 * c.y) + rot.m31 * c.z,
-            (rot.m12 * c.x + rot.m22 * c.y) + rot.m32 * c.z,
-            (rot.m13 * c.x + rot.m23 * c.y) + rot.m33 * c.z,
-        ];
+        let vc = self.current_in_body(&rot);
         let nu_r = [u - vc[0], v - vc[1], w - vc[2], p, q, r];
         // Depth below the (wave-displaced) free surface.
         let z = self.depth_below_surface(pz);
@@ -363,7 +369,7 @@ impl Simulation {
         }
         let sea = Sea::new(&sc.current, &sc.waves, sc.water_depth, truth.gravity, config.sim.dt, config.sim.seed)?;
         let fluid = FluidInertia::new(&plant);
-        let thrusters = ThrusterSet::with_thrust_factor(&truth, thrust_factor);
+        let thrusters = ThrusterSet::with_thrust_factor(&truth, thrust_factor).with_lag_step(config.sim.dt);
         let allocator = Allocator::new(vehicle)?;
         let design = DesignModel::from_params(vehicle);
         let controller = AnyController::new(&config.controller, design)?;
@@ -545,18 +551,25 @@ impl Simulation {
         None
     }
 
+    /// Appends one row to `log`: the state, the guidance's and the controller's outputs, the thrusters'
+    /// wrench at the state (evaluated once, its thrusts and torques giving the power), the disturbance
+    /// (evaluated once for its wrench and its accelerations), the sea, the navigation and the tether.
     fn record(&self, log: &mut Log, g: &GuidanceOutput) {
-        let eta = self.eta();
-        let nu = self.nu();
+        let state: [f64; STATE_DIM] = self.x.data.0[0];
+        let depth = state[2];
+        let (eta, rest) = state.split_at(6);
+        let (nu, rpm) = rest.split_at(6);
         let w = self.world.thruster_wrench(&self.x);
         let c = self.autopilot.last_control();
         let a = self.autopilot.last_allocation();
+        let ext = self.world.external_tau(self.t);
+        let flag = |b: bool| if b { 1.0 } else { 0.0 };
         log.n += 1;
         log.t.push(self.t);
-        log.eta.extend(eta.iter());
-        log.nu.extend(nu.iter());
-        log.x_r.extend([g.u_r, g.w_r, g.r_r]);
-        log.x_r_dot.extend(g.x_r_dot.iter());
+        log.eta.extend_from_slice(eta);
+        log.nu.extend_from_slice(nu);
+        log.x_r.extend_from_slice(&[g.u_r, g.w_r, g.r_r]);
+        log.x_r_dot.extend_from_slice(g.x_r_dot.as_slice());
         log.psi_d.push(g.psi_d);
         log.psi_p.push(g.psi_p);
         log.x_e.push(g.x_e);
@@ -565,31 +578,35 @@ impl Simulation {
         log.psi_e.push(g.psi_e);
         log.s.push(g.s);
         log.segment.push(g.segment as f64);
-        log.tau_cmd.extend(c.tau.iter());
-        log.tau_achieved.extend([w.tau.x, w.tau.z, w.tau.b]);
-        log.rpm.extend(rpm_of(&self.x));
-        log.rpm_cmd.extend(a.rpm);
-        log.thrust.extend(w.thrust);
+        log.tau_cmd.extend_from_slice(c.tau.as_slice());
+        log.tau_achieved.extend_from_slice(&[w.tau.x, w.tau.z, w.tau.b]);
+        log.rpm.extend_from_slice(rpm);
+        log.rpm_cmd.extend_from_slice(&a.rpm);
+        log.thrust.extend_from_slice(&w.thrust);
         log.w_norm.push(c.w_norm);
-        log.d_hat.extend(c.d_hat.iter());
-        log.estimate.extend(c.estimate.iter());
-        log.x_hat.extend(c.x_hat.iter());
-        log.tau_dist.extend(self.world.external_tau(self.t).iter());
-        log.d_true.extend(self.world.disturbance_accelerations(self.t).iter());
-        log.saturated.push(if a.saturated.iter().any(|&s| s) { 1.0 } else { 0.0 });
-        let rpm = rpm_of(&self.x);
-        log.power.push(self.world.thrusters.shaft_power(&rpm, &w.torque));
-        log.thruster_ok.extend(self.autopilot.monitor().healthy().map(|h| if h { 1.0 } else { 0.0 }));
-        log.failsafe.push(if self.autopilot.failsafe_since().is_some() { 1.0 } else { 0.0 });
-        log.emerged.push(self.world.surface.emerged_fraction(self.world.depth_below_surface(eta.z)));
-        let (eta_nav, nu_nav) = self.navigation.as_ref().map_or((eta, nu), |n| (n.output().eta, n.output().nu));
-        log.eta_nav.extend(eta_nav.iter());
-        log.nu_nav.extend(nu_nav.iter());
-        log.current.extend(self.flow.current.iter());
-        log.wave_velocity.extend(self.flow.wave_velocity.iter());
-        log.tether_force.extend(self.tether.as_ref().map_or_else(Vector3::zeros, TetherCoupling::force).iter());
-        log.tether_tau.extend(self.world.tether_tau.iter());
-        log.d_tether.extend(self.world.channel_accelerations(&self.world.tether_tau).iter());
+        log.d_hat.extend_from_slice(c.d_hat.as_slice());
+        log.estimate.extend_from_slice(c.estimate.as_slice());
+        log.x_hat.extend_from_slice(c.x_hat.as_slice());
+        log.tau_dist.extend_from_slice(ext.as_slice());
+        log.d_true.extend_from_slice(self.world.channel_accelerations(&ext).as_slice());
+        log.saturated.push(flag(a.saturated.iter().any(|&s| s)));
+        log.power.push(crate::actuators::thruster::shaft_power(&rpm_of(&self.x), &w.torque));
+        log.thruster_ok.extend_from_slice(&self.autopilot.monitor().healthy().map(flag));
+        log.failsafe.push(flag(self.autopilot.failsafe_since().is_some()));
+        log.emerged.push(self.world.surface.emerged_fraction(self.world.depth_below_surface(depth)));
+        if let Some(n) = &self.navigation {
+            log.eta_nav.extend_from_slice(n.output().eta.as_slice());
+            log.nu_nav.extend_from_slice(n.output().nu.as_slice());
+        } else {
+            log.eta_nav.extend_from_slice(eta);
+            log.nu_nav.extend_from_slice(nu);
+        }
+        log.current.extend_from_slice(self.flow.current.as_slice());
+        log.wave_velocity.extend_from_slice(self.flow.wave_velocity.as_slice());
+        log.tether_force
+            .extend_from_slice(self.tether.as_ref().map_or_else(Vector3::zeros, TetherCoupling::force).as_slice());
+        log.tether_tau.extend_from_slice(self.world.tether_tau.as_slice());
+        log.d_tether.extend_from_slice(self.world.channel_accelerations(&self.world.tether_tau).as_slice());
     }
 
     /// Runs to the end (path complete, time limit, divergence, fail-safe at the surface or interruption)

@@ -493,6 +493,17 @@ pub struct ThrusterSet {
     /// The same thrusters' coefficients side by side, what the per-step wrench evaluates.
     lanes: ThrusterLanes,
     rho: f64,
+    /// The motor-lag decays of the plant step the set was prepared for ([`ThrusterSet::with_lag_step`]).
+    lag_step: Option<LagStep>,
+}
+
+/// The motor-lag decays `exp(-h / T_i)` of one plant step length `dt` at RK4's stage offsets `h = dt / 2`
+/// and `h = dt`: constant over a run, so computed once instead of at every step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LagStep {
+    dt: f64,
+    half: [f64; N_THRUSTERS],
+    full: [f64; N_THRUSTERS],
 }
 
 impl ThrusterSet {
@@ -510,7 +521,27 @@ impl ThrusterSet {
             k += 1;
             Thruster::new(p).with_density(rho).with_thrust_factor(f)
         });
-        Self { lanes: ThrusterLanes::new(&thrusters), thrusters, rho }
+        Self { lanes: ThrusterLanes::new(&thrusters), thrusters, rho, lag_step: None }
+    }
+
+    /// The same set with the motor-lag decays of a plant step of `dt` seconds kept
+    /// ([`ThrusterSet::step_decays`]), for a simulation that steps at a fixed `dt`.
+    #[must_use]
+    pub fn with_lag_step(mut self, dt: f64) -> Self {
+        self.lag_step =
+            Some(LagStep { dt, half: lag_decays(&self.thrusters, 0.5 * dt), full: lag_decays(&self.thrusters, dt) });
+        self
+    }
+
+    /// The decays `exp(-h / T_i)` ([`lag_decays`]) at `h = dt / 2` and `h = dt`: the kept ones when `dt`
+    /// is the step the set was prepared for ([`ThrusterSet::with_lag_step`]), computed otherwise (the same
+    /// values either way).
+    #[inline]
+    pub fn step_decays(&self, dt: f64) -> ([f64; N_THRUSTERS], [f64; N_THRUSTERS]) {
+        match &self.lag_step {
+            Some(l) if l.dt.to_bits() == dt.to_bits() => (l.half, l.full),
+            _ => (lag_decays(&self.thrusters, 0.5 * dt), lag_decays(&self.thrusters, dt)),
+        }
     }
 
     /// The individual thrusters.
@@ -549,8 +580,7 @@ impl ThrusterSet {
     /// `nu_r` as an array `[u_r, v_r, w_r, p, q, r]`: what the plant's derivative needs.
     #[inline]
     pub fn tau_immersed(&self, rpm: &[f64; N_THRUSTERS], nu_r: &[f64; 6], immersion: &[f64; N_THRUSTERS]) -> [f64; 6] {
-        let (thrust, torque) = self.lanes.thrust_torque(rpm, nu_r, immersion);
-        self.lanes.wrench(&thrust, &torque)
+        self.lanes.tau(rpm, nu_r, immersion)
     }
 
     /// First-order rpm dynamics of every thruster (see [`Thruster::rpm_rate`]) [rpm/s].
@@ -604,6 +634,23 @@ mod tests {
                 assert!((d - slope).abs() < 1e-8, "dK_T/dJ at J = {j}: {d} vs {slope}");
             }
         }
+    }
+
+    #[test]
+    fn kept_lag_decays_are_the_computed_ones() {
+        let mut p = VehicleParams::blucy_default();
+        p.thrusters[3].time_constant = 0.3;
+        let s = ThrusterSet::new(&p);
+        let kept = s.clone().with_lag_step(0.05);
+        for dt in [0.05, 0.02, 0.1] {
+            let (half, full) = kept.step_decays(dt);
+            assert_eq!((half, full), s.step_decays(dt), "dt {dt}");
+            for ((th, h), f) in s.thrusters().iter().zip(half).zip(full) {
+                assert_eq!(h, th.lag_decay(0.5 * dt));
+                assert_eq!(f, th.lag_decay(dt));
+            }
+        }
+        assert_ne!(kept.step_decays(0.05).0[3], kept.step_decays(0.05).0[0]);
     }
 
     #[test]

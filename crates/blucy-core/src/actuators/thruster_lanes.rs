@@ -12,88 +12,96 @@
 //! [`Thruster::inflow`]: super::thruster::Thruster::inflow
 
 use nalgebra::Vector6;
+use wide::f64x2;
 
 use super::thruster::{Thruster, KQ_LEN, KT_LEN};
-use crate::math::sat;
 use crate::model::params::N_THRUSTERS;
 
 /// One value per thruster.
 pub type Lanes = [f64; N_THRUSTERS];
 
-/// `f(a_i, b_i)` for every lane.
+/// Six lanes as three 2-lane vectors (one SSE2 register each).
+type Packed = [f64x2; 3];
+
+// The packing below is written out for six thrusters.
+const _: () = assert!(N_THRUSTERS == 6);
+
+/// `[a0, a1, a2, a3, a4, a5]` as three 2-lane vectors.
 #[inline]
-fn zip_with(a: &Lanes, b: &Lanes, f: impl Fn(f64, f64) -> f64) -> Lanes {
-    let mut out = *a;
-    for (o, &bi) in out.iter_mut().zip(b) {
-        *o = f(*o, bi);
-    }
-    out
+fn pack(a: &Lanes) -> Packed {
+    [f64x2::new([a[0], a[1]]), f64x2::new([a[2], a[3]]), f64x2::new([a[4], a[5]])]
 }
 
-/// `Σ_k c_k(i) j_i^k` for every lane by Horner's rule, the coefficients `c[k]` of `j^k` (the same
-/// operations as the single thruster's `horner` for finite `j`: its first step `0 j + c_last` is `c_last`).
+/// The inverse of [`pack`].
 #[inline]
-fn horner_lanes<const L: usize>(c: &[Lanes; L], j: &Lanes) -> Lanes {
+fn unpack(v: &Packed) -> Lanes {
+    let [a, b, c] = v.map(f64x2::to_array);
+    [a[0], a[1], b[0], b[1], c[0], c[1]]
+}
+
+/// `f(a_i, b_i)` for the three vectors.
+#[inline]
+fn zip_with(a: &Packed, b: &Packed, f: impl Fn(f64x2, f64x2) -> f64x2) -> Packed {
+    [f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2])]
+}
+
+/// `Σ_k c_k j^k` for every lane by Horner's rule, the coefficients `c[k]` of `j^k` (the same operations
+/// as the single thruster's `horner` for finite `j`: its first step `0 j + c_last` is `c_last`).
+#[inline]
+fn horner_lanes<const L: usize>(c: &[Packed; L], j: &Packed) -> Packed {
     let mut rev = c.iter().rev();
-    let mut p = rev.next().copied().unwrap_or([0.0; N_THRUSTERS]);
+    let mut p = rev.next().copied().unwrap_or([f64x2::ZERO; 3]);
     for ck in rev {
-        for ((pi, &ji), &ci) in p.iter_mut().zip(j).zip(ck) {
-            *pi = *pi * ji + ci;
-        }
+        p = zip_with(&zip_with(&p, j, |p, j| p * j), ck, |pj, c| pj + c);
     }
     p
 }
 
-/// The per-thruster coefficients of a [`super::thruster::ThrusterSet`], one array over the thrusters each.
+/// The per-thruster coefficients of a [`super::thruster::ThrusterSet`], one packed array over the
+/// thrusters each.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ThrusterLanes {
-    /// `inflow[k][i]`: entry `k` of thruster `i`'s inflow axis `(1 - w_i) [e_i; l_i × e_i]`.
-    inflow: [Lanes; 6],
+    /// `inflow[k]`: entry `k` of the thrusters' inflow axes `(1 - w_i) [e_i; l_i × e_i]`.
+    inflow: [Packed; 6],
     /// Propeller diameters `D_i` [m].
-    diameter: Lanes,
+    diameter: Packed,
     /// Advance ratios `J_0,i` where `K_T = 0`.
-    j_zero: Lanes,
+    j_zero: Packed,
     /// `rho D_i^4 thrust_factor_i` ahead [N s^2].
-    thrust_gain: Lanes,
+    thrust_gain: Packed,
     /// The same times `reverse_efficiency_i`, astern [N s^2].
-    thrust_gain_astern: Lanes,
+    thrust_gain_astern: Packed,
     /// `rho D_i^5` [N m s^2].
-    torque_gain: Lanes,
-    /// `kt[k][i]`: coefficient of `J^k` in thruster `i`'s `K_T(J)`.
-    kt: [Lanes; KT_LEN],
-    /// `kq[k][i]`: coefficient of `J^k` in thruster `i`'s `K_Q(J)`.
-    kq: [Lanes; KQ_LEN],
-    /// `unit_wrench[k][i]`: entry `k` of thruster `i`'s unit wrench `[e_i; l_i × e_i]`.
-    unit_wrench: [Lanes; 6],
-    /// `reaction[k][i]`: entry `k` of `spin_i e_i` (the shaft-torque reaction per unit torque, eq 5).
-    reaction: [Lanes; 3],
+    torque_gain: Packed,
+    /// `kt[k]`: the thrusters' coefficients of `J^k` in `K_T(J)`.
+    kt: [Packed; KT_LEN],
+    /// `kq[k]`: the thrusters' coefficients of `J^k` in `K_Q(J)`.
+    kq: [Packed; KQ_LEN],
+    /// `unit_wrench[i]`: thruster `i`'s unit wrench `[e_i; l_i × e_i]`, entries 0-5 packed in pairs.
+    unit_wrench: [Packed; N_THRUSTERS],
+    /// `reaction[i]`: `[0; spin_i e_i]` (the shaft-torque reaction per unit torque, eq 5), packed alike.
+    reaction: [Packed; N_THRUSTERS],
 }
 
 impl ThrusterLanes {
     /// The coefficients of `thrusters`, transposed into lanes.
     pub fn new(thrusters: &[Thruster; N_THRUSTERS]) -> Self {
-        let lane = |f: &dyn Fn(&Thruster) -> f64| -> Lanes { thrusters.each_ref().map(f) };
-        let rows6 = |f: &dyn Fn(&Thruster) -> Vector6<f64>| -> [Lanes; 6] {
-            let mut out = [[0.0; N_THRUSTERS]; 6];
+        let lane = |f: &dyn Fn(&Thruster) -> f64| -> Packed { pack(&thrusters.each_ref().map(f)) };
+        let rows = |f: &dyn Fn(&Thruster, usize) -> f64, out: &mut [Packed]| {
             for (k, row) in out.iter_mut().enumerate() {
-                *row = thrusters.each_ref().map(|t| f(t).get(k).copied().unwrap_or(0.0));
+                *row = pack(&thrusters.each_ref().map(|t| f(t, k)));
             }
-            out
         };
-        let mut kt = [[0.0; N_THRUSTERS]; KT_LEN];
-        for (k, row) in kt.iter_mut().enumerate() {
-            *row = thrusters.each_ref().map(|t| t.kt_j().get(k).copied().unwrap_or(0.0));
-        }
-        let mut kq = [[0.0; N_THRUSTERS]; KQ_LEN];
-        for (k, row) in kq.iter_mut().enumerate() {
-            *row = thrusters.each_ref().map(|t| t.kq_j().get(k).copied().unwrap_or(0.0));
-        }
-        let mut reaction = [[0.0; N_THRUSTERS]; 3];
-        for (k, row) in reaction.iter_mut().enumerate() {
-            *row = thrusters.each_ref().map(|t| t.reaction_axis().get(k).copied().unwrap_or(0.0));
-        }
+        let entry = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(0.0);
+        let mut inflow = [[f64x2::ZERO; 3]; 6];
+        rows(&|t, k| entry(t.inflow_axis().as_slice(), k), &mut inflow);
+        let mut kt = [[f64x2::ZERO; 3]; KT_LEN];
+        rows(&|t, k| entry(t.kt_j(), k), &mut kt);
+        let mut kq = [[f64x2::ZERO; 3]; KQ_LEN];
+        rows(&|t, k| entry(t.kq_j(), k), &mut kq);
+        let packed6 = |v: Vector6<f64>| pack(&[v.x, v.y, v.z, v.w, v.a, v.b]);
         Self {
-            inflow: rows6(&Thruster::inflow_axis),
+            inflow,
             diameter: lane(&Thruster::diameter),
             j_zero: lane(&Thruster::j_zero),
             thrust_gain: lane(&|t| t.gains().0),
@@ -101,20 +109,22 @@ impl ThrusterLanes {
             torque_gain: lane(&|t| t.gains().2),
             kt,
             kq,
-            unit_wrench: rows6(&Thruster::unit_wrench),
-            reaction,
+            unit_wrench: thrusters.each_ref().map(|t| packed6(t.unit_wrench())),
+            reaction: thrusters.each_ref().map(|t| {
+                let a = t.reaction_axis();
+                packed6(Vector6::new(0.0, 0.0, 0.0, a.x, a.y, a.z))
+            }),
         }
     }
 
     /// The axial inflow `V_a,i = (1 - w_i) [e_i; l_i × e_i] . nu_r` of every thruster
     /// ([`Thruster::inflow`], the dot product summed in the same order).
     #[inline]
-    pub fn inflow(&self, nu_r: &[f64; 6]) -> Lanes {
-        let mut va = [0.0; N_THRUSTERS];
+    fn inflow(&self, nu_r: &[f64; 6]) -> Packed {
+        let mut va = [f64x2::ZERO; 3];
         for (axis, &nk) in self.inflow.iter().zip(nu_r) {
-            for (v, &a) in va.iter_mut().zip(axis) {
-                *v += a * nk;
-            }
+            let n = f64x2::splat(nk);
+            va = zip_with(&va, axis, |v, a| v + a * n);
         }
         va
     }
@@ -123,27 +133,36 @@ impl ThrusterLanes {
     /// velocity `nu_r`, each scaled by its submerged fraction `wet_i` ([`Thruster::thrust_torque`]).
     #[inline]
     pub fn thrust_torque(&self, rpm: &Lanes, nu_r: &[f64; 6], wet: &Lanes) -> (Lanes, Lanes) {
+        let (thrust, torque) = self.thrust_torque_packed(rpm, nu_r, wet);
+        (unpack(&thrust), unpack(&torque))
+    }
+
+    /// [`ThrusterLanes::thrust_torque`] in packed form.
+    #[inline]
+    fn thrust_torque_packed(&self, rpm: &Lanes, nu_r: &[f64; 6], wet: &Lanes) -> (Packed, Packed) {
         let va = self.inflow(nu_r);
-        let n = rpm.map(|r| r / 60.0);
+        let n = pack(rpm).map(|r| r / f64x2::splat(60.0));
         let nd = zip_with(&n, &self.diameter, |n, d| n * d);
-        // J = V_a / (n D), 0 for a shaft at rest; clamped to the first quadrant (`sat` lets NaN through).
-        let j_raw = zip_with(&va, &nd, |v, nd| if nd == 0.0 { 0.0 } else { v / nd });
-        let j = zip_with(&j_raw, &self.j_zero, |j, jz| sat(j, 0.0, jz));
+        // J = V_a / (n D), 0 for a shaft at rest (the quotient masked where n D == 0; a NaN stays NaN).
+        let j_raw = zip_with(&va, &nd, |v, nd| (v / nd) & !nd.simd_eq(f64x2::ZERO));
+        // Clamped to the first quadrant as `sat(j, 0, J_0)`: MAXPD and MINPD return their second
+        // operand when one is NaN, so `0 > j ? 0 : j` then `J_0 < j ? J_0 : j` let NaN through.
+        let j = zip_with(&j_raw, &self.j_zero, |j, jz| jz.fast_min(f64x2::ZERO.fast_max(j)));
         let nn = n.map(|n| n * n.abs());
-        let mut gain = self.thrust_gain;
-        for ((g, &astern), &ni) in gain.iter_mut().zip(&self.thrust_gain_astern).zip(&n) {
-            if ni < 0.0 {
-                *g = astern;
-            }
-        }
+        let astern = n.map(|n| n.simd_lt(f64x2::ZERO));
+        let gain = [
+            astern[0].bitselect(self.thrust_gain_astern[0], self.thrust_gain[0]),
+            astern[1].bitselect(self.thrust_gain_astern[1], self.thrust_gain[1]),
+            astern[2].bitselect(self.thrust_gain_astern[2], self.thrust_gain[2]),
+        ];
         let kt = horner_lanes(&self.kt, &j);
         let kq = horner_lanes(&self.kq, &j);
-        let mut thrust = zip_with(&zip_with(&gain, &nn, |g, nn| g * nn), &kt, |a, k| a * k);
-        let mut torque = zip_with(&zip_with(&self.torque_gain, &nn, |g, nn| g * nn), &kq, |a, k| a * k);
-        for ((t, q), &w) in thrust.iter_mut().zip(torque.iter_mut()).zip(wet) {
-            *t *= w;
-            *q *= w;
-        }
+        let wet = pack(wet);
+        let thrust = zip_with(&zip_with(&zip_with(&gain, &nn, |g, nn| g * nn), &kt, |a, k| a * k), &wet, |t, w| t * w);
+        let torque =
+            zip_with(&zip_with(&zip_with(&self.torque_gain, &nn, |g, nn| g * nn), &kq, |a, k| a * k), &wet, |q, w| {
+                q * w
+            });
         (thrust, torque)
     }
 
@@ -151,15 +170,28 @@ impl ThrusterLanes {
     /// their order.
     #[inline]
     pub fn wrench(&self, thrust: &Lanes, torque: &Lanes) -> [f64; 6] {
-        let dot = |row: &Lanes, x: &Lanes| row.iter().zip(x).fold(0.0, |acc, (&a, &b)| acc + a * b);
-        let mut tau = [0.0; 6];
-        for (t, row) in tau.iter_mut().zip(&self.unit_wrench) {
-            *t = dot(row, thrust);
+        self.wrench_packed(thrust, torque)
+    }
+
+    /// [`ThrusterLanes::wrench`] with the six entries of `tau` as the packed accumulators.
+    #[inline]
+    fn wrench_packed(&self, thrust: &Lanes, torque: &Lanes) -> [f64; 6] {
+        let mut tau = [f64x2::ZERO; 3];
+        let mut reaction = [f64x2::ZERO; 3];
+        for (((u, r), &t), &q) in self.unit_wrench.iter().zip(&self.reaction).zip(thrust).zip(torque) {
+            let (t, q) = (f64x2::splat(t), f64x2::splat(q));
+            tau = zip_with(&tau, u, |acc, u| acc + u * t);
+            reaction = zip_with(&reaction, r, |acc, r| acc + r * q);
         }
-        for (t, row) in tau.iter_mut().skip(3).zip(&self.reaction) {
-            *t -= dot(row, torque);
-        }
-        tau
+        unpack(&zip_with(&tau, &reaction, |t, r| t - r))
+    }
+
+    /// The generalised force alone, `tau` of [`ThrusterLanes::wrench`] at the thrust and torque of
+    /// [`ThrusterLanes::thrust_torque`].
+    #[inline]
+    pub fn tau(&self, rpm: &Lanes, nu_r: &[f64; 6], wet: &Lanes) -> [f64; 6] {
+        let (t, q) = self.thrust_torque_packed(rpm, nu_r, wet);
+        self.wrench_packed(&unpack(&t), &unpack(&q))
     }
 }
 
