@@ -296,11 +296,6 @@ impl Thruster {
         self.reaction_axis
     }
 
-    /// `(1 - w) [e_i; l_i × e_i]`, the map from `nu_r` to the axial inflow.
-    pub(super) fn inflow_axis(&self) -> Vector6<f64> {
-        self.inflow_axis
-    }
-
     /// `[e_i; l_i × e_i]`, the wrench of a unit thrust (eqs 4-5).
     pub(super) fn unit_wrench(&self) -> Vector6<f64> {
         self.unit_wrench
