@@ -144,15 +144,18 @@ fn lanes_rpm(g: &Group, thrust: f64x4, nu: &Vector6<f64>) -> f64x4 {
     let n_min = (vv / v(g.j_zero)) * f64x4::splat(1.0 + 1e-9);
     let (b, c, e) = (a1 * vv, a2 * vv * vv - target, a3 * vv * vv * vv);
     let two = f64x4::splat(2.0);
-    let disc = (b * b - f64x4::splat(4.0) * a0 * c).max(zero);
-    let mut n = ((-b + disc.sqrt()) / (two * a0)).max(n_min);
+    // `fast_max(x, y)` is `f64::max` wherever `y` is not NaN (it gives `y` for a NaN `x`), which holds for
+    // zero and for `n_min` outside the special lanes.
+    let disc = (b * b - f64x4::splat(4.0) * a0 * c).fast_max(zero);
+    let mut n = ((-b + disc.sqrt()) / (two * a0)).fast_max(n_min);
     let (a0_3, a0_6, b2) = (f64x4::splat(3.0) * a0, f64x4::splat(6.0) * a0, two * b);
     for _ in 0..3 {
         let f = ((a0 * n + b) * n + c) * n + e;
         let f1 = (a0_3 * n + b2) * n + c;
         let f2 = a0_6 * n + b2;
         let step = two * f * f1 / (two * f1 * f1 - f * f2);
-        n = step.is_finite().bitselect((n - step).max(n_min), n);
+        // `0 step` is (signed) zero exactly when `step` is finite (NaN for an infinity or a NaN).
+        n = (step * zero).simd_eq(zero).bitselect((n - step).fast_max(n_min), n);
     }
     let n = reverse.bitselect(-n, n);
     special.bitselect(f64x4::splat(f64::NAN), f64x4::splat(60.0) * n)
