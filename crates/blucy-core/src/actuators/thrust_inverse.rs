@@ -101,7 +101,30 @@ impl ThrustInverse {
     /// The rpm of each lane's thruster for `thrust` [N] at the inflow the body velocity `nu` gives it:
     /// [`Thruster::rpm_for_thrust_at`] of every used thruster, written into `rpm` (other entries
     /// untouched).
+    ///
+    /// On x86-64 with AVX2 (detected at run time, with `std`) the same code is compiled for it (`pulp`'s
+    /// dispatch; no fused multiply-add, so the same results to the bit) in fewer instructions.
     pub(crate) fn rpm(
+        &self,
+        thrusters: &[Thruster; N_THRUSTERS],
+        thrust: &[f64; N_THRUSTERS],
+        nu: &Vector6<f64>,
+        rpm: &mut [f64; N_THRUSTERS],
+    ) {
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            return simd.vectorize(
+                #[inline(always)]
+                move || self.rpm_here(thrusters, thrust, nu, rpm),
+            );
+        }
+        self.rpm_here(thrusters, thrust, nu, rpm);
+    }
+
+    /// [`ThrustInverse::rpm`] for whatever instruction set the caller is compiled for.
+    #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+    #[inline(always)]
+    fn rpm_here(
         &self,
         thrusters: &[Thruster; N_THRUSTERS],
         thrust: &[f64; N_THRUSTERS],
@@ -126,7 +149,8 @@ impl ThrustInverse {
 
 /// The shaft speeds [rpm, unsaturated] of one group's lanes; NaN in a lane that the scalar inverse
 /// must take (no thrust, no inflow in the propeller's own sense, non-finite input).
-#[inline]
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
 fn lanes_rpm(g: &Group, thrust: f64x4, nu: &Vector6<f64>) -> f64x4 {
     let v = |a: [f64; LANES]| f64x4::from(a);
     // V_a = (1 - w) [e; l x e] . nu, summed from zero in the order of `Thruster::inflow` (nalgebra's dot).

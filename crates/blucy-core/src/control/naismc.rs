@@ -427,49 +427,141 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// entry and sets `V_c <- keep_c V_c + add_c mu` element-wise, every channel in the same loop so that `mu`
 /// is read once. With `keep_c = 1` the update is the plain `V_c + add_c mu` (the multiplication by one is
 /// skipped when every channel has it: the usual case).
+///
+/// On x86-64 with AVX2 (detected at run time, with `std`; `pulp`'s dispatch) the four lanes are one
+/// 256-bit register instead of two SSE2 ones: the same operations on the same lanes in the same order,
+/// so the same results to the bit, in about half the instructions.
 #[inline]
 fn weight_pass(w: &mut [[f64; MAX_NODES]; 3], n: usize, mu: &[f64], keep: [f64; 3], add: [f64; 3]) -> [f64; 3] {
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    if let Some(simd) = pulp::x86::V3::try_new() {
+        return simd.vectorize(
+            #[inline(always)]
+            move || weight_pass_on(simd, w, n, mu, keep, add),
+        );
+    }
+    weight_pass_on(Sse2, w, n, mu, keep, add)
+}
+
+/// Four `f64` lanes: what the weight pass needs of a vector type.
+trait Lanes: Copy {
+    /// The vector of four lanes.
+    type V: Copy;
+    fn splat(self, x: f64) -> Self::V;
+    fn load(self, x: [f64; 4]) -> Self::V;
+    fn store(self, v: Self::V) -> [f64; 4];
+    fn add(self, a: Self::V, b: Self::V) -> Self::V;
+    fn mul(self, a: Self::V, b: Self::V) -> Self::V;
+}
+
+/// Baseline x86-64 (and any other target): `wide::f64x4`, two SSE2 registers.
+#[derive(Clone, Copy)]
+struct Sse2;
+
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+impl Lanes for Sse2 {
+    type V = f64x4;
+    #[inline(always)]
+    fn splat(self, x: f64) -> f64x4 {
+        f64x4::splat(x)
+    }
+    #[inline(always)]
+    fn load(self, x: [f64; 4]) -> f64x4 {
+        f64x4::from(x)
+    }
+    #[inline(always)]
+    fn store(self, v: f64x4) -> [f64; 4] {
+        v.to_array()
+    }
+    #[inline(always)]
+    fn add(self, a: f64x4, b: f64x4) -> f64x4 {
+        a + b
+    }
+    #[inline(always)]
+    fn mul(self, a: f64x4, b: f64x4) -> f64x4 {
+        a * b
+    }
+}
+
+/// AVX2: one 256-bit register (separate multiply and add, no fused multiply-add: the same rounding).
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+impl Lanes for pulp::x86::V3 {
+    type V = pulp::f64x4;
+    #[inline(always)]
+    fn splat(self, x: f64) -> pulp::f64x4 {
+        self.splat_f64x4(x)
+    }
+    #[inline(always)]
+    fn load(self, [a, b, c, d]: [f64; 4]) -> pulp::f64x4 {
+        pulp::f64x4(a, b, c, d)
+    }
+    #[inline(always)]
+    fn store(self, v: pulp::f64x4) -> [f64; 4] {
+        [v.0, v.1, v.2, v.3]
+    }
+    #[inline(always)]
+    fn add(self, a: pulp::f64x4, b: pulp::f64x4) -> pulp::f64x4 {
+        self.add_f64x4(a, b)
+    }
+    #[inline(always)]
+    fn mul(self, a: pulp::f64x4, b: pulp::f64x4) -> pulp::f64x4 {
+        self.mul_f64x4(a, b)
+    }
+}
+
+/// [`weight_pass`] on the lanes `l`.
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+fn weight_pass_on<L: Lanes>(
+    l: L,
+    w: &mut [[f64; MAX_NODES]; 3],
+    n: usize,
+    mu: &[f64],
+    keep: [f64; 3],
+    add: [f64; 3],
+) -> [f64; 3] {
     let [w0, w1, w2] = w;
     let (Some(w0), Some(w1), Some(w2), Some(mu)) = (w0.get_mut(..n), w1.get_mut(..n), w2.get_mut(..n), mu.get(..n))
     else {
         return [0.0; 3];
     };
     if keep == [1.0; 3] {
-        pass::<false>(w0, w1, w2, mu, keep, add)
+        pass::<L, false>(l, [w0, w1, w2], mu, keep, add)
     } else {
-        pass::<true>(w0, w1, w2, mu, keep, add)
+        pass::<L, true>(l, [w0, w1, w2], mu, keep, add)
     }
 }
 
-/// The loop of [`weight_pass`]: four nodes at a time as 4-lane vectors (`wide::f64x4`, two SSE2
-/// registers on baseline x86-64), lane `l` of each channel's accumulator summing the nodes `j = l mod 4`
-/// (the same order as a scalar loop with four partial sums), then the remainder.
-#[inline]
-fn pass<const SCALE: bool>(
-    w0: &mut [f64],
-    w1: &mut [f64],
-    w2: &mut [f64],
+/// The loop of [`weight_pass`]: four nodes at a time as 4-lane vectors, lane `j` of each channel's
+/// accumulator summing the nodes `i = j mod 4` (the same order as a scalar loop with four partial sums),
+/// then the remainder.
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+fn pass<L: Lanes, const SCALE: bool>(
+    l: L,
+    [w0, w1, w2]: [&mut [f64]; 3],
     mu: &[f64],
     keep: [f64; 3],
     add: [f64; 3],
 ) -> [f64; 3] {
     let [k0, k1, k2] = keep;
     let [a0, a1, a2] = add;
-    let (kv, av) = (keep.map(f64x4::splat), add.map(f64x4::splat));
-    let step4 = |v: &mut [f64], m: f64x4, k: f64x4, a: f64x4, acc: &mut f64x4| {
+    let (kv, av) = (keep.map(|k| l.splat(k)), add.map(|a| l.splat(a)));
+    let step4 = |v: &mut [f64], m: L::V, k: L::V, a: L::V, acc: &mut L::V| {
         if let Ok(v) = <&mut [f64; 4]>::try_from(v) {
-            let old = f64x4::from(*v);
-            *acc += old * m;
-            *v = if SCALE { old * k + a * m } else { old + a * m }.to_array();
+            let old = l.load(*v);
+            *acc = l.add(*acc, l.mul(old, m));
+            *v = l.store(if SCALE { l.add(l.mul(old, k), l.mul(a, m)) } else { l.add(old, l.mul(a, m)) });
         }
     };
-    let mut acc = [f64x4::ZERO; 3];
+    let mut acc = [l.splat(0.0); 3];
     let (mut c0, mut c1, mut c2) = (w0.chunks_exact_mut(4), w1.chunks_exact_mut(4), w2.chunks_exact_mut(4));
     let cm = mu.chunks_exact(4);
     let tail_mu = cm.remainder();
     for (((m, x0), x1), x2) in cm.zip(c0.by_ref()).zip(c1.by_ref()).zip(c2.by_ref()) {
         let Ok(m) = <[f64; 4]>::try_from(m) else { continue };
-        let m = f64x4::from(m);
+        let m = l.load(m);
         let [s0, s1, s2] = &mut acc;
         let ([kv0, kv1, kv2], [av0, av1, av2]) = (kv, av);
         step4(x0, m, kv0, av0, s0);
@@ -488,8 +580,8 @@ fn pass<const SCALE: bool>(
         tail[1] += step(v1, mi, k1, a1);
         tail[2] += step(v2, mi, k2, a2);
     }
-    let sum = |a: f64x4, t: f64| {
-        let [p0, p1, p2, p3] = a.to_array();
+    let sum = |a: L::V, t: f64| {
+        let [p0, p1, p2, p3] = l.store(a);
         (p0 + p1) + (p2 + p3) + t
     };
     let [s0, s1, s2] = acc;
@@ -811,6 +903,34 @@ mod tests {
         }
         // The bound was active (the test exercised the projection).
         assert!(c.weight_norm() > 0.019);
+    }
+
+    /// The AVX2 weight pass (where the machine has it) leaves the same weights and returns the same dot
+    /// products as the SSE2 one, to the bit, with and without the leakage's rescaling, for any length.
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    #[test]
+    #[allow(clippy::large_stack_arrays)] // The controller's own fixed-capacity columns.
+    fn weight_pass_is_the_same_on_every_instruction_set() {
+        let Some(v3) = pulp::x86::V3::try_new() else { return };
+        let mut w: [[f64; MAX_NODES]; 3] = [[0.0; MAX_NODES]; 3];
+        let mut mu = [0.0; MAX_NODES];
+        for (j, m) in mu.iter_mut().enumerate() {
+            *m = 0.1 + (0.37 * j as f64).sin().abs();
+            for (c, col) in w.iter_mut().enumerate() {
+                col[j] = (0.11 * (j * (c + 2)) as f64).cos() * 0.3;
+            }
+        }
+        for n in [1, 3, 4, 7, 125, 126, 729] {
+            for keep in [[1.0; 3], [0.999, 1.0, 0.97]] {
+                let add = [0.013, -0.021, 0.0];
+                let (mut a, mut b) = (w, w);
+                let da = weight_pass_on(Sse2, &mut a, n, &mu, keep, add);
+                let db = v3.vectorize(|| weight_pass_on(v3, &mut b, n, &mu, keep, add));
+                assert_eq!(da.map(f64::to_bits), db.map(f64::to_bits), "n = {n}");
+                assert!(a.iter().flatten().zip(b.iter().flatten()).all(|(x, y)| x.to_bits() == y.to_bits()), "n = {n}");
+                assert!(a != w, "n = {n}: the pass must change the weights");
+            }
+        }
     }
 
     #[test]
