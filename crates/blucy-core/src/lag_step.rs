@@ -19,7 +19,7 @@ use nalgebra::SVector;
 
 use crate::actuators::thruster::Thruster;
 use crate::model::N_THRUSTERS;
-use crate::sim::{ClosedLoopPlant, RpmCommand, STATE_DIM};
+use crate::sim::{ClosedLoopPlant, FirstStage, RpmCommand, STATE_DIM};
 
 /// The shaft speeds after `rpm0` for every thruster, with the decays `exp(-h / T_m)` of the elapsed time
 /// given ([`ThrusterSet::step_decays`](crate::actuators::thruster::ThrusterSet::step_decays)).
@@ -47,6 +47,19 @@ pub fn step(
     cmd: &RpmCommand,
     dt: f64,
 ) -> SVector<f64, STATE_DIM> {
+    step_kept(world, t, x, cmd, dt, None)
+}
+
+/// [`step`] with the first stage's attitude and thrust taken from `kept` when given (evaluated at `x` in
+/// the water `world` holds, checked by the caller; the simulator's log row at `x` evaluates them).
+pub(crate) fn step_kept(
+    world: &ClosedLoopPlant,
+    t: f64,
+    x: &SVector<f64, STATE_DIM>,
+    cmd: &RpmCommand,
+    dt: f64,
+    kept: Option<&FirstStage>,
+) -> SVector<f64, STATE_DIM> {
     let mut rpm0 = [0.0; N_THRUSTERS];
     for (r, &xi) in rpm0.iter_mut().zip(x.fixed_rows::<N_THRUSTERS>(12).iter()) {
         *r = xi;
@@ -58,7 +71,7 @@ pub fn step(
     let rpm_end = rpm_after(thrusters, &rpm0, cmd, &decay_end);
     let body: SVector<f64, 12> = x.fixed_rows::<12>(0).into_owned();
     // Fossen 2021, Appendix B.2 (as `integrate::rk4_step`), stages at t, t + dt/2, t + dt/2, t + dt.
-    let k1 = world.body_derivative(t, &body, &rpm0);
+    let k1 = world.body_derivative_kept(t, &body, &rpm0, kept);
     let k2 = world.body_derivative(t + h2, &(body + k1 * h2), &rpm_half);
     let k3 = world.body_derivative(t + h2, &(body + k2 * h2), &rpm_half);
     let k4 = world.body_derivative(t + dt, &(body + k3 * dt), &rpm_end);

@@ -70,6 +70,25 @@ pub struct AcceleratingWater {
     pub inertia: FluidInertia,
 }
 
+/// What a log row evaluated at a state and the first RK4 stage of the next step from that state share: the
+/// attitude's sines and cosines, `R(Theta)` and the thrusters' wrench, with the bits of the water they
+/// were evaluated in (a step in other water evaluates them again). Only [`Simulation::run`] keeps one, at
+/// its log rows, and its next plant step takes it: the state cannot change in between.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FirstStage {
+    water_bits: [u64; 4],
+    trig: EulerTrig,
+    rot: nalgebra::Matrix3<f64>,
+    thrust: [f64; 6],
+}
+
+impl FirstStage {
+    /// Whether this was evaluated in the water `world` holds now.
+    fn holds_for(&self, world: &ClosedLoopPlant) -> bool {
+        self.water_bits == world.water_bits()
+    }
+}
+
 /// The ZOH input of [`ClosedLoopPlant`]: the rpm commands.
 pub type RpmCommand = [f64; N_THRUSTERS];
 
@@ -147,12 +166,32 @@ impl ClosedLoopPlant {
 
     /// Thruster wrench (eqs 4-5) at the state `x`, thrusters out of the water giving nothing.
     pub fn thruster_wrench(&self, x: &SVector<f64, STATE_DIM>) -> crate::actuators::thruster::ThrusterWrench {
+        self.first_stage(x).0
+    }
+
+    /// The thrusters' wrench at the state `x` (as [`Self::thruster_wrench`]) and what the first RK4 stage
+    /// of a step from `x` in the same water can take from it instead of evaluating it again.
+    fn first_stage(&self, x: &SVector<f64, STATE_DIM>) -> (crate::actuators::thruster::ThrusterWrench, FirstStage) {
         let [_, _, pz, phi, theta, psi, u, v, w, p, q, r, n0, n1, n2, n3, n4, n5] = x.data.0[0];
         let trig = EulerTrig::new(phi, theta, psi);
-        let vc = self.current_in_body(&trig.rotation());
+        let rot = trig.rotation();
+        let vc = self.current_in_body(&rot);
         let nu_r = Vector6::new(u - vc[0], v - vc[1], w - vc[2], p, q, r);
         let wet = self.surface.thruster_immersion(self.depth_below_surface(pz), &trig.down_in_body());
-        self.thrusters.wrench_immersed(&[n0, n1, n2, n3, n4, n5], &nu_r, &wet)
+        let wrench = self.thrusters.wrench_immersed(&[n0, n1, n2, n3, n4, n5], &nu_r, &wet);
+        let kept = FirstStage {
+            water_bits: self.water_bits(),
+            trig,
+            rot,
+            thrust: [wrench.tau.x, wrench.tau.y, wrench.tau.z, wrench.tau.w, wrench.tau.a, wrench.tau.b],
+        };
+        (wrench, kept)
+    }
+
+    /// The bits of what the thrusters' wrench depends on besides the state: the water's velocity and the
+    /// surface's elevation.
+    fn water_bits(&self) -> [u64; 4] {
+        [self.current.x, self.current.y, self.current.z, self.surface_elevation].map(f64::to_bits)
     }
 
     /// The water's velocity in body axes, `v_c^b = R^T v_c` with `rot = R(Theta)` (Fossen 2021, eq 10.4),
@@ -172,20 +211,39 @@ impl ClosedLoopPlant {
     /// the current and waves (the water's velocity, and the force of its acceleration), and the buoyancy
     /// lost at the free surface (`model::surface`, the surface displaced by the waves).
     pub fn body_derivative(&self, t: f64, x: &SVector<f64, 12>, rpm: &[f64; N_THRUSTERS]) -> SVector<f64, 12> {
+        self.body_derivative_kept(t, x, rpm, None)
+    }
+
+    /// [`Self::body_derivative`], with the attitude's trigonometry and the thrusters' wrench taken from
+    /// `kept` when given (the caller has checked that it was evaluated at this state and in this water).
+    pub(crate) fn body_derivative_kept(
+        &self,
+        t: f64,
+        x: &SVector<f64, 12>,
+        rpm: &[f64; N_THRUSTERS],
+        kept: Option<&FirstStage>,
+    ) -> SVector<f64, 12> {
         let [_, _, pz, phi, theta, psi, u, v, w, p, q, r] = x.data.0[0];
         let nu = [u, v, w, p, q, r];
         // The attitude's sines and cosines, and R(Theta) (Fossen 2021, eq 2.18), once for the current, the
         // plant and J (kinematics).
-        let trig = EulerTrig::new(phi, theta, psi);
-        let rot = trig.rotation();
+        let (trig, rot) = kept.map_or_else(
+            || {
+                let trig = EulerTrig::new(phi, theta, psi);
+                (trig, trig.rotation())
+            },
+            |k| (k.trig, k.rot),
+        );
         let down = trig.down_in_body();
         // Body-frame current nu_c = [R^T v_c; 0] (Fossen 2021, eq 10.4, irrotational).
         let vc = self.current_in_body(&rot);
         let nu_r = [u - vc[0], v - vc[1], w - vc[2], p, q, r];
         // Depth below the (wave-displaced) free surface.
         let z = self.depth_below_surface(pz);
-        let wet = self.surface.thruster_immersion(z, &down);
-        let thrust = self.thrusters.tau_immersed(rpm, &nu_r, &wet);
+        let thrust = kept.map_or_else(
+            || self.thrusters.tau_immersed(rpm, &nu_r, &self.surface.thruster_immersion(z, &down)),
+            |k| k.thrust,
+        );
         // Buoyancy B (1 - f(z)) in g(eta) (Fossen 2021, eqs 4.5-4.6): the lost part as a generalised force.
         let external = self.external_tau(t);
         let lost = self.surface.buoyancy_loss(z, &down);
@@ -344,6 +402,8 @@ pub struct Simulation {
     /// The tether (`[scenario.tether] enabled`), advanced with the vehicle; `None`: a free vehicle.
     pub tether: Option<TetherCoupling>,
     fluid: FluidInertia,
+    /// The first RK4 stage's share of the last log row ([`FirstStage`]), for the next plant step.
+    kept: Option<FirstStage>,
 }
 
 impl Simulation {
@@ -438,6 +498,7 @@ impl Simulation {
             flow: Flow::default(),
             tether,
             fluid,
+            kept: None,
         }
         .with_flow_at_start())
     }
@@ -502,7 +563,10 @@ impl Simulation {
         let position = self.eta().fixed_rows::<3>(0).into_owned();
         let flow = self.sea.advance(self.t, dt, &position);
         self.hold_flow(flow);
-        self.x = lag_step::step(&self.world, self.t, &self.x, &rpm_cmd, dt);
+        // The last log row's attitude and thrust (taken at this state: only `run` records and keeps them),
+        // if it was taken in this water.
+        let kept = self.kept.take().filter(|k| k.holds_for(&self.world));
+        self.x = lag_step::step_kept(&self.world, self.t, &self.x, &rpm_cmd, dt, kept.as_ref());
         self.step += 1;
         self.t = self.step as f64 * dt;
         let (eta, nu, t) = (self.eta(), self.nu(), self.t);
@@ -554,12 +618,13 @@ impl Simulation {
     /// Appends one row to `log`: the state, the guidance's and the controller's outputs, the thrusters'
     /// wrench at the state (evaluated once, its thrusts and torques giving the power), the disturbance
     /// (evaluated once for its wrench and its accelerations), the sea, the navigation and the tether.
-    fn record(&self, log: &mut Log, g: &GuidanceOutput) {
+    fn record(&mut self, log: &mut Log, g: &GuidanceOutput) {
         let state: [f64; STATE_DIM] = self.x.data.0[0];
         let depth = state[2];
         let (eta, rest) = state.split_at(6);
         let (nu, rpm) = rest.split_at(6);
-        let w = self.world.thruster_wrench(&self.x);
+        let (w, kept) = self.world.first_stage(&self.x);
+        self.kept = Some(kept);
         let c = self.autopilot.last_control();
         let a = self.autopilot.last_allocation();
         let ext = self.world.external_tau(self.t);
@@ -865,4 +930,54 @@ pub fn simulate(
     progress: &mut dyn FnMut(f64) -> bool,
 ) -> Result<SimResult> {
     Ok(Simulation::new(waypoints, vehicle, config)?.run(progress))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::PAPER_SURVEY;
+
+    /// A simulation some way into Case 3 (current and waves: the water changes every step), its log row
+    /// just recorded.
+    fn at_sea_after(steps: usize) -> (Simulation, Log) {
+        let mut sim = Simulation::new(&PAPER_SURVEY, &VehicleParams::blucy_default(), &RunConfig::case3()).unwrap();
+        let mut log = Log::with_capacity(4);
+        let mut g = sim.control_update();
+        for _ in 0..steps {
+            sim.plant_step();
+            g = sim.control_update();
+        }
+        sim.record(&mut log, &g);
+        (sim, log)
+    }
+
+    #[test]
+    fn the_first_stage_kept_from_a_log_row_gives_the_same_step_to_the_bit() {
+        let (sim, log) = at_sea_after(200);
+        let kept = sim.kept.expect("a log row keeps the first stage");
+        assert!(kept.holds_for(&sim.world));
+        let (wrench, again) = sim.world.first_stage(&sim.x);
+        assert_eq!(kept, again);
+        assert_eq!(log.tau_achieved, [wrench.tau.x, wrench.tau.z, wrench.tau.b]);
+        let cmd = sim.world.effective_command(sim.t, &sim.autopilot.last_allocation().rpm);
+        let dt = sim.config.sim.dt;
+        let with = lag_step::step_kept(&sim.world, sim.t, &sim.x, &cmd, dt, Some(&kept));
+        let without = lag_step::step(&sim.world, sim.t, &sim.x, &cmd, dt);
+        assert!(with.iter().zip(without.iter()).all(|(a, b)| a.to_bits() == b.to_bits()), "{with} vs {without}");
+        assert!(with != sim.x, "the step moved the vehicle");
+    }
+
+    #[test]
+    fn a_first_stage_kept_in_other_water_is_not_taken() {
+        let (mut sim, _) = at_sea_after(50);
+        let kept = sim.kept.expect("a log row keeps the first stage");
+        sim.world.current.x += 1e-3;
+        assert!(!kept.holds_for(&sim.world));
+        sim.world.current.x -= 1e-3;
+        sim.world.surface_elevation += 0.01;
+        assert!(!kept.holds_for(&sim.world));
+        // The next plant step takes it (or drops it): it is never used twice.
+        sim.plant_step();
+        assert!(sim.kept.is_none());
+    }
 }
