@@ -1,6 +1,7 @@
 //! The run log: a struct-of-arrays record of every logged quantity, one flat row-major `Vec<f64>` per
-//! column, grown by amortised `Vec::push` as the run goes (only a modest start is reserved, so a long time limit
-//! costs memory only when it is used).
+//! column. The simulator reserves room for the rows of the mission's own time limit (address space only: a
+//! page is touched when its rows are written), so a run that ends within it never moves a column; a longer
+//! explicit time limit is not reserved, the columns grow by amortised doubling beyond it.
 
 macro_rules! log_struct {
     ($( $(#[$doc:meta])* $name:ident : $width:expr ),* $(,)?) => {

@@ -4,7 +4,8 @@
 //! [`Log`](crate::log::Log); and a status that says how and where the run ended.
 //!
 //! The per-step path (guidance update, controller update, allocation, RK4) allocates nothing; the log
-//! grows by amortised `Vec::push` only (reserved up front for the whole run).
+//! grows by `Vec` appends into the room reserved for the mission's own time limit (amortised doubling
+//! beyond it, see [`crate::log`]).
 
 use nalgebra::{SVector, Vector3, Vector6};
 

@@ -119,7 +119,7 @@ impl ThrusterLanes {
 
     /// The axial inflow `V_a,i = (1 - w_i) [e_i; l_i × e_i] . nu_r` of every thruster
     /// ([`Thruster::inflow`], the dot product summed in the same order).
-    #[inline]
+    #[inline(always)]
     fn inflow(&self, nu_r: &[f64; 6]) -> Packed {
         let mut va = [f64x2::ZERO; 3];
         for (axis, &nk) in self.inflow.iter().zip(nu_r) {
@@ -138,7 +138,7 @@ impl ThrusterLanes {
     }
 
     /// [`ThrusterLanes::thrust_torque`] in packed form.
-    #[inline]
+    #[inline(always)]
     fn thrust_torque_packed(&self, rpm: &Lanes, nu_r: &[f64; 6], wet: &Lanes) -> (Packed, Packed) {
         let va = self.inflow(nu_r);
         let n = pack(rpm).map(|r| r / f64x2::splat(60.0));
@@ -174,7 +174,7 @@ impl ThrusterLanes {
     }
 
     /// [`ThrusterLanes::wrench`] with the six entries of `tau` as the packed accumulators.
-    #[inline]
+    #[inline(always)]
     fn wrench_packed(&self, thrust: &Lanes, torque: &Lanes) -> [f64; 6] {
         let mut tau = [f64x2::ZERO; 3];
         let mut reaction = [f64x2::ZERO; 3];
@@ -188,7 +188,7 @@ impl ThrusterLanes {
 
     /// The generalised force alone, `tau` of [`ThrusterLanes::wrench`] at the thrust and torque of
     /// [`ThrusterLanes::thrust_torque`].
-    #[inline]
+    #[inline(always)]
     pub fn tau(&self, rpm: &Lanes, nu_r: &[f64; 6], wet: &Lanes) -> [f64; 6] {
         let (t, q) = self.thrust_torque_packed(rpm, nu_r, wet);
         self.wrench_packed(&unpack(&t), &unpack(&q))
