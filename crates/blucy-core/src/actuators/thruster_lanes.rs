@@ -83,6 +83,9 @@ pub struct ThrusterLanes {
     reaction: [Packed; N_THRUSTERS],
 }
 
+// The per-stage passes are forced inline: the release profile (thin LTO) left them out of line, passing the
+// packed lanes through memory (measured: 1 408 against 1 376 instructions per plant derivative).
+#[allow(clippy::inline_always)]
 impl ThrusterLanes {
     /// The coefficients of `thrusters`, transposed into lanes.
     pub fn new(thrusters: &[Thruster; N_THRUSTERS]) -> Self {
