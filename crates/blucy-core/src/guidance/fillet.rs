@@ -1,21 +1,41 @@
-//! Fillet arcs: the turn between two consecutive legs as a circular arc tangent to both, so that the
-//! path the guidance follows has a continuous tangent and a bounded curvature (a thrust-limited vehicle
-//! can fly it), and the turn starts before the waypoint.
+//! Fillet turns: the turn between two consecutive legs as a curve tangent to both, so that the path
+//! the guidance follows has a continuous tangent *and a continuous curvature* (a thrust-limited vehicle
+//! can fly it, and the yaw-rate reference ramps instead of stepping), and the turn starts before the
+//! waypoint.
 //!
 //! At corner `k` (waypoint `k`, between segment `k - 1` with tangent `psi_in` and segment `k` with
 //! tangent `psi_out`), the signed course change is `theta = ssa(psi_out - psi_in)` (positive: a turn to
-//! starboard). A circle of radius `R` tangent to both lines touches them at the tangent distance
-//! `T = R tan(|theta| / 2)` before and after the waypoint; its centre lies `R` to the inside of the turn
-//! from both tangent points. The arc passes the waypoint at the distance `R (1 / cos(theta / 2) - 1)`:
-//! the *corner cut*. `T` is limited to half of each adjacent segment (two fillets on one segment never
-//! overlap), which shrinks `R` on short legs.
+//! starboard). The turn is symmetric about the bisector of the corner and made of three pieces:
 //!
-//! The path frame on the arc (the curved-path form of the path-tangential frame, Fossen 2021, §12.4):
-//! at the vehicle's projection on the circle, the tangent angle is `psi_p` and the cross-track error is
-//! `y_e = sign(theta) (R - d)` with `d` the vehicle's distance to the centre (positive to starboard, as
-//! on a straight segment). Its rates follow from the horizontal velocity `p_dot`:
-//! `psi_p_dot = sign(theta) (p_dot . t) / d` and `y_e_dot = -sign(theta) (p_dot . e_r)`, with `t` the
-//! unit tangent and `e_r` the unit vector from the centre to the vehicle.
+//! 1. an entry *clothoid* (Euler spiral) of length `L`: the curvature grows linearly with arclength from
+//!    0 to `1 / R`, `kappa(sigma) = sigma / (R L)`, so the tangent turns by `sigma^2 / (2 R L)`
+//!    (Fossen 2021, §12.3, path generation with clothoids);
+//! 2. a circular arc of radius `R` over the course change that is left, `|theta| - L / R`;
+//! 3. the exit clothoid, the mirror image of the entry one about the bisector.
+//!
+//! With `L = 0` it is the circular fillet arc (curvature steps from 0 to `1 / R` at the tangent
+//! points). When `|theta| < L / R` there is no arc: two clothoids of length `sqrt(|theta| R L)` meet at
+//! the bisector with the same curvature rate `1 / (R L)`. The *tangent distance* `T` from the waypoint to
+//! the points where the turn leaves the legs is limited to half of each adjacent segment (two turns on
+//! one segment never overlap); where the configured turn is longer, the whole turn is scaled down
+//! (`R` and `L` by the same factor, a similar curve), which shrinks `R` on short legs.
+//!
+//! Clothoid coordinates (the Fresnel integrals): in the turn's *entry frame* (origin at the first
+//! tangent point, `x` along `psi_in`, `y` towards the inside of the turn) the entry clothoid is
+//! `x + i y = int_0^sigma exp(i a s^2) ds` with `a = 1 / (2 R L)`, evaluated by the series
+//! `sigma sum_k (i phi)^k / (k! (2k + 1))`, `phi = a sigma^2` the tangent's turn (at most `pi / 2`:
+//! 24 terms reach round-off). The arc's centre `C` is `R` inside the clothoid's end; the waypoint lies on
+//! the bisector through `C`, which gives `T = C_x + C_y tan(|theta| / 2)` and the corner cut
+//! `C_y / cos(theta / 2) - R` (`R tan` and `R (1 / cos - 1)` for the circular arc).
+//!
+//! The path frame at the vehicle (the curved-path form of the path-tangential frame, Fossen 2021,
+//! §12.4): the vehicle's projection on the turn (on the arc from the angle about `C`; on a clothoid by
+//! Newton's method on `(q - c(sigma)) . t(sigma) = 0`; the exit clothoid through the reflection about
+//! the bisector), the tangent angle `psi_p` there and the cross-track error `y_e` (positive to starboard
+//! of the path direction, as on a straight segment). Their rates follow from the horizontal velocity
+//! with the Serret–Frenet relations: `sigma_dot = (p_dot . t) / (1 - kappa y_in)`,
+//! `psi_p_dot = +-kappa sigma_dot`, `y_in_dot = p_dot . n`, with `y_in` the offset towards the inside
+//! and `n` the inward normal.
 
 use crate::guidance::path::Path;
 use crate::math::{atan2, cos, sin, sqrt, ssa, tan};
@@ -27,30 +47,47 @@ pub const MIN_TURN: f64 = 1e-6;
 /// finite tangent length; the guidance turns on the spot there, as without fillets.
 pub const MAX_TURN: f64 = core::f64::consts::PI - 1e-3;
 
-/// The arc that rounds one corner of a [`Path`].
+/// Terms of the clothoid series (`phi <= pi / 2`: the last term is below 1e-18 of the first).
+const SERIES_TERMS: usize = 24;
+
+/// Newton iterations of the projection on a clothoid (from the along-track coordinate; converged to
+/// round-off in three on any turn a vehicle flies).
+const NEWTON_STEPS: usize = 5;
+
+/// The turn that rounds one corner of a [`Path`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Fillet {
     /// Index of the corner's waypoint.
     pub corner: usize,
-    /// Horizontal centre `(x, y)` of the circle [m].
+    /// Horizontal centre `(x, y)` of the arc's circle [m] (with no arc left, the centre of curvature
+    /// where the two clothoids meet).
     pub center: (f64, f64),
-    /// Radius actually used [m] (the configured one, or less on short legs).
+    /// Smallest radius of curvature of the turn [m]: the arc's radius (the configured one, or less on
+    /// short legs), or where the clothoids meet when there is no arc.
     pub radius: f64,
     /// Signed course change `theta = ssa(psi_out - psi_in)` [rad] (positive: to starboard).
     pub turn: f64,
-    /// Tangent distance `T` from the waypoint to each tangent point [m].
+    /// Tangent distance `T` from the waypoint to each point where the turn leaves a leg [m].
     pub tangent_length: f64,
     /// Tangent angle of the incoming segment [rad].
     pub psi_in: f64,
+    /// Length of each clothoid [m] (0: a circular fillet arc).
+    pub transition: f64,
+    /// First tangent point `(x, y)` [m], the origin of the entry frame.
+    origin: (f64, f64),
+    /// Clothoid rate `a = 1 / (2 R L)` [1/m^2]: the tangent turns by `a sigma^2` (0 without clothoids).
+    rate: f64,
+    /// The arc's centre in the entry frame [m].
+    center_local: (f64, f64),
 }
 
 /// Where the vehicle is with respect to a fillet.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ArcLocal {
-    /// Progress along the arc, 0 at the first tangent point and 1 at the second (outside `[0, 1]`
-    /// before and after the arc).
+    /// Progress along the turn, its arclength from the first tangent point over its length: 0 there and 1
+    /// at the second (outside `[0, 1]` before and after the turn).
     pub fraction: f64,
-    /// Tangent angle `psi_p` at the vehicle's projection on the circle [rad].
+    /// Tangent angle `psi_p` at the vehicle's projection on the turn [rad].
     pub psi_p: f64,
     /// Cross-track error `y_e` [m], positive to starboard of the path direction.
     pub y_e: f64,
@@ -58,65 +95,181 @@ pub struct ArcLocal {
     pub psi_p_dot: f64,
     /// `d y_e / dt` [m/s] for the given horizontal velocity.
     pub y_e_dot: f64,
+    /// Signed curvature of the path at the projection [1/m] (positive: turning to starboard).
+    pub curvature: f64,
+}
+
+/// The entry clothoid `x + i y = int_0^sigma exp(i a s^2) ds` in the entry frame (see the module
+/// documentation), its tangent angle `a sigma^2` and curvature `2 a sigma`. Straight (`a` = 0 or
+/// `sigma <= 0`): the line `(sigma, 0)`.
+fn clothoid(a: f64, sigma: f64) -> ((f64, f64), f64, f64) {
+    if a <= 0.0 || sigma <= 0.0 {
+        return ((sigma, 0.0), 0.0, 0.0);
+    }
+    let phi = a * sigma * sigma;
+    // sum_k (i phi)^k / (k! (2k + 1)): term_k = (i phi)^k / k!, real for even k, imaginary for odd.
+    let (mut re, mut im) = (0.0, 0.0);
+    let (mut t_re, mut t_im) = (1.0, 0.0);
+    let mut k = 0.0;
+    for _ in 0..SERIES_TERMS {
+        let w = 1.0 / (2.0 * k + 1.0);
+        re += t_re * w;
+        im += t_im * w;
+        k += 1.0;
+        // term_{k} = term_{k-1} * i phi / k
+        let f = phi / k;
+        (t_re, t_im) = (-t_im * f, t_re * f);
+    }
+    ((sigma * re, sigma * im), phi, 2.0 * a * sigma)
+}
+
+/// The projection of `q` (entry frame) on the entry clothoid and the line before it: arclength `sigma`
+/// from the tangent point (negative before it), tangent angle and curvature there, and `q`'s offset
+/// towards the inside of the turn.
+fn project_entry(a: f64, length: f64, q: (f64, f64)) -> (f64, f64, f64, f64) {
+    if a <= 0.0 || length <= 0.0 || q.0 <= 0.0 {
+        return (q.0, 0.0, 0.0, q.1);
+    }
+    // Newton on g(sigma) = (q - c) . t = 0, g' = -1 + kappa (q - c) . n, from the along-track
+    // coordinate; clamped to the clothoid (the arc and the line continue it with the same tangent).
+    let mut sigma = q.0.min(length);
+    for _ in 0..NEWTON_STEPS {
+        let (c, phi, kappa) = clothoid(a, sigma);
+        let (st, ct) = (sin(phi), cos(phi));
+        let (dx, dy) = (q.0 - c.0, q.1 - c.1);
+        let g = dx * ct + dy * st;
+        let slope = -1.0 + kappa * (-dx * st + dy * ct);
+        if slope >= -1e-9 {
+            break; // beyond the clothoid's centre of curvature: no better projection
+        }
+        sigma = (sigma - g / slope).clamp(0.0, length);
+    }
+    let (c, phi, kappa) = clothoid(a, sigma);
+    let (st, ct) = (sin(phi), cos(phi));
+    (sigma, phi, kappa, -(q.0 - c.0) * st + (q.1 - c.1) * ct)
 }
 
 impl Fillet {
-    /// The fillet of radius `radius` at waypoint `corner` of `path`, or `None` at the first and last
-    /// waypoints, where the legs are collinear or reverse (see [`MIN_TURN`], [`MAX_TURN`]), or when
-    /// `radius` is not positive.
-    pub fn at<W: AsRef<[[f64; 3]]>>(path: &Path<W>, corner: usize, radius: f64) -> Option<Self> {
-        if corner == 0 || radius.is_nan() || radius <= 0.0 {
+    /// The fillet of radius `radius` with clothoids of length `transition` (0: a circular arc) at
+    /// waypoint `corner` of `path`, or `None` at the first and last waypoints, where the legs are
+    /// collinear or reverse (see [`MIN_TURN`], [`MAX_TURN`]), or when `radius` is not positive or
+    /// `transition` negative.
+    pub fn at<W: AsRef<[[f64; 3]]>>(path: &Path<W>, corner: usize, radius: f64, transition: f64) -> Option<Self> {
+        if corner == 0 || radius.is_nan() || radius <= 0.0 || transition.is_nan() || transition < 0.0 {
             return None;
         }
         let inc = path.segment(corner - 1)?;
         let out = path.segment(corner)?;
         let turn = ssa(out.psi_p - inc.psi_p);
-        let half = 0.5 * turn.abs();
-        if turn.abs() < MIN_TURN || turn.abs() > MAX_TURN {
+        let abs_turn = turn.abs();
+        if abs_turn < MIN_TURN || abs_turn > MAX_TURN || !transition.is_finite() || !radius.is_finite() {
             return None;
         }
+        let half = 0.5 * abs_turn;
         let tan_half = tan(half);
-        let tangent_length = (radius * tan_half).min(0.5 * inc.length_xy.min(out.length_xy));
-        let radius = tangent_length / tan_half;
-        // First tangent point: T before the waypoint on the incoming line; the centre lies R to the
-        // inside of the turn, along the starboard normal (-sin psi, cos psi) for a starboard turn.
-        let (c, s) = inc.tangent();
+        // The configured shape, then scaled down to fit half of the shorter leg.
+        let shape = |radius: f64, transition: f64| {
+            let (length, rate, r_min, phi_end) = if transition > 0.0 {
+                let rate = 0.5 / (radius * transition);
+                let length = transition.min(sqrt(abs_turn * radius * transition));
+                (length, rate, 0.5 / (rate * length), rate * length * length)
+            } else {
+                (0.0, 0.0, radius, 0.0)
+            };
+            let (end, _, _) = clothoid(rate, length);
+            let c = (end.0 - r_min * sin(phi_end), end.1 + r_min * cos(phi_end));
+            (length, rate, r_min, c, c.0 + c.1 * tan_half)
+        };
+        let limit = 0.5 * inc.length_xy.min(out.length_xy);
+        let (mut length, mut rate, mut r_min, mut c, mut tangent_length) = shape(radius, transition);
+        if tangent_length > limit {
+            let k = limit / tangent_length;
+            (length, rate, r_min, c, tangent_length) = shape(radius * k, transition * k);
+        }
+        let (ct, st) = inc.tangent();
         let side = turn.signum();
-        let (px, py) = (inc.end.x - tangent_length * c, inc.end.y - tangent_length * s);
-        let center = (px - side * radius * s, py + side * radius * c);
-        Some(Self { corner, center, radius, turn, tangent_length, psi_in: inc.psi_p })
+        let origin = (inc.end.x - tangent_length * ct, inc.end.y - tangent_length * st);
+        // Entry frame -> NED: x along (ct, st), y = side * starboard normal (-st, ct).
+        let center = (origin.0 + c.0 * ct - side * c.1 * st, origin.1 + c.0 * st + side * c.1 * ct);
+        Some(Self {
+            corner,
+            center,
+            radius: r_min,
+            turn,
+            tangent_length,
+            psi_in: inc.psi_p,
+            transition: length,
+            origin,
+            rate,
+            center_local: c,
+        })
     }
 
-    /// Distance from the corner's waypoint to the arc, `R (1 / cos(theta / 2) - 1)` [m].
+    /// Distance from the corner's waypoint to the turn's midpoint, `C_y / cos(theta / 2) - R` [m]
+    /// (`R (1 / cos(theta / 2) - 1)` for a circular arc).
     pub fn corner_cut(&self) -> f64 {
-        self.radius * (1.0 / cos(0.5 * self.turn) - 1.0)
+        self.center_local.1 / cos(0.5 * self.turn) - self.radius
     }
 
-    /// Length of the arc `R |theta|` [m].
+    /// Length of the turn [m]: the two clothoids and the arc, `2 L + R (|theta| - L / R)`, `R |theta|` for
+    /// a circular arc.
     pub fn arc_length(&self) -> f64 {
-        self.radius * self.turn.abs()
+        let abs_turn = self.turn.abs();
+        let phi_end = self.rate * self.transition * self.transition;
+        2.0 * self.transition + self.radius * (abs_turn - 2.0 * phi_end).max(0.0)
     }
 
     /// The vehicle at horizontal position `(x, y)` moving at `(x_dot, y_dot)` (NED) with respect to the
-    /// arc (see the module documentation). At the centre itself (no defined projection) the tangent is
+    /// turn (see the module documentation). At the centre itself (no defined projection) the tangent is
     /// the incoming one.
     pub fn locate(&self, x: f64, y: f64, x_dot: f64, y_dot: f64) -> ArcLocal {
         let side = self.turn.signum();
-        let (rx, ry) = (x - self.center.0, y - self.center.1);
+        let abs_turn = self.turn.abs();
+        let (ci, si) = (cos(self.psi_in), sin(self.psi_in));
+        // NED -> entry frame.
+        let (dx, dy) = (x - self.origin.0, y - self.origin.1);
+        let q = (dx * ci + dy * si, side * (-dx * si + dy * ci));
+        let q_dot = (x_dot * ci + y_dot * si, side * (-x_dot * si + y_dot * ci));
+        let (cx, cy) = self.center_local;
+        let phi_end = self.rate * self.transition * self.transition;
+        let total = self.arc_length();
+        // The angle of q about the centre, from the bisector (positive: towards the exit).
+        let (rx, ry) = (q.0 - cx, q.1 - cy);
         let d = sqrt(rx * rx + ry * ry);
-        // psi_p from e_r: for a starboard turn e_r = -n(psi_p) = (sin psi_p, -cos psi_p); for a port turn
-        // e_r = n(psi_p) = (-sin psi_p, cos psi_p).
-        let psi_p = if d > 0.0 { atan2(side * rx, -side * ry) } else { self.psi_in };
-        let fraction = ssa(psi_p - self.psi_in) / self.turn;
-        let (ct, st) = (cos(psi_p), sin(psi_p));
-        let (psi_p_dot, y_e_dot) = if d > 0.0 {
-            let along = x_dot * ct + y_dot * st;
-            let radial = (x_dot * rx + y_dot * ry) / d;
-            (side * along / d, -side * radial)
+        let half = 0.5 * abs_turn;
+        let from_bisector = ssa(atan2(rx, -ry) - half);
+        let arc_half = half - phi_end;
+        // (arclength from the first tangent point, tangent angle, curvature, inward offset), entry frame.
+        let (s, heading, kappa, y_in) = if d <= 0.0 {
+            (0.0, 0.0, 0.0, 0.0)
+        } else if from_bisector.abs() <= arc_half {
+            let heading = half + from_bisector;
+            (self.transition + self.radius * (heading - phi_end), heading, 1.0 / self.radius, self.radius - d)
+        } else if from_bisector < 0.0 {
+            project_entry(self.rate, self.transition, q)
         } else {
-            (0.0, 0.0)
+            // Reflect q about the bisector (the axis through the centre at angle `half` from the
+            // entry tangent's normal), project on the entry clothoid, and reflect back.
+            let (bx, by) = (sin(half), -cos(half));
+            let along = rx * bx + ry * by;
+            let mirrored = (cx + 2.0 * along * bx - rx, cy + 2.0 * along * by - ry);
+            let (sigma, phi, kappa, y_in) = project_entry(self.rate, self.transition, mirrored);
+            (total - sigma, abs_turn - phi, kappa, y_in)
         };
-        ArcLocal { fraction, psi_p, y_e: side * (self.radius - d), psi_p_dot, y_e_dot }
+        let (st, ct) = (sin(heading), cos(heading));
+        // Serret–Frenet rates in the entry frame, then back to NED signs.
+        let along = q_dot.0 * ct + q_dot.1 * st;
+        let y_in_dot = -q_dot.0 * st + q_dot.1 * ct;
+        let den = 1.0 - kappa * y_in;
+        let heading_dot = if den > 0.0 { kappa * along / den } else { 0.0 };
+        ArcLocal {
+            fraction: if total > 0.0 { s / total } else { 0.0 },
+            psi_p: ssa(self.psi_in + side * heading),
+            y_e: side * y_in,
+            psi_p_dot: side * heading_dot,
+            y_e_dot: side * y_in_dot,
+            curvature: side * kappa,
+        }
     }
 }
 
@@ -134,7 +287,7 @@ mod tests {
     fn tangent_points_centre_and_corner_cut_of_a_right_angle() {
         // A 90° turn to starboard (north, then east) with R = 3: T = 3, centre 3 m east of the first
         // tangent point (17, 0), i.e. at (17, 3); the cut is R (sqrt 2 - 1).
-        let f = Fillet::at(&corner(90.0), 1, 3.0).unwrap();
+        let f = Fillet::at(&corner(90.0), 1, 3.0, 0.0).unwrap();
         assert!((f.turn - FRAC_PI_2).abs() < 1e-12);
         assert!((f.tangent_length - 3.0).abs() < 1e-12);
         assert!((f.center.0 - 17.0).abs() < 1e-12 && (f.center.1 - 3.0).abs() < 1e-12);
@@ -143,14 +296,14 @@ mod tests {
         let d = sqrt((20.0 - f.center.0).powi(2) + (0.0 - f.center.1).powi(2));
         assert!((d - f.radius - f.corner_cut()).abs() < 1e-12);
         // A port turn mirrors it.
-        let g = Fillet::at(&corner(-90.0), 1, 3.0).unwrap();
+        let g = Fillet::at(&corner(-90.0), 1, 3.0, 0.0).unwrap();
         assert!((g.center.0 - 17.0).abs() < 1e-12 && (g.center.1 + 3.0).abs() < 1e-12);
     }
 
     #[test]
     fn short_legs_shrink_the_radius() {
         // 20 m legs: T is at most 10 m, so a 45° turn with R = 100 gets R = 10 / tan(22.5°).
-        let f = Fillet::at(&corner(45.0), 1, 100.0).unwrap();
+        let f = Fillet::at(&corner(45.0), 1, 100.0, 0.0).unwrap();
         assert!((f.tangent_length - 10.0).abs() < 1e-12);
         assert!((f.radius - 10.0 / tan(FRAC_PI_4 / 2.0)).abs() < 1e-9);
     }
@@ -158,19 +311,21 @@ mod tests {
     #[test]
     fn no_fillet_at_the_ends_collinear_legs_reversals_or_zero_radius() {
         let p = corner(90.0);
-        assert!(Fillet::at(&p, 0, 3.0).is_none());
-        assert!(Fillet::at(&p, 2, 3.0).is_none());
-        assert!(Fillet::at(&p, 1, 0.0).is_none());
-        assert!(Fillet::at(&p, 1, f64::NAN).is_none());
-        assert!(Fillet::at(&corner(0.0), 1, 3.0).is_none());
-        assert!(Fillet::at(&corner(180.0), 1, 3.0).is_none());
+        assert!(Fillet::at(&p, 0, 3.0, 1.0).is_none());
+        assert!(Fillet::at(&p, 2, 3.0, 1.0).is_none());
+        assert!(Fillet::at(&p, 1, 0.0, 1.0).is_none());
+        assert!(Fillet::at(&p, 1, f64::NAN, 1.0).is_none());
+        assert!(Fillet::at(&p, 1, 3.0, -1.0).is_none());
+        assert!(Fillet::at(&p, 1, 3.0, f64::INFINITY).is_none());
+        assert!(Fillet::at(&corner(0.0), 1, 3.0, 1.0).is_none());
+        assert!(Fillet::at(&corner(180.0), 1, 3.0, 1.0).is_none());
     }
 
     #[test]
     fn on_the_arc_the_frame_matches_the_legs_at_both_ends() {
         for turn in [90.0, -90.0, 30.0, -135.0] {
             let p = corner(turn);
-            let f = Fillet::at(&p, 1, 4.0).unwrap();
+            let f = Fillet::at(&p, 1, 4.0, 0.0).unwrap();
             let (inc, out) = (p.segment(0).unwrap(), p.segment(1).unwrap());
             // First tangent point: fraction 0, the incoming tangent, on the path.
             let a = inc.point_at(inc.length_xy - f.tangent_length);
@@ -201,7 +356,7 @@ mod tests {
 
     #[test]
     fn rates_are_the_derivatives_along_the_motion() {
-        let f = Fillet::at(&corner(70.0), 1, 5.0).unwrap();
+        let f = Fillet::at(&corner(70.0), 1, 5.0, 0.0).unwrap();
         let (x, y, xd, yd) = (18.0, 1.0, 0.4, 0.3);
         let h = 1e-6;
         let a = f.locate(x - xd * h, y - yd * h, xd, yd);
@@ -210,5 +365,148 @@ mod tests {
         assert!((m.psi_p_dot - ssa(b.psi_p - a.psi_p) / (2.0 * h)).abs() < 1e-6);
         assert!((m.y_e_dot - (b.y_e - a.y_e) / (2.0 * h)).abs() < 1e-6);
         assert!(m.psi_p_dot > 0.0, "moving forward through a starboard turn turns the tangent to starboard");
+    }
+
+    /// Curvature profile of a turn with clothoid rate `a`, clothoid length `l` and length `total`:
+    /// `2 a min(s, l, total - s)` (the arc in the middle has `2 a l = 1 / R`).
+    fn profile(a: f64, l: f64, total: f64, s: f64) -> f64 {
+        if a > 0.0 {
+            2.0 * a * s.min(l).min(total - s).max(0.0)
+        } else {
+            0.0
+        }
+    }
+
+    #[test]
+    fn clothoid_turns_are_the_integral_of_their_curvature_profile() {
+        // Integrate x' = cos psi, y' = sin psi, psi' = kappa(s) (RK4, the profile of the module
+        // documentation, set up from R and L alone) from the first tangent point: the curve must end on
+        // the outgoing leg at T past the waypoint with its tangent, and every point on the way must be
+        // on the path (y_e = 0), with the integrated tangent and curvature, and at the right fraction.
+        for turn in [90.0, -90.0, 30.0, -135.0, 8.0] {
+            for (radius, transition) in [(4.0, 1.5), (3.0, 4.0), (2.0, 6.0)] {
+                let a_rad = f64::to_radians(turn);
+                let p = Path::new(vec![[0.0, 0.0, 5.0], [40.0, 0.0, 5.0], [40.0 + 40.0 * cos(a_rad), 40.0 * sin(a_rad), 5.0]])
+                    .unwrap();
+                let f = Fillet::at(&p, 1, radius, transition).unwrap();
+                let abs_turn = f64::to_radians(turn).abs();
+                let a = 0.5 / (radius * transition);
+                let l = transition.min(sqrt(abs_turn * radius * transition));
+                let total = if l < transition { 2.0 * l } else { transition + radius * abs_turn };
+                assert!(f.tangent_length < 20.0, "{turn} {radius} {transition}: not scaled");
+                assert!((f.arc_length() - total).abs() < 1e-9, "{turn} {radius} {transition}");
+                assert!((f.transition - l).abs() < 1e-12 && (f.radius - 0.5 / (a * l)).abs() < 1e-9);
+                let side = f.turn.signum();
+                let inc = p.segment(0).unwrap();
+                let start = inc.point_at(inc.length_xy - f.tangent_length);
+                let (mut x, mut y, mut psi) = (start.x, start.y, inc.psi_p);
+                let n = 20_000;
+                let h = total / f64::from(n);
+                let deriv = |s: f64, psi: f64| (cos(psi), sin(psi), side * profile(a, l, total, s));
+                let mut mid = (f64::NAN, f64::NAN);
+                for i in 0..n {
+                    let s0 = f64::from(i) * h;
+                    let k1 = deriv(s0, psi);
+                    let k2 = deriv(s0 + 0.5 * h, psi + 0.5 * h * k1.2);
+                    let k3 = deriv(s0 + 0.5 * h, psi + 0.5 * h * k2.2);
+                    let k4 = deriv(s0 + h, psi + h * k3.2);
+                    x += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+                    y += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+                    psi += h / 6.0 * (k1.2 + 2.0 * k2.2 + 2.0 * k3.2 + k4.2);
+                    if i + 1 == n / 2 {
+                        mid = (x, y);
+                    }
+                    if (i + 1) % 1250 == 0 {
+                        let s1 = s0 + h;
+                        let at = f.locate(x, y, 0.0, 0.0);
+                        let ctx = format!("{turn} {radius} {transition} s = {s1}: {at:?}");
+                        assert!(at.y_e.abs() < 1e-7, "{ctx}");
+                        assert!(ssa(at.psi_p - psi).abs() < 1e-7, "{ctx}");
+                        assert!((at.fraction - s1 / total).abs() < 1e-7, "{ctx}");
+                        assert!((at.curvature - side * profile(a, l, total, s1)).abs() < 1e-6, "{ctx}");
+                        // Half a metre to starboard of the path: y_e = +0.5, whichever side the turn.
+                        let off = f.locate(x - 0.5 * sin(psi), y + 0.5 * cos(psi), 0.0, 0.0);
+                        assert!((off.y_e - 0.5).abs() < 1e-7, "{ctx}: {off:?}");
+                    }
+                }
+                let out = p.segment(1).unwrap();
+                let end = out.point_at(f.tangent_length);
+                let ctx = format!("{turn} {radius} {transition}");
+                assert!((x - end.x).abs() < 1e-7 && (y - end.y).abs() < 1e-7, "{ctx}: ({x}, {y}) vs {end:?}");
+                assert!(ssa(psi - out.psi_p).abs() < 1e-7, "{ctx}: {}", ssa(psi - out.psi_p));
+                // The turn's midpoint is the corner cut away from the waypoint.
+                let cut = sqrt((mid.0 - 40.0).powi(2) + mid.1.powi(2));
+                assert!((cut - f.corner_cut()).abs() < 1e-7, "{ctx}: {cut} vs {}", f.corner_cut());
+            }
+        }
+    }
+
+    #[test]
+    fn the_curvature_is_continuous_along_a_clothoid_turn() {
+        // Walking along the turn (at its own fraction), the curvature changes by at most the clothoid
+        // rate times the step: no step at the tangent points or where the clothoids meet the arc.
+        let f = Fillet::at(&corner(90.0), 1, 4.0, 2.0).unwrap();
+        let abs_rate = 1.0 / (4.0 * 2.0);
+        let inc = corner(90.0).segment(0).unwrap();
+        let (c, s) = inc.tangent();
+        let mut prev: Option<f64> = None;
+        let h = 0.01;
+        // Points along the incoming line just before the turn, then along the turn by its own
+        // projection: the curvature from 0 up to 1/R and back.
+        let mut p = (inc.end.x - (f.tangent_length + 0.5) * c, inc.end.y - (f.tangent_length + 0.5) * s);
+        let mut psi = inc.psi_p;
+        for _ in 0..((f.arc_length() + 1.0) / h) as usize {
+            let at = f.locate(p.0, p.1, 0.0, 0.0);
+            if let Some(k) = prev {
+                assert!((at.curvature - k).abs() <= abs_rate * h * 1.01 + 1e-12, "{at:?} after {k}");
+            }
+            prev = Some(at.curvature);
+            psi += 0.5 * h * at.curvature;
+            p = (p.0 + h * cos(psi), p.1 + h * sin(psi));
+            psi += 0.5 * h * at.curvature;
+        }
+        assert!(prev.unwrap().abs() < 1e-9, "past the turn the curvature is 0 again");
+    }
+
+    #[test]
+    fn short_legs_scale_the_clothoid_turn_as_a_whole() {
+        // 6 m legs: T at most 3 m; R and L shrink by the same factor (a similar curve).
+        let p = Path::new(vec![[0.0, 0.0, 5.0], [6.0, 0.0, 5.0], [6.0, 6.0, 5.0]]).unwrap();
+        let f = Fillet::at(&p, 1, 5.0, 2.0).unwrap();
+        assert!((f.tangent_length - 3.0).abs() < 1e-12);
+        assert!((f.radius / f.transition - 2.5).abs() < 1e-9);
+        assert!(f.radius < 5.0 && f.radius > 2.0);
+        // The unscaled turn on long legs is the same shape, larger: its T over the scaled T is the factor.
+        let g = Fillet::at(&corner(90.0), 1, 5.0, 2.0).unwrap();
+        assert!((g.tangent_length / f.tangent_length - 5.0 / f.radius).abs() < 1e-9);
+        assert!((g.corner_cut() / f.corner_cut() - 5.0 / f.radius).abs() < 1e-9);
+    }
+
+    #[test]
+    fn rates_are_the_derivatives_along_the_motion_on_every_piece() {
+        // On the entry clothoid, the arc and the exit clothoid, off the path and moving across it.
+        let f = Fillet::at(&corner(100.0), 1, 4.0, 3.0).unwrap();
+        let h = 1e-6;
+        for frac in [0.05, 0.2, 0.5, 0.8, 0.95] {
+            let inc = corner(100.0).segment(0).unwrap();
+            // A point near the turn at roughly that fraction: walk the turn by its own tangent.
+            let mut p = inc.point_at(inc.length_xy - f.tangent_length);
+            let mut psi = inc.psi_p;
+            let steps = (frac * f.arc_length() / 0.01) as usize;
+            for _ in 0..steps {
+                let at = f.locate(p.x, p.y, 0.0, 0.0);
+                psi += 0.005 * at.curvature;
+                p.x += 0.01 * cos(psi);
+                p.y += 0.01 * sin(psi);
+                psi += 0.005 * at.curvature;
+            }
+            let (x, y, xd, yd) = (p.x + 0.3, p.y - 0.2, 0.4, 0.3);
+            let a = f.locate(x - xd * h, y - yd * h, xd, yd);
+            let b = f.locate(x + xd * h, y + yd * h, xd, yd);
+            let m = f.locate(x, y, xd, yd);
+            assert!((m.fraction - frac).abs() < 0.1, "{frac}: {m:?}");
+            assert!((m.psi_p_dot - ssa(b.psi_p - a.psi_p) / (2.0 * h)).abs() < 1e-6, "{frac}: {m:?}");
+            assert!((m.y_e_dot - (b.y_e - a.y_e) / (2.0 * h)).abs() < 1e-6, "{frac}: {m:?}");
+        }
     }
 }

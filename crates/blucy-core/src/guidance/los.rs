@@ -156,6 +156,10 @@ pub struct GuidanceConfig {
     pub turns: Turns,
     /// Radius of the fillet arcs [m] (`turns = "fillet"`); shrunk where a leg is too short for it.
     pub turn_radius: f64,
+    /// Length of the clothoids [m] that lead into and out of each fillet arc (`turns = "fillet"`): the
+    /// path's curvature ramps from 0 to `1 / turn_radius` over it, so the yaw-rate reference ramps instead
+    /// of stepping (see [`crate::guidance::fillet`]). 0: circular arcs, the curvature steps at their ends.
+    pub turn_transition: f64,
     /// Depth half of the 3-D acceptance [m]: the path is complete only when the vehicle has reached the last
     /// waypoint horizontally (its circle of acceptance, or past it along-track) *and* is within this of its
     /// depth; until then it hovers there (surge reference 0) and holds the depth. Also the tolerance of
@@ -199,6 +203,7 @@ impl Default for GuidanceConfig {
             lookahead_decay: 0.5,
             turns: Turns::Fillet,
             turn_radius: 5.0,
+            turn_transition: 2.0,
             depth_acceptance: 1.0,
             depth_first: true,
         }
@@ -299,6 +304,7 @@ impl GuidanceConfig {
         }
         non_negative("guidance.lookahead_decay", self.lookahead_decay)?;
         positive("guidance.turn_radius", self.turn_radius)?;
+        non_negative("guidance.turn_transition", self.turn_transition)?;
         positive("guidance.depth_acceptance", self.depth_acceptance)?;
         if self.turns == Turns::Fillet && self.mode == GuidanceMode::Target {
             return Err(Error::param(
@@ -523,7 +529,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
     /// The fillet at waypoint `corner` when the legs are joined by arcs.
     fn fillet_at(&self, corner: usize) -> Option<Fillet> {
         match self.config.turns {
-            Turns::Fillet => Fillet::at(&self.path, corner, self.config.turn_radius),
+            Turns::Fillet => Fillet::at(&self.path, corner, self.config.turn_radius, self.config.turn_transition),
             Turns::Switch => None,
         }
     }
