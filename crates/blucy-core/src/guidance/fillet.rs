@@ -1,41 +1,43 @@
 //! Fillet turns: the turn between two consecutive legs as a curve tangent to both, so that the path
-//! the guidance follows has a continuous tangent *and a continuous curvature* (a thrust-limited vehicle
-//! can fly it, and the yaw-rate reference ramps instead of stepping), and the turn starts before the
-//! waypoint.
+//! the guidance follows has a continuous tangent, curvature *and curvature rate* (a thrust-limited vehicle
+//! can fly it; the yaw-rate reference ramps smoothly instead of stepping, and so does its derivative,
+//! the yaw acceleration the controller feeds forward), and the turn starts before the waypoint.
 //!
 //! At corner `k` (waypoint `k`, between segment `k - 1` with tangent `psi_in` and segment `k` with
 //! tangent `psi_out`), the signed course change is `theta = ssa(psi_out - psi_in)` (positive: a turn to
 //! starboard). The turn is symmetric about the bisector of the corner and made of three pieces:
 //!
-//! 1. an entry *clothoid* (Euler spiral) of length `L`: the curvature grows linearly with arclength from
-//!    0 to `1 / R`, `kappa(sigma) = sigma / (R L)`, so the tangent turns by `sigma^2 / (2 R L)`
-//!    (Fossen 2021, §12.3, path generation with clothoids);
+//! 1. an entry *transition spiral* of length `L` whose curvature rises from 0 to `1 / R` along the
+//!    sine ramp `kappa(sigma) = (1 / R) (x - sin(2 pi x) / (2 pi))`, `x = sigma / L` (the railway
+//!    engineer's sinusoidal transition; a clothoid, `kappa = sigma / (R L)`, has the same mean rate but
+//!    its curvature rate steps at both ends, which a yaw loop with a filtered feed-forward derivative
+//!    cannot follow without a transient); the tangent turns by
+//!    `phi(sigma) = (L / R) (x^2 / 2 + (cos(2 pi x) - 1) / (4 pi^2))`, by `L / (2 R)` over the spiral;
 //! 2. a circular arc of radius `R` over the course change that is left, `|theta| - L / R`;
-//! 3. the exit clothoid, the mirror image of the entry one about the bisector.
+//! 3. the exit spiral, the mirror image of the entry one about the bisector.
 //!
 //! With `L = 0` it is the circular fillet arc (curvature steps from 0 to `1 / R` at the tangent
-//! points). When `|theta| < L / R` there is no arc: two clothoids of length `sqrt(|theta| R L)` meet at
-//! the bisector with the same curvature rate `1 / (R L)`. The *tangent distance* `T` from the waypoint to
-//! the points where the turn leaves the legs is limited to half of each adjacent segment (two turns on
-//! one segment never overlap); where the configured turn is longer, the whole turn is scaled down
-//! (`R` and `L` by the same factor, a similar curve), which shrinks `R` on short legs.
+//! points). When `|theta| < L / R` there is no arc: two spirals of length `sqrt(|theta| R L)` meet at the
+//! bisector with the same mean curvature rate `1 / (R L)`. The *tangent distance* `T` from the waypoint
+//! to the points where the turn leaves the legs is limited to half of each adjacent segment (two turns on
+//! one segment never overlap); where the configured turn is longer, the whole turn is scaled down (`R` and
+//! `L` by the same factor, a similar curve), which shrinks `R` on short legs.
 //!
-//! Clothoid coordinates (the Fresnel integrals): in the turn's *entry frame* (origin at the first
-//! tangent point, `x` along `psi_in`, `y` towards the inside of the turn) the entry clothoid is
-//! `x + i y = int_0^sigma exp(i a s^2) ds` with `a = 1 / (2 R L)`, evaluated by the series
-//! `sigma sum_k (i phi)^k / (k! (2k + 1))`, `phi = a sigma^2` the tangent's turn (at most `pi / 2`:
-//! 24 terms reach round-off). The arc's centre `C` is `R` inside the clothoid's end; the waypoint lies on
-//! the bisector through `C`, which gives `T = C_x + C_y tan(|theta| / 2)` and the corner cut
+//! Spiral coordinates: in the turn's *entry frame* (origin at the first tangent point, `x` along
+//! `psi_in`, `y` towards the inside of the turn) the entry spiral is `x + i y = int_0^sigma exp(i phi(s))
+//! ds`, evaluated by 10-point Gauss–Legendre quadrature (the integrand is entire and turns by at most
+//! `pi / 2`: round-off accuracy). The arc's centre `C` is `R` inside the spiral's end; the waypoint lies
+//! on the bisector through `C`, which gives `T = C_x + C_y tan(|theta| / 2)` and the corner cut
 //! `C_y / cos(theta / 2) - R` (`R tan` and `R (1 / cos - 1)` for the circular arc).
 //!
 //! The path frame at the vehicle (the curved-path form of the path-tangential frame, Fossen 2021,
-//! §12.4): the vehicle's projection on the turn (on the arc from the angle about `C`; on a clothoid by
-//! Newton's method on `(q - c(sigma)) . t(sigma) = 0`; the exit clothoid through the reflection about
-//! the bisector), the tangent angle `psi_p` there and the cross-track error `y_e` (positive to starboard
-//! of the path direction, as on a straight segment). Their rates follow from the horizontal velocity
-//! with the Serret–Frenet relations: `sigma_dot = (p_dot . t) / (1 - kappa y_in)`,
-//! `psi_p_dot = +-kappa sigma_dot`, `y_in_dot = p_dot . n`, with `y_in` the offset towards the inside
-//! and `n` the inward normal.
+//! §12.4): the vehicle's projection on the turn (on the arc from the angle about `C`; on a spiral by
+//! Newton's method on `(q - c(sigma)) . t(sigma) = 0`; the exit spiral through the reflection about the
+//! bisector), the tangent angle `psi_p` there and the cross-track error `y_e` (positive to starboard of
+//! the path direction, as on a straight segment). Their rates follow from the horizontal velocity with
+//! the Serret–Frenet relations: `sigma_dot = (p_dot . t) / (1 - kappa y_in)`, `psi_p_dot = +-kappa
+//! sigma_dot`, `y_in_dot = p_dot . n`, with `y_in` the offset towards the inside and `n` the inward
+//! normal.
 
 use crate::guidance::path::Path;
 use crate::math::{atan2, cos, sin, sqrt, ssa, tan};
@@ -47,12 +49,16 @@ pub const MIN_TURN: f64 = 1e-6;
 /// finite tangent length; the guidance turns on the spot there, as without fillets.
 pub const MAX_TURN: f64 = core::f64::consts::PI - 1e-3;
 
-/// Terms of the clothoid series (`phi <= pi / 2`: the last term is below 1e-18 of the first).
-const SERIES_TERMS: usize = 24;
+/// Gauss–Legendre nodes on `[-1, 1]` (the positive half; the rule is symmetric) and weights, 10 points.
+const GAUSS_NODES: [f64; 5] =
+    [0.148_874_338_981_631_2, 0.433_395_394_129_247_2, 0.679_409_568_299_024_4, 0.865_063_366_688_984_5, 0.973_906_528_517_171_7];
+/// The weights of [`GAUSS_NODES`].
+const GAUSS_WEIGHTS: [f64; 5] =
+    [0.295_524_224_714_752_9, 0.269_266_719_309_996_3, 0.219_086_362_515_982, 0.149_451_349_150_580_6, 0.066_671_344_308_688_1];
 
-/// Newton iterations of the projection on a clothoid (from the along-track coordinate; converged to
-/// round-off in three on any turn a vehicle flies).
-const NEWTON_STEPS: usize = 5;
+/// Newton iterations of the projection on a spiral at most (from the along-track coordinate; converged
+/// to round-off in three or four on any turn a vehicle flies; they stop when the step is below 1e-12 m).
+const NEWTON_STEPS: usize = 6;
 
 /// The turn that rounds one corner of a [`Path`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,10 +66,10 @@ pub struct Fillet {
     /// Index of the corner's waypoint.
     pub corner: usize,
     /// Horizontal centre `(x, y)` of the arc's circle [m] (with no arc left, the centre of curvature
-    /// where the two clothoids meet).
+    /// where the two spirals meet).
     pub center: (f64, f64),
     /// Smallest radius of curvature of the turn [m]: the arc's radius (the configured one, or less on
-    /// short legs), or where the clothoids meet when there is no arc.
+    /// short legs), or where the spirals meet when there is no arc.
     pub radius: f64,
     /// Signed course change `theta = ssa(psi_out - psi_in)` [rad] (positive: to starboard).
     pub turn: f64,
@@ -71,12 +77,12 @@ pub struct Fillet {
     pub tangent_length: f64,
     /// Tangent angle of the incoming segment [rad].
     pub psi_in: f64,
-    /// Length of each clothoid [m] (0: a circular fillet arc).
+    /// Length of each transition spiral [m] (0: a circular fillet arc).
     pub transition: f64,
     /// First tangent point `(x, y)` [m], the origin of the entry frame.
     origin: (f64, f64),
-    /// Clothoid rate `a = 1 / (2 R L)` [1/m^2]: the tangent turns by `a sigma^2` (0 without clothoids).
-    rate: f64,
+    /// Curvature at the spiral's end [1/m] (`1 / radius`; 0 without spirals).
+    kappa_end: f64,
     /// The arc's centre in the entry frame [m].
     center_local: (f64, f64),
 }
@@ -99,58 +105,70 @@ pub struct ArcLocal {
     pub curvature: f64,
 }
 
-/// The entry clothoid `x + i y = int_0^sigma exp(i a s^2) ds` in the entry frame (see the module
-/// documentation), its tangent angle `a sigma^2` and curvature `2 a sigma`. Straight (`a` = 0 or
-/// `sigma <= 0`): the line `(sigma, 0)`.
-fn clothoid(a: f64, sigma: f64) -> ((f64, f64), f64, f64) {
-    if a <= 0.0 || sigma <= 0.0 {
-        return ((sigma, 0.0), 0.0, 0.0);
-    }
-    let phi = a * sigma * sigma;
-    // sum_k (i phi)^k / (k! (2k + 1)): term_k = (i phi)^k / k!, real for even k, imaginary for odd.
-    let (mut re, mut im) = (0.0, 0.0);
-    let (mut t_re, mut t_im) = (1.0, 0.0);
-    let mut k = 0.0;
-    for _ in 0..SERIES_TERMS {
-        let w = 1.0 / (2.0 * k + 1.0);
-        re += t_re * w;
-        im += t_im * w;
-        k += 1.0;
-        // term_{k} = term_{k-1} * i phi / k
-        let f = phi / k;
-        (t_re, t_im) = (-t_im * f, t_re * f);
-    }
-    ((sigma * re, sigma * im), phi, 2.0 * a * sigma)
+/// Tangent angle and curvature of the entry spiral of length `length` ending at curvature `kappa_end`
+/// at arclength `sigma` in `[0, length]` (module documentation).
+fn spiral_heading(kappa_end: f64, length: f64, sigma: f64) -> (f64, f64) {
+    use core::f64::consts::TAU;
+    let x = sigma / length;
+    let (s2, c2) = (sin(TAU * x), cos(TAU * x));
+    let phi = kappa_end * length * (0.5 * x * x + (c2 - 1.0) / (TAU * TAU));
+    (phi, kappa_end * (x - s2 / TAU))
 }
 
-/// The projection of `q` (entry frame) on the entry clothoid and the line before it: arclength `sigma`
+/// The entry spiral in the entry frame at arclength `sigma`: position, tangent angle and curvature.
+/// Straight (no spiral, or `sigma <= 0`): the line `(sigma, 0)`.
+fn spiral(kappa_end: f64, length: f64, sigma: f64) -> ((f64, f64), f64, f64) {
+    if kappa_end <= 0.0 || length <= 0.0 || sigma <= 0.0 {
+        return ((sigma, 0.0), 0.0, 0.0);
+    }
+    // int_0^sigma exp(i phi(s)) ds by Gauss–Legendre: s = sigma (1 +- xi) / 2.
+    let half = 0.5 * sigma;
+    let (mut x, mut y) = (0.0, 0.0);
+    for (&xi, &w) in GAUSS_NODES.iter().zip(GAUSS_WEIGHTS.iter()) {
+        for s in [half * (1.0 - xi), half * (1.0 + xi)] {
+            let (phi, _) = spiral_heading(kappa_end, length, s);
+            x += w * cos(phi);
+            y += w * sin(phi);
+        }
+    }
+    let (phi, kappa) = spiral_heading(kappa_end, length, sigma);
+    ((half * x, half * y), phi, kappa)
+}
+
+/// The projection of `q` (entry frame) on the entry spiral and the line before it: arclength `sigma`
 /// from the tangent point (negative before it), tangent angle and curvature there, and `q`'s offset
 /// towards the inside of the turn.
-fn project_entry(a: f64, length: f64, q: (f64, f64)) -> (f64, f64, f64, f64) {
-    if a <= 0.0 || length <= 0.0 || q.0 <= 0.0 {
+fn project_entry(kappa_end: f64, length: f64, q: (f64, f64)) -> (f64, f64, f64, f64) {
+    if kappa_end <= 0.0 || length <= 0.0 || q.0 <= 0.0 {
         return (q.0, 0.0, 0.0, q.1);
     }
     // Newton on g(sigma) = (q - c) . t = 0, g' = -1 + kappa (q - c) . n, from the along-track
-    // coordinate; clamped to the clothoid (the arc and the line continue it with the same tangent).
+    // coordinate; clamped to the spiral (the arc and the line continue it with the same tangent).
     let mut sigma = q.0.min(length);
+    let mut at = spiral(kappa_end, length, sigma);
     for _ in 0..NEWTON_STEPS {
-        let (c, phi, kappa) = clothoid(a, sigma);
+        let ((cx, cy), phi, kappa) = at;
         let (st, ct) = (sin(phi), cos(phi));
-        let (dx, dy) = (q.0 - c.0, q.1 - c.1);
+        let (dx, dy) = (q.0 - cx, q.1 - cy);
         let g = dx * ct + dy * st;
         let slope = -1.0 + kappa * (-dx * st + dy * ct);
         if slope >= -1e-9 {
-            break; // beyond the clothoid's centre of curvature: no better projection
+            break; // beyond the spiral's centre of curvature: no better projection
         }
-        sigma = (sigma - g / slope).clamp(0.0, length);
+        let next = (sigma - g / slope).clamp(0.0, length);
+        let step = next - sigma;
+        sigma = next;
+        at = spiral(kappa_end, length, sigma);
+        if step.abs() < 1e-12 {
+            break;
+        }
     }
-    let (c, phi, kappa) = clothoid(a, sigma);
-    let (st, ct) = (sin(phi), cos(phi));
-    (sigma, phi, kappa, -(q.0 - c.0) * st + (q.1 - c.1) * ct)
+    let ((cx, cy), phi, kappa) = at;
+    (sigma, phi, kappa, -(q.0 - cx) * sin(phi) + (q.1 - cy) * cos(phi))
 }
 
 impl Fillet {
-    /// The fillet of radius `radius` with clothoids of length `transition` (0: a circular arc) at
+    /// The fillet of radius `radius` with transition spirals of length `transition` (0: a circular arc) at
     /// waypoint `corner` of `path`, or `None` at the first and last waypoints, where the legs are
     /// collinear or reverse (see [`MIN_TURN`], [`MAX_TURN`]), or when `radius` is not positive or
     /// `transition` negative.
@@ -169,22 +187,24 @@ impl Fillet {
         let tan_half = tan(half);
         // The configured shape, then scaled down to fit half of the shorter leg.
         let shape = |radius: f64, transition: f64| {
-            let (length, rate, r_min, phi_end) = if transition > 0.0 {
-                let rate = 0.5 / (radius * transition);
+            // Mean curvature rate 1 / (R L); with less course change than two spirals make, shorter
+            // spirals at that rate meet at the bisector.
+            let (length, kappa_end, r_min) = if transition > 0.0 {
                 let length = transition.min(sqrt(abs_turn * radius * transition));
-                (length, rate, 0.5 / (rate * length), rate * length * length)
+                let r_min = radius * transition / length;
+                (length, 1.0 / r_min, r_min)
             } else {
-                (0.0, 0.0, radius, 0.0)
+                (0.0, 0.0, radius)
             };
-            let (end, _, _) = clothoid(rate, length);
+            let (end, phi_end, _) = spiral(kappa_end, length, length);
             let c = (end.0 - r_min * sin(phi_end), end.1 + r_min * cos(phi_end));
-            (length, rate, r_min, c, c.0 + c.1 * tan_half)
+            (length, kappa_end, r_min, c, c.0 + c.1 * tan_half)
         };
         let limit = 0.5 * inc.length_xy.min(out.length_xy);
-        let (mut length, mut rate, mut r_min, mut c, mut tangent_length) = shape(radius, transition);
+        let (mut length, mut kappa_end, mut r_min, mut c, mut tangent_length) = shape(radius, transition);
         if tangent_length > limit {
             let k = limit / tangent_length;
-            (length, rate, r_min, c, tangent_length) = shape(radius * k, transition * k);
+            (length, kappa_end, r_min, c, tangent_length) = shape(radius * k, transition * k);
         }
         let (ct, st) = inc.tangent();
         let side = turn.signum();
@@ -200,7 +220,7 @@ impl Fillet {
             psi_in: inc.psi_p,
             transition: length,
             origin,
-            rate,
+            kappa_end,
             center_local: c,
         })
     }
@@ -211,11 +231,16 @@ impl Fillet {
         self.center_local.1 / cos(0.5 * self.turn) - self.radius
     }
 
-    /// Length of the turn [m]: the two clothoids and the arc, `2 L + R (|theta| - L / R)`, `R |theta|` for
+    /// Tangent angle at the end of each spiral, `L / (2 R)` [rad] (0 without spirals).
+    fn phi_end(&self) -> f64 {
+        0.5 * self.kappa_end * self.transition
+    }
+
+    /// Length of the turn [m]: the two spirals and the arc, `2 L + R (|theta| - L / R)`, `R |theta|` for
     /// a circular arc.
     pub fn arc_length(&self) -> f64 {
         let abs_turn = self.turn.abs();
-        let phi_end = self.rate * self.transition * self.transition;
+        let phi_end = self.phi_end();
         2.0 * self.transition + self.radius * (abs_turn - 2.0 * phi_end).max(0.0)
     }
 
@@ -231,7 +256,7 @@ impl Fillet {
         let q = (dx * ci + dy * si, side * (-dx * si + dy * ci));
         let q_dot = (x_dot * ci + y_dot * si, side * (-x_dot * si + y_dot * ci));
         let (cx, cy) = self.center_local;
-        let phi_end = self.rate * self.transition * self.transition;
+        let phi_end = self.phi_end();
         let total = self.arc_length();
         // The angle of q about the centre, from the bisector (positive: towards the exit).
         let (rx, ry) = (q.0 - cx, q.1 - cy);
@@ -246,14 +271,14 @@ impl Fillet {
             let heading = half + from_bisector;
             (self.transition + self.radius * (heading - phi_end), heading, 1.0 / self.radius, self.radius - d)
         } else if from_bisector < 0.0 {
-            project_entry(self.rate, self.transition, q)
+            project_entry(self.kappa_end, self.transition, q)
         } else {
             // Reflect q about the bisector (the axis through the centre at angle `half` from the
-            // entry tangent's normal), project on the entry clothoid, and reflect back.
+            // entry tangent's normal), project on the entry spiral, and reflect back.
             let (bx, by) = (sin(half), -cos(half));
             let along = rx * bx + ry * by;
             let mirrored = (cx + 2.0 * along * bx - rx, cy + 2.0 * along * by - ry);
-            let (sigma, phi, kappa, y_in) = project_entry(self.rate, self.transition, mirrored);
+            let (sigma, phi, kappa, y_in) = project_entry(self.kappa_end, self.transition, mirrored);
             (total - sigma, abs_turn - phi, kappa, y_in)
         };
         let (st, ct) = (sin(heading), cos(heading));
@@ -276,7 +301,7 @@ impl Fillet {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use core::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+    use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, TAU};
 
     fn corner(turn_deg: f64) -> Path<Vec<[f64; 3]>> {
         let a = turn_deg.to_radians();
@@ -367,18 +392,20 @@ mod tests {
         assert!(m.psi_p_dot > 0.0, "moving forward through a starboard turn turns the tangent to starboard");
     }
 
-    /// Curvature profile of a turn with clothoid rate `a`, clothoid length `l` and length `total`:
-    /// `2 a min(s, l, total - s)` (the arc in the middle has `2 a l = 1 / R`).
-    fn profile(a: f64, l: f64, total: f64, s: f64) -> f64 {
-        if a > 0.0 {
-            2.0 * a * s.min(l).min(total - s).max(0.0)
-        } else {
-            0.0
+    /// Curvature profile of a turn with spirals of length `l` ending at curvature `k_end` and length
+    /// `total`: the sine ramp `k_end (x - sin(2 pi x) / (2 pi))` with `x = min(s, total - s) / l`, and
+    /// `k_end` on the arc in the middle.
+    fn profile(k_end: f64, l: f64, total: f64, s: f64) -> f64 {
+        use core::f64::consts::TAU;
+        if l <= 0.0 {
+            return if s > 0.0 && s < total { k_end } else { 0.0 };
         }
+        let x = (s.min(total - s) / l).clamp(0.0, 1.0);
+        k_end * (x - sin(TAU * x) / TAU)
     }
 
     #[test]
-    fn clothoid_turns_are_the_integral_of_their_curvature_profile() {
+    fn transition_turns_are_the_integral_of_their_curvature_profile() {
         // Integrate x' = cos psi, y' = sin psi, psi' = kappa(s) (RK4, the profile of the module
         // documentation, set up from R and L alone) from the first tangent point: the curve must end on
         // the outgoing leg at T past the waypoint with its tangent, and every point on the way must be
@@ -390,19 +417,19 @@ mod tests {
                     .unwrap();
                 let f = Fillet::at(&p, 1, radius, transition).unwrap();
                 let abs_turn = f64::to_radians(turn).abs();
-                let a = 0.5 / (radius * transition);
                 let l = transition.min(sqrt(abs_turn * radius * transition));
+                let k_end = l / (radius * transition);
                 let total = if l < transition { 2.0 * l } else { transition + radius * abs_turn };
                 assert!(f.tangent_length < 20.0, "{turn} {radius} {transition}: not scaled");
                 assert!((f.arc_length() - total).abs() < 1e-9, "{turn} {radius} {transition}");
-                assert!((f.transition - l).abs() < 1e-12 && (f.radius - 0.5 / (a * l)).abs() < 1e-9);
+                assert!((f.transition - l).abs() < 1e-12 && (f.radius - 1.0 / k_end).abs() < 1e-9);
                 let side = f.turn.signum();
                 let inc = p.segment(0).unwrap();
                 let start = inc.point_at(inc.length_xy - f.tangent_length);
                 let (mut x, mut y, mut psi) = (start.x, start.y, inc.psi_p);
                 let n = 20_000;
                 let h = total / f64::from(n);
-                let deriv = |s: f64, psi: f64| (cos(psi), sin(psi), side * profile(a, l, total, s));
+                let deriv = |s: f64, psi: f64| (cos(psi), sin(psi), side * profile(k_end, l, total, s));
                 let mut mid = (f64::NAN, f64::NAN);
                 for i in 0..n {
                     let s0 = f64::from(i) * h;
@@ -423,7 +450,7 @@ mod tests {
                         assert!(at.y_e.abs() < 1e-7, "{ctx}");
                         assert!(ssa(at.psi_p - psi).abs() < 1e-7, "{ctx}");
                         assert!((at.fraction - s1 / total).abs() < 1e-7, "{ctx}");
-                        assert!((at.curvature - side * profile(a, l, total, s1)).abs() < 1e-6, "{ctx}");
+                        assert!((at.curvature - side * profile(k_end, l, total, s1)).abs() < 1e-6, "{ctx}");
                         // Half a metre to starboard of the path: y_e = +0.5, whichever side the turn.
                         let off = f.locate(x - 0.5 * sin(psi), y + 0.5 * cos(psi), 0.0, 0.0);
                         assert!((off.y_e - 0.5).abs() < 1e-7, "{ctx}: {off:?}");
@@ -442,34 +469,39 @@ mod tests {
     }
 
     #[test]
-    fn the_curvature_is_continuous_along_a_clothoid_turn() {
-        // Walking along the turn (at its own fraction), the curvature changes by at most the clothoid
-        // rate times the step: no step at the tangent points or where the clothoids meet the arc.
-        let f = Fillet::at(&corner(90.0), 1, 4.0, 2.0).unwrap();
-        let abs_rate = 1.0 / (4.0 * 2.0);
+    fn curvature_and_its_rate_are_continuous_along_a_transition_turn() {
+        // Walking along the turn, the curvature changes by at most its largest rate (twice the mean
+        // rate 1 / (R L) of the sine ramp) times the step, and its rate by at most the largest second
+        // derivative (2 pi / (R L^2)) times the step: no step of either at the tangent points or where the
+        // spirals meet the arc. A circular arc (L = 0) fails the first, a clothoid the second.
+        let (radius, transition) = (4.0, 2.0);
+        let f = Fillet::at(&corner(90.0), 1, radius, transition).unwrap();
+        let (rate_max, second_max) = (2.0 / (radius * transition), TAU / (radius * transition * transition));
         let inc = corner(90.0).segment(0).unwrap();
         let (c, s) = inc.tangent();
-        let mut prev: Option<f64> = None;
         let h = 0.01;
-        // Points along the incoming line just before the turn, then along the turn by its own
-        // projection: the curvature from 0 up to 1/R and back.
         let mut p = (inc.end.x - (f.tangent_length + 0.5) * c, inc.end.y - (f.tangent_length + 0.5) * s);
         let mut psi = inc.psi_p;
+        let mut kappas = Vec::new();
         for _ in 0..((f.arc_length() + 1.0) / h) as usize {
             let at = f.locate(p.0, p.1, 0.0, 0.0);
-            if let Some(k) = prev {
-                assert!((at.curvature - k).abs() <= abs_rate * h * 1.01 + 1e-12, "{at:?} after {k}");
-            }
-            prev = Some(at.curvature);
+            kappas.push(at.curvature);
             psi += 0.5 * h * at.curvature;
             p = (p.0 + h * cos(psi), p.1 + h * sin(psi));
             psi += 0.5 * h * at.curvature;
         }
-        assert!(prev.unwrap().abs() < 1e-9, "past the turn the curvature is 0 again");
+        let peak = kappas.iter().copied().fold(0.0, f64::max);
+        assert!((peak - 1.0 / radius).abs() < 1e-6, "the arc's curvature is reached: {peak}");
+        for w in kappas.windows(3) {
+            let (d1, d2) = (w[1] - w[0], w[2] - w[1]);
+            assert!(d1.abs() <= rate_max * h * 1.01 + 1e-9, "{w:?}");
+            assert!((d2 - d1).abs() <= second_max * h * h * 1.05 + 1e-9, "{w:?}");
+        }
+        assert!(kappas.last().unwrap().abs() < 1e-9, "past the turn the curvature is 0 again");
     }
 
     #[test]
-    fn short_legs_scale_the_clothoid_turn_as_a_whole() {
+    fn short_legs_scale_the_transition_turn_as_a_whole() {
         // 6 m legs: T at most 3 m; R and L shrink by the same factor (a similar curve).
         let p = Path::new(vec![[0.0, 0.0, 5.0], [6.0, 0.0, 5.0], [6.0, 6.0, 5.0]]).unwrap();
         let f = Fillet::at(&p, 1, 5.0, 2.0).unwrap();
@@ -484,7 +516,7 @@ mod tests {
 
     #[test]
     fn rates_are_the_derivatives_along_the_motion_on_every_piece() {
-        // On the entry clothoid, the arc and the exit clothoid, off the path and moving across it.
+        // On the entry spiral, the arc and the exit spiral, off the path and moving across it.
         let f = Fillet::at(&corner(100.0), 1, 4.0, 3.0).unwrap();
         let h = 1e-6;
         for frac in [0.05, 0.2, 0.5, 0.8, 0.95] {

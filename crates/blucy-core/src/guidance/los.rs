@@ -203,7 +203,7 @@ impl Default for GuidanceConfig {
             lookahead_decay: 0.5,
             turns: Turns::Fillet,
             turn_radius: 5.0,
-            turn_transition: 2.0,
+            turn_transition: 8.0,
             depth_acceptance: 1.0,
             depth_first: true,
         }
