@@ -65,9 +65,11 @@ pub enum SpeedLaw {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Turns {
-    /// Fillet arcs of radius `turn_radius` tangent to both legs (see [`crate::guidance::fillet`]): the
-    /// turn starts `T = R tan(theta / 2)` before the waypoint, the path tangent turns continuously, and
-    /// the desired yaw rate carries the arc's curvature. Projection mode only. The default.
+    /// Fillet turns tangent to both legs (see [`crate::guidance::fillet`]): an arc of radius
+    /// `turn_radius` entered and left through transition spirals of length `turn_transition`; the turn
+    /// starts `T` before the waypoint (`R tan(theta / 2)` for a plain arc), the path tangent and curvature
+    /// change continuously, and the desired yaw rate carries the curvature. Projection mode only. The
+    /// default.
     #[default]
     Fillet,
     /// The paper's straight legs: the active segment switches at the waypoint (or its circle of
@@ -151,14 +153,17 @@ pub struct GuidanceConfig {
     pub lookahead_min: f64,
     /// Decay rate `gamma_Delta` [1/m^2] of the time-varying look-ahead distance.
     pub lookahead_decay: f64,
-    /// How the legs are joined: `"fillet"` (default, arcs of `turn_radius`) or `"switch"` (the paper's
+    /// How the legs are joined: `"fillet"` (default, turns of `turn_radius`) or `"switch"` (the paper's
     /// waypoint switching).
     pub turns: Turns,
-    /// Radius of the fillet arcs [m] (`turns = "fillet"`); shrunk where a leg is too short for it.
+    /// Radius of the fillet arcs [m] (`turns = "fillet"`); the turn shrinks as a whole where a leg is too
+    /// short for it.
     pub turn_radius: f64,
-    /// Length of the clothoids [m] that lead into and out of each fillet arc (`turns = "fillet"`): the
-    /// path's curvature ramps from 0 to `1 / turn_radius` over it, so the yaw-rate reference ramps instead
-    /// of stepping (see [`crate::guidance::fillet`]). 0: circular arcs, the curvature steps at their ends.
+    /// Length of the transition spirals [m] that lead into and out of each fillet arc (`turns =
+    /// "fillet"`): the path's curvature ramps from 0 to `1 / turn_radius` over it along a sine ramp
+    /// (curvature and curvature rate continuous), so the yaw-rate reference and its derivative ramp
+    /// instead of stepping (see [`crate::guidance::fillet`]). 0: circular arcs, the curvature steps at
+    /// their ends.
     pub turn_transition: f64,
     /// Depth half of the 3-D acceptance [m]: the path is complete only when the vehicle has reached the last
     /// waypoint horizontally (its circle of acceptance, or past it along-track) *and* is within this of its
@@ -309,7 +314,7 @@ impl GuidanceConfig {
         if self.turns == Turns::Fillet && self.mode == GuidanceMode::Target {
             return Err(Error::param(
                 "guidance.turns",
-                "fillet arcs need mode = \"projection\"; the target mode (the paper's moving desired point) \
+                "fillet turns need mode = \"projection\"; the target mode (the paper's moving desired point) \
                  switches at the waypoints: set turns = \"switch\"",
             ));
         }
@@ -384,7 +389,7 @@ pub struct LosGuidance<W> {
     x_r_dot: Vector3<f64>,
     /// The fillet at the end of the active segment (`turns = "fillet"`), if that corner has one.
     fillet: Option<Fillet>,
-    /// Whether the vehicle is on that fillet's arc.
+    /// Whether the vehicle is on that fillet's turn (spirals and arc).
     on_arc: bool,
 }
 
@@ -399,7 +404,7 @@ struct Local {
     dist_end: f64,
 }
 
-/// The path frame at the desired point, wherever it lies (straight segment or fillet arc).
+/// The path frame at the desired point, wherever it lies (straight segment or fillet turn).
 #[derive(Clone, Copy)]
 struct Geometry {
     /// Path tangent angle [rad].
@@ -438,7 +443,7 @@ impl Geometry {
         }
     }
 
-    /// On the fillet arc `f` at `corner`, where the vehicle is `a`. The path coordinate maps the arc
+    /// On the fillet turn `f` at `corner`, where the vehicle is `a`. The path coordinate maps the turn
     /// linearly onto the polyline's `[-T, T]` about the corner, so that `s` stays the waypoint polyline's
     /// arclength (turn windows and progress are measured on it); the depth follows the incoming segment's
     /// profile before the corner and the outgoing one's after it.
@@ -526,7 +531,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
         self.on_arc = false;
     }
 
-    /// The fillet at waypoint `corner` when the legs are joined by arcs.
+    /// The fillet at waypoint `corner` when the legs are joined by fillet turns.
     fn fillet_at(&self, corner: usize) -> Option<Fillet> {
         match self.config.turns {
             Turns::Fillet => Fillet::at(&self.path, corner, self.config.turn_radius, self.config.turn_transition),
@@ -539,7 +544,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
         &self.drift
     }
 
-    /// Whether the desired point is on a fillet arc (between two legs).
+    /// Whether the desired point is on a fillet turn (between two legs).
     pub fn on_arc(&self) -> bool {
         self.on_arc
     }
@@ -730,7 +735,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
         // --- Heading (eq 16) and its exact derivative. On a straight segment psi_p is constant, so
         // psi_d_dot = d/dt atan(-y_e/Delta) = -Delta y_e_dot / (Delta^2 + y_e^2), with y_e_dot from eq 9-10:
         // the desired point moves along the tangent, so y_e_dot = -x_dot sin(psi_p) + y_dot cos(psi_p) with
-        // the horizontal kinematics of eq 6. On a fillet arc psi_p turns with the projection, and its rate
+        // the horizontal kinematics of eq 6. On a fillet turn psi_p turns with the projection, and its rate
         // psi_p_dot is added (curved-path LOS; see `fillet`).
         // Look-ahead distance: constant (eq 16), or time-varying in y_e (`lookahead_min` > 0) with its rate.
         let (delta, delta_rate_per_y_e) = if cfg.lookahead_min > 0.0 && cfg.lookahead_min < cfg.lookahead {
