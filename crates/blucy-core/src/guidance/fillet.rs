@@ -25,8 +25,10 @@
 //!
 //! Spiral coordinates: in the turn's *entry frame* (origin at the first tangent point, `x` along
 //! `psi_in`, `y` towards the inside of the turn) the entry spiral is `x + i y = int_0^sigma exp(i phi(s))
-//! ds`, evaluated by 10-point Gauss–Legendre quadrature (the integrand is entire and turns by at most
-//! `pi / 2`: round-off accuracy). The arc's centre `C` is `R` inside the spiral's end; the waypoint lies
+//! ds`, tabulated once per corner by 4-point Gauss–Legendre quadrature over 32 intervals and interpolated
+//! between the table's points by quintic Hermite polynomials (position, tangent and curvature match at
+//! the points: below 1e-9 m), so the per-step projection costs a few polynomial evaluations and two sine
+//! pairs per Newton step, no quadrature. The arc's centre `C` is `R` inside the spiral's end; the waypoint lies
 //! on the bisector through `C`, which gives `T = C_x + C_y tan(|theta| / 2)` and the corner cut
 //! `C_y / cos(theta / 2) - R` (`R tan` and `R (1 / cos - 1)` for the circular arc).
 //!
@@ -48,13 +50,6 @@ pub const MIN_TURN: f64 = 1e-6;
 /// Course changes larger than this [rad] get no fillet either: a reversal has no tangent circle of
 /// finite tangent length; the guidance turns on the spot there, as without fillets.
 pub const MAX_TURN: f64 = core::f64::consts::PI - 1e-3;
-
-/// Gauss–Legendre nodes on `[-1, 1]` (the positive half; the rule is symmetric) and weights, 10 points.
-const GAUSS_NODES: [f64; 5] =
-    [0.148_874_338_981_631_2, 0.433_395_394_129_247_2, 0.679_409_568_299_024_4, 0.865_063_366_688_984_5, 0.973_906_528_517_171_7];
-/// The weights of [`GAUSS_NODES`].
-const GAUSS_WEIGHTS: [f64; 5] =
-    [0.295_524_224_714_752_9, 0.269_266_719_309_996_3, 0.219_086_362_515_982, 0.149_451_349_150_580_6, 0.066_671_344_308_688_1];
 
 /// Newton iterations of the projection on a spiral at most (from the along-track coordinate; converged
 /// to round-off in three or four on any turn a vehicle flies; they stop when the step is below 1e-12 m).
@@ -85,6 +80,8 @@ pub struct Fillet {
     kappa_end: f64,
     /// The arc's centre in the entry frame [m].
     center_local: (f64, f64),
+    /// The entry spiral (the exit one is its mirror image).
+    spiral: Spiral,
 }
 
 /// Where the vehicle is with respect to a fillet.
@@ -115,37 +112,98 @@ fn spiral_heading(kappa_end: f64, length: f64, sigma: f64) -> (f64, f64) {
     (phi, kappa_end * (x - s2 / TAU))
 }
 
-/// The entry spiral in the entry frame at arclength `sigma`: position, tangent angle and curvature.
-/// Straight (no spiral, or `sigma <= 0`): the line `(sigma, 0)`.
-fn spiral(kappa_end: f64, length: f64, sigma: f64) -> ((f64, f64), f64, f64) {
-    if kappa_end <= 0.0 || length <= 0.0 || sigma <= 0.0 {
-        return ((sigma, 0.0), 0.0, 0.0);
-    }
-    // int_0^sigma exp(i phi(s)) ds by Gauss–Legendre: s = sigma (1 +- xi) / 2.
-    let half = 0.5 * sigma;
-    let (mut x, mut y) = (0.0, 0.0);
-    for (&xi, &w) in GAUSS_NODES.iter().zip(GAUSS_WEIGHTS.iter()) {
-        for s in [half * (1.0 - xi), half * (1.0 + xi)] {
-            let (phi, _) = spiral_heading(kappa_end, length, s);
-            x += w * cos(phi);
-            y += w * sin(phi);
+/// Intervals of the entry spiral's position table.
+const TABLE_INTERVALS: usize = 32;
+
+/// Gauss–Legendre nodes on `[-1, 1]` (positive half) and weights, 4 points: the integral over one table
+/// interval (at most `L / 32` long, the tangent turning by at most `pi / 64` over it) to round-off.
+const GAUSS4_NODES: [f64; 2] = [0.339_981_043_584_856_3, 0.861_136_311_594_052_6];
+/// The weights of [`GAUSS4_NODES`].
+const GAUSS4_WEIGHTS: [f64; 2] = [0.652_145_154_862_546_1, 0.347_854_845_137_453_9];
+
+/// The entry spiral of one turn: length, end curvature and a table of its points, tangents and
+/// curvatures at `TABLE_INTERVALS + 1` equally spaced arclengths, from which a point at any arclength is
+/// the quintic Hermite interpolant (position, tangent and curvature match at both ends of the interval:
+/// error of order `h^6`, below 1e-9 m on any turn of this module). Built once per corner, so the
+/// per-step projection needs no quadrature.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Spiral {
+    /// Length `L` [m] (0: no spiral).
+    length: f64,
+    /// Curvature at the end [1/m].
+    kappa_end: f64,
+    /// `(x, y, cos phi, sin phi, kappa)` at `sigma_j = j L / TABLE_INTERVALS` in the entry frame.
+    nodes: [[f64; 5]; TABLE_INTERVALS + 1],
+}
+
+impl Spiral {
+    /// The spiral of length `length` ending at curvature `kappa_end`; both not positive: none.
+    fn new(kappa_end: f64, length: f64) -> Self {
+        let mut nodes = [[0.0; 5]; TABLE_INTERVALS + 1];
+        if kappa_end > 0.0 && length > 0.0 {
+            let h = length / TABLE_INTERVALS as f64;
+            let (mut x, mut y) = (0.0, 0.0);
+            for (j, node) in nodes.iter_mut().enumerate() {
+                let s0 = h * j as f64;
+                let (phi, kappa) = spiral_heading(kappa_end, length, s0);
+                *node = [x, y, cos(phi), sin(phi), kappa];
+                // int_{s0}^{s0 + h} exp(i phi(s)) ds by Gauss–Legendre, for the next node.
+                let mid = s0 + 0.5 * h;
+                for (&xi, &w) in GAUSS4_NODES.iter().zip(GAUSS4_WEIGHTS.iter()) {
+                    for s in [mid - 0.5 * h * xi, mid + 0.5 * h * xi] {
+                        let (phi, _) = spiral_heading(kappa_end, length, s);
+                        x += 0.5 * h * w * cos(phi);
+                        y += 0.5 * h * w * sin(phi);
+                    }
+                }
+            }
         }
+        Self { length, kappa_end, nodes }
     }
-    let (phi, kappa) = spiral_heading(kappa_end, length, sigma);
-    ((half * x, half * y), phi, kappa)
+
+    /// Position, tangent angle and curvature at arclength `sigma` (clamped to the spiral's end); before
+    /// the spiral (`sigma <= 0`) or without one, the line `(sigma, 0)`.
+    fn at(&self, sigma: f64) -> ((f64, f64), f64, f64) {
+        if self.kappa_end <= 0.0 || self.length <= 0.0 || sigma <= 0.0 {
+            return ((sigma, 0.0), 0.0, 0.0);
+        }
+        let sigma = sigma.min(self.length);
+        let h = self.length / TABLE_INTERVALS as f64;
+        let j = ((sigma / h) as usize).min(TABLE_INTERVALS - 1);
+        let (Some(a), Some(b)) = (self.nodes.get(j), self.nodes.get(j + 1)) else {
+            return ((sigma, 0.0), 0.0, 0.0); // unreachable: j + 1 <= TABLE_INTERVALS
+        };
+        let u = sigma / h - j as f64;
+        let (u2, u3) = (u * u, u * u * u);
+        let (u4, u5) = (u3 * u, u3 * u2);
+        // Quintic Hermite basis: values, first and second derivatives at u = 0 and u = 1.
+        let h0 = 1.0 - 10.0 * u3 + 15.0 * u4 - 6.0 * u5;
+        let h1 = u - 6.0 * u3 + 8.0 * u4 - 3.0 * u5;
+        let h2 = 0.5 * (u2 - 3.0 * u3 + 3.0 * u4 - u5);
+        let h3 = 10.0 * u3 - 15.0 * u4 + 6.0 * u5;
+        let h4 = -4.0 * u3 + 7.0 * u4 - 3.0 * u5;
+        let h5 = 0.5 * (u3 - 2.0 * u4 + u5);
+        // p' = t = (cos phi, sin phi), p'' = kappa n = kappa (-sin phi, cos phi); d/du = h d/dsigma.
+        let hh = h * h;
+        let x = h0 * a[0] + h1 * h * a[2] - h2 * hh * a[4] * a[3] + h3 * b[0] + h4 * h * b[2] - h5 * hh * b[4] * b[3];
+        let y = h0 * a[1] + h1 * h * a[3] + h2 * hh * a[4] * a[2] + h3 * b[1] + h4 * h * b[3] + h5 * hh * b[4] * b[2];
+        let (phi, kappa) = spiral_heading(self.kappa_end, self.length, sigma);
+        ((x, y), phi, kappa)
+    }
 }
 
 /// The projection of `q` (entry frame) on the entry spiral and the line before it: arclength `sigma`
 /// from the tangent point (negative before it), tangent angle and curvature there, and `q`'s offset
 /// towards the inside of the turn.
-fn project_entry(kappa_end: f64, length: f64, q: (f64, f64)) -> (f64, f64, f64, f64) {
-    if kappa_end <= 0.0 || length <= 0.0 || q.0 <= 0.0 {
+fn project_entry(spiral: &Spiral, q: (f64, f64)) -> (f64, f64, f64, f64) {
+    let length = spiral.length;
+    if spiral.kappa_end <= 0.0 || length <= 0.0 || q.0 <= 0.0 {
         return (q.0, 0.0, 0.0, q.1);
     }
     // Newton on g(sigma) = (q - c) . t = 0, g' = -1 + kappa (q - c) . n, from the along-track
     // coordinate; clamped to the spiral (the arc and the line continue it with the same tangent).
     let mut sigma = q.0.min(length);
-    let mut at = spiral(kappa_end, length, sigma);
+    let mut at = spiral.at(sigma);
     for _ in 0..NEWTON_STEPS {
         let ((cx, cy), phi, kappa) = at;
         let (st, ct) = (sin(phi), cos(phi));
@@ -158,7 +216,7 @@ fn project_entry(kappa_end: f64, length: f64, q: (f64, f64)) -> (f64, f64, f64, 
         let next = (sigma - g / slope).clamp(0.0, length);
         let step = next - sigma;
         sigma = next;
-        at = spiral(kappa_end, length, sigma);
+        at = spiral.at(sigma);
         if step.abs() < 1e-12 {
             break;
         }
@@ -196,15 +254,16 @@ impl Fillet {
             } else {
                 (0.0, 0.0, radius)
             };
-            let (end, phi_end, _) = spiral(kappa_end, length, length);
+            let spiral = Spiral::new(kappa_end, length);
+            let (end, phi_end, _) = spiral.at(length);
             let c = (end.0 - r_min * sin(phi_end), end.1 + r_min * cos(phi_end));
-            (length, kappa_end, r_min, c, c.0 + c.1 * tan_half)
+            (spiral, r_min, c, c.0 + c.1 * tan_half)
         };
         let limit = 0.5 * inc.length_xy.min(out.length_xy);
-        let (mut length, mut kappa_end, mut r_min, mut c, mut tangent_length) = shape(radius, transition);
+        let (mut spiral, mut r_min, mut c, mut tangent_length) = shape(radius, transition);
         if tangent_length > limit {
             let k = limit / tangent_length;
-            (length, kappa_end, r_min, c, tangent_length) = shape(radius * k, transition * k);
+            (spiral, r_min, c, tangent_length) = shape(radius * k, transition * k);
         }
         let (ct, st) = inc.tangent();
         let side = turn.signum();
@@ -218,10 +277,11 @@ impl Fillet {
             turn,
             tangent_length,
             psi_in: inc.psi_p,
-            transition: length,
+            transition: spiral.length,
             origin,
-            kappa_end,
+            kappa_end: spiral.kappa_end,
             center_local: c,
+            spiral,
         })
     }
 
@@ -271,14 +331,14 @@ impl Fillet {
             let heading = half + from_bisector;
             (self.transition + self.radius * (heading - phi_end), heading, 1.0 / self.radius, self.radius - d)
         } else if from_bisector < 0.0 {
-            project_entry(self.kappa_end, self.transition, q)
+            project_entry(&self.spiral, q)
         } else {
             // Reflect q about the bisector (the axis through the centre at angle `half` from the
             // entry tangent's normal), project on the entry spiral, and reflect back.
             let (bx, by) = (sin(half), -cos(half));
             let along = rx * bx + ry * by;
             let mirrored = (cx + 2.0 * along * bx - rx, cy + 2.0 * along * by - ry);
-            let (sigma, phi, kappa, y_in) = project_entry(self.kappa_end, self.transition, mirrored);
+            let (sigma, phi, kappa, y_in) = project_entry(&self.spiral, mirrored);
             (total - sigma, abs_turn - phi, kappa, y_in)
         };
         let (st, ct) = (sin(heading), cos(heading));
@@ -302,6 +362,54 @@ impl Fillet {
 mod tests {
     use super::*;
     use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, TAU};
+
+    /// 10-point Gauss–Legendre nodes on `[-1, 1]` (positive half) and weights.
+    const GL10: [(f64, f64); 5] = [
+        (0.148_874_338_981_631_2, 0.295_524_224_714_752_9),
+        (0.433_395_394_129_247_2, 0.269_266_719_309_996_3),
+        (0.679_409_568_299_024_4, 0.219_086_362_515_982),
+        (0.865_063_366_688_984_5, 0.149_451_349_150_580_6),
+        (0.973_906_528_517_171_7, 0.066_671_344_308_688_1),
+    ];
+
+    /// `int_0^sigma exp(i phi(s)) ds` by composite 10-point Gauss–Legendre over 64 pieces: the
+    /// reference the table is checked against.
+    fn spiral_by_quadrature(kappa_end: f64, length: f64, sigma: f64) -> (f64, f64) {
+        let pieces = 64;
+        let h = sigma / f64::from(pieces);
+        let (mut x, mut y) = (0.0, 0.0);
+        for k in 0..pieces {
+            let mid = h * (f64::from(k) + 0.5);
+            for (xi, w) in GL10 {
+                for s in [mid - 0.5 * h * xi, mid + 0.5 * h * xi] {
+                    let (phi, _) = spiral_heading(kappa_end, length, s);
+                    x += 0.5 * h * w * cos(phi);
+                    y += 0.5 * h * w * sin(phi);
+                }
+            }
+        }
+        (x, y)
+    }
+
+    #[test]
+    fn the_spiral_table_interpolates_the_spirals_integral() {
+        // Spirals that turn by up to pi/2 (the most a turn's spiral can), short and long: the interpolated
+        // points within 1e-9 m of the quadrature, the tangent and curvature exact.
+        for (kappa_end, length) in [(0.2, 8.0), (1.0 / 3.0, 3.0 * core::f64::consts::PI), (2.0, 0.5), (0.05, 30.0)] {
+            let sp = Spiral::new(kappa_end, length);
+            for k in 0..=200 {
+                let sigma = length * f64::from(k) / 200.0;
+                let ((x, y), phi, kappa) = sp.at(sigma);
+                let (xr, yr) = spiral_by_quadrature(kappa_end, length, sigma);
+                assert!((x - xr).abs() < 1e-9 && (y - yr).abs() < 1e-9, "{kappa_end} {length} at {sigma}: {x} {y} vs {xr} {yr}");
+                let (phir, kappar) = spiral_heading(kappa_end, length, sigma);
+                assert!(phi == phir && kappa == kappar);
+            }
+            // The end: tangent turned by L / (2 R), curvature 1 / R.
+            let (_, phi, kappa) = sp.at(length);
+            assert!((phi - 0.5 * kappa_end * length).abs() < 1e-12 && (kappa - kappa_end).abs() < 1e-12);
+        }
+    }
 
     fn corner(turn_deg: f64) -> Path<Vec<[f64; 3]>> {
         let a = turn_deg.to_radians();
