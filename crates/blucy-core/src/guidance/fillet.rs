@@ -238,7 +238,7 @@ impl Fillet {
         let out = path.segment(corner)?;
         let turn = ssa(out.psi_p - inc.psi_p);
         let abs_turn = turn.abs();
-        if abs_turn < MIN_TURN || abs_turn > MAX_TURN || !transition.is_finite() || !radius.is_finite() {
+        if !(MIN_TURN..=MAX_TURN).contains(&abs_turn) || !transition.is_finite() || !radius.is_finite() {
             return None;
         }
         let half = 0.5 * abs_turn;
@@ -401,7 +401,10 @@ mod tests {
                 let sigma = length * f64::from(k) / 200.0;
                 let ((x, y), phi, kappa) = sp.at(sigma);
                 let (xr, yr) = spiral_by_quadrature(kappa_end, length, sigma);
-                assert!((x - xr).abs() < 1e-9 && (y - yr).abs() < 1e-9, "{kappa_end} {length} at {sigma}: {x} {y} vs {xr} {yr}");
+                assert!(
+                    (x - xr).abs() < 1e-9 && (y - yr).abs() < 1e-9,
+                    "{kappa_end} {length} at {sigma}: {x} {y} vs {xr} {yr}"
+                );
                 let (phir, kappar) = spiral_heading(kappa_end, length, sigma);
                 assert!(phi == phir && kappa == kappar);
             }
@@ -521,8 +524,12 @@ mod tests {
         for turn in [90.0, -90.0, 30.0, -135.0, 8.0] {
             for (radius, transition) in [(4.0, 1.5), (3.0, 4.0), (2.0, 6.0)] {
                 let a_rad = f64::to_radians(turn);
-                let p = Path::new(vec![[0.0, 0.0, 5.0], [40.0, 0.0, 5.0], [40.0 + 40.0 * cos(a_rad), 40.0 * sin(a_rad), 5.0]])
-                    .unwrap();
+                let p = Path::new(vec![
+                    [0.0, 0.0, 5.0],
+                    [40.0, 0.0, 5.0],
+                    [40.0 + 40.0 * cos(a_rad), 40.0 * sin(a_rad), 5.0],
+                ])
+                .unwrap();
                 let f = Fillet::at(&p, 1, radius, transition).unwrap();
                 let abs_turn = f64::to_radians(turn).abs();
                 let l = transition.min(sqrt(abs_turn * radius * transition));
