@@ -8,6 +8,11 @@
 //! (`y_e` within the walk's own error), the fraction grows from 0 to 1 and the curvature never exceeds
 //! `1 / radius`; the turn fits in half of each leg.
 //!
+//! U-turns (a line, a connector of 2-40 m, the next line back, both turns the same way): walking the
+//! first turn, the connector between the turns (if any is left) and the second turn ends on the second
+//! line with the reversed course, the turns never overlap, and with spirals the curvature never steps
+//! (a connector too short for both turns' spirals carries none, and their arcs meet on it).
+//!
 //! Closed loop: a vehicle that follows `U_r` and `r_r` exactly (the premise of eqs 15-20, as in
 //! `prop_guidance.rs`) starting on the incoming leg flies the turn within a few centimetres of it and
 //! leaves it on the outgoing leg, wherever the turn's smallest radius keeps `U / R` within the yaw-rate
@@ -150,6 +155,76 @@ proptest! {
         prop_assert!(worst < 0.05 + 0.02 * cfg_speed_over_radius(f.radius), "|y_e| reached {worst} m: {f:?}");
         let tail = after.expect("the vehicle reaches 15 m past the turn");
         prop_assert!(tail.abs() < 0.01, "{tail} m off the outgoing leg 15 m past the turn");
+    }
+}
+
+/// Walks the turn `f` from the point `(x, y)` with course `psi` by its own tangent and curvature in
+/// steps of at most `h_max` (midpoint rule); returns the end point and course, the largest curvature step
+/// between samples (including from `prev` to the first sample), the last curvature, and the largest
+/// `|y_e|` on the way.
+fn walk(f: &Fillet, start: (f64, f64, f64), prev: f64, h_max: f64) -> ((f64, f64, f64), f64, f64, f64) {
+    let (mut x, mut y, mut psi) = start;
+    let n = (f.arc_length() / h_max).ceil().max(1.0);
+    let h = f.arc_length() / n;
+    let (mut last, mut jump, mut off) = (prev, 0.0f64, 0.0f64);
+    for _ in 0..n as usize {
+        let a = f.locate(x, y, 0.0, 0.0);
+        jump = jump.max((a.curvature - last).abs());
+        off = off.max(a.y_e.abs());
+        last = a.curvature;
+        let m = f.locate(x + 0.5 * h * cos(psi), y + 0.5 * h * sin(psi), 0.0, 0.0);
+        let mid = psi + 0.5 * h * a.curvature;
+        psi += h * m.curvature;
+        x += h * cos(mid);
+        y += h * sin(mid);
+    }
+    ((x, y, psi), jump, last, off)
+}
+
+proptest! {
+    #![proptest_config(common::config(64, "proptest-regressions/prop_turns.txt"))]
+
+    #[test]
+    fn a_u_turn_is_flown_without_overlap_or_curvature_steps(
+        line in 20.0..200.0_f64,
+        connector in 2.0..40.0_f64,
+        port in any::<bool>(),
+        radius in 2.0..20.0_f64,
+        transition in prop_oneof![1 => Just(0.0), 3 => 0.5..20.0_f64],
+    ) {
+        let side = if port { -1.0 } else { 1.0 };
+        let p = Path::new(vec![
+            [0.0, 0.0, 5.0],
+            [line, 0.0, 5.0],
+            [line, side * connector, 5.0],
+            [0.0, side * connector, 5.0],
+        ])
+        .unwrap();
+        let a = Fillet::at(&p, 1, radius, transition).unwrap();
+        let b = Fillet::at(&p, 2, radius, transition).unwrap();
+        let gap = connector - a.exit_tangent_length - b.tangent_length;
+        prop_assert!(gap >= -1e-9, "the turns overlap on the connector by {}: {a:?} {b:?}", -gap);
+        let h = 0.01f64.min(0.002 * a.radius.min(b.radius));
+        let ((x, y, psi), jump_a, last, off_a) = walk(&a, (line - a.tangent_length, 0.0, 0.0), 0.0, h);
+        // Along the connector between the turns (curvature 0 there), then the second turn.
+        let (x, y) = (x + gap.max(0.0) * cos(psi), y + gap.max(0.0) * sin(psi));
+        let before_b = if gap > 1e-6 { 0.0 } else { last };
+        let ((x, y, psi), jump_b, _, off_b) = walk(&b, (x, y, psi), before_b, h);
+        let tol = 1e-4 * (1.0 + a.arc_length() + b.arc_length());
+        prop_assert!(off_a.max(off_b) < tol, "off the path by {} while walking it", off_a.max(off_b));
+        let end = (line - b.exit_tangent_length, side * connector);
+        prop_assert!((x - end.0).hypot(y - end.1) < 10.0 * tol, "ends at ({x}, {y}), not {end:?}");
+        prop_assert!(ssa(psi - core::f64::consts::PI).abs() < 1e-3, "course {psi}");
+        if transition > 0.0 {
+            // The sine ramp's largest curvature rate is twice its mean 1 / (R L), R and L scaled alike.
+            let rate = |f: &Fillet| if f.transition.max(f.exit_transition) > 0.0 {
+                2.0 / (f.radius * f.transition.max(f.exit_transition))
+            } else {
+                0.0
+            };
+            let bound = 1.05 * h * rate(&a).max(rate(&b)) + 1e-6;
+            prop_assert!(jump_a.max(jump_b) <= bound, "the curvature steps by {} (bound {bound}): {a:?} {b:?}", jump_a.max(jump_b));
+        }
     }
 }
 

@@ -46,45 +46,45 @@ fn completed(config: &RunConfig) -> Metrics {
 
 // Measured on main with the default guidance (LOS with the measured sideslip and fillet turns with
 // transition spirals; re-measured when they became the default), `-- --nocapture` prints every metric: Case 1
-// completes in 845 s, Case 2 in 832 s; the values each floor is set from are in the comment beside it.
+// completes in 821 s, Case 2 in 809 s; the values each floor is set from are in the comment beside it.
 
 #[test]
 fn case1_naismc_meets_the_floors() {
     let m = completed(&RunConfig::case1());
-    within("duration [s]", m.duration, 815.0, 875.0); // 844.55
-    check("xte_rms_straight [m]", m.xte_rms_straight, 0.021); // 0.0143
-    check("xte_max_straight [m]", m.xte_max_straight, 0.1); // 0.0681
-    check("xte_max_turn [m]", m.xte_max_turn, 0.13); // 0.0854, on the fillet turns
-    check("depth_rms [m]", m.depth_rms, 0.11); // 0.0748
-    check("heading_rms [rad]", m.heading_rms, 1.05e-3); // 7.04e-4
-    check("u_rms [m/s]", m.u_rms, 8.6e-5); // 5.71e-5
-    check("w_rms [m/s]", m.w_rms, 2.3e-4); // 1.54e-4
-    check("r_rms [rad/s]", m.r_rms, 4.2e-4); // 2.82e-4
-    check("u_rms_straight [m/s]", m.u_rms_straight, 7.7e-6); // 5.11e-6
-    check("w_rms_straight [m/s]", m.w_rms_straight, 1.8e-5); // 1.22e-5
-    check("r_rms_straight [rad/s]", m.r_rms_straight, 8.7e-5); // 5.79e-5, the heading settling after each turn
-    check("saturated_fraction", m.saturated_fraction, 4.6e-3); // 3.08e-3, all of it in the first 2.6 s
-    check("roll_max [deg]", m.roll_max_deg, 0.77); // 0.513
+    within("duration [s]", m.duration, 795.0, 850.0); // 821.25
+    check("xte_rms_straight [m]", m.xte_rms_straight, 0.017); // 0.0111
+    check("xte_max_straight [m]", m.xte_max_straight, 0.055); // 0.0361
+    check("xte_max_turn [m]", m.xte_max_turn, 0.057); // 0.0379, on the fillet turns
+    check("depth_rms [m]", m.depth_rms, 0.11); // 0.0759
+    check("heading_rms [rad]", m.heading_rms, 2.9e-4); // 1.92e-4
+    check("u_rms [m/s]", m.u_rms, 5.3e-5); // 3.53e-5
+    check("w_rms [m/s]", m.w_rms, 2.1e-4); // 1.42e-4
+    check("r_rms [rad/s]", m.r_rms, 1.5e-5); // 9.92e-6
+    check("u_rms_straight [m/s]", m.u_rms_straight, 7.1e-6); // 4.72e-6
+    check("w_rms_straight [m/s]", m.w_rms_straight, 8.0e-6); // 5.31e-6
+    check("r_rms_straight [rad/s]", m.r_rms_straight, 1.3e-5); // 8.74e-6
+    check("saturated_fraction", m.saturated_fraction, 4.7e-3); // 3.17e-3, all of it in the first 2.6 s
+    check("roll_max [deg]", m.roll_max_deg, 0.33); // 0.218
     check("pitch_max [deg]", m.pitch_max_deg, 12.0); // 7.99
 }
 
 #[test]
 fn case2_naismc_meets_the_floors() {
     let m = completed(&RunConfig::case2());
-    within("duration [s]", m.duration, 800.0, 860.0); // 831.5
-    check("xte_rms_straight [m]", m.xte_rms_straight, 0.071); // 0.0475
-    check("xte_max_straight [m]", m.xte_max_straight, 0.2); // 0.134
-    check("xte_max_turn [m]", m.xte_max_turn, 0.22); // 0.145
-    check("depth_rms [m]", m.depth_rms, 0.19); // 0.123
-    check("heading_rms [rad]", m.heading_rms, 1.5e-3); // 1.00e-3
-    check("u_rms [m/s]", m.u_rms, 2.3e-4); // 1.50e-4
-    check("w_rms [m/s]", m.w_rms, 2.8e-4); // 1.85e-4
-    check("r_rms [rad/s]", m.r_rms, 4.1e-4); // 2.75e-4
-    check("u_rms_straight [m/s]", m.u_rms_straight, 1.2e-4); // 8.15e-5
-    check("w_rms_straight [m/s]", m.w_rms_straight, 1.2e-4); // 8.10e-5
-    check("r_rms_straight [rad/s]", m.r_rms_straight, 1.5e-4); // 9.76e-5
-    check("saturated_fraction", m.saturated_fraction, 5.1e-3); // 3.37e-3
-    check("roll_max [deg]", m.roll_max_deg, 2.8); // 1.84
+    within("duration [s]", m.duration, 785.0, 835.0); // 808.5
+    check("xte_rms_straight [m]", m.xte_rms_straight, 0.071); // 0.0471
+    check("xte_max_straight [m]", m.xte_max_straight, 0.16); // 0.105
+    check("xte_max_turn [m]", m.xte_max_turn, 0.15); // 0.0993
+    check("depth_rms [m]", m.depth_rms, 0.19); // 0.124
+    check("heading_rms [rad]", m.heading_rms, 1.1e-3); // 7.49e-4
+    check("u_rms [m/s]", m.u_rms, 1.2e-4); // 7.93e-5
+    check("w_rms [m/s]", m.w_rms, 2.1e-4); // 1.38e-4
+    check("r_rms [rad/s]", m.r_rms, 1.0e-4); // 6.68e-5
+    check("u_rms_straight [m/s]", m.u_rms_straight, 1.14e-4); // 7.59e-5
+    check("w_rms_straight [m/s]", m.w_rms_straight, 1.1e-4); // 7.28e-5
+    check("r_rms_straight [rad/s]", m.r_rms_straight, 9.4e-5); // 6.28e-5
+    check("saturated_fraction", m.saturated_fraction, 5.2e-3); // 3.46e-3
+    check("roll_max [deg]", m.roll_max_deg, 2.4); // 1.63
     check("pitch_max [deg]", m.pitch_max_deg, 15.0); // 9.91
 }
 
@@ -92,13 +92,14 @@ fn case2_naismc_meets_the_floors() {
 fn case2_is_harder_than_case1() {
     // Removing the Case 2 disturbance (or the parameter uncertainty) must show: the sway disturbance still
     // leaves more cross-track error than the nominal case, and the straight-leg velocity errors grow
-    // (measured with the default guidance: x3.31, x15.9, x6.63, x1.21).
+    // (measured with the default guidance: x4.26, x16.1, x13.7). On the whole run the heave error is no
+    // larger in Case 2 (x0.97): outside the straight legs it is the dive and the depth changes, the same
+    // in both cases.
     let (c1, c2) = (completed(&RunConfig::case1()), completed(&RunConfig::case2()));
     let ratio = |a: f64, b: f64| a / b.max(1e-12);
-    within("xte_rms_straight case2/case1", ratio(c2.xte_rms_straight, c1.xte_rms_straight), 2.2, 5.0);
-    within("u_rms_straight case2/case1", ratio(c2.u_rms_straight, c1.u_rms_straight), 10.6, 24.0);
-    within("w_rms_straight case2/case1", ratio(c2.w_rms_straight, c1.w_rms_straight), 4.4, 9.9);
-    within("w_rms case2/case1", ratio(c2.w_rms, c1.w_rms), 1.1, 1.8);
+    within("xte_rms_straight case2/case1", ratio(c2.xte_rms_straight, c1.xte_rms_straight), 2.8, 6.4);
+    within("u_rms_straight case2/case1", ratio(c2.u_rms_straight, c1.u_rms_straight), 10.7, 24.0);
+    within("w_rms_straight case2/case1", ratio(c2.w_rms_straight, c1.w_rms_straight), 9.1, 20.6);
 }
 
 #[test]
@@ -128,8 +129,8 @@ fn case2_estimates_stay_bounded_over_three_missions() {
         naismc.w_max
     );
     // And it does not creep: the last lap's mean norm is no larger than the first lap's by much (measured
-    // 0.0456, 0.0479, 0.0487 over the three laps). The mean, not the peak: a lap's peak is one transient
-    // (measured 0.083, 0.101, 0.126), bounded by the projection checked above.
+    // 0.0467, 0.0488, 0.0491 over the three laps). The mean, not the peak: a lap's peak is one transient
+    // (measured 0.080, 0.115, 0.107), bounded by the projection checked above.
     let n = r.log.n;
     let mean = |a: usize, b: usize| r.log.w_norm[a..b].iter().sum::<f64>() / (b - a) as f64;
     let (first, last) = (mean(0, n / 3), mean(2 * n / 3, n));
@@ -221,10 +222,10 @@ fn every_baseline_completes_both_cases_and_the_table_prints() {
         println!("{what:>28}: {a:.3e} vs {b:.3e}, x{:.2} (at least x{factor})", b / a);
         assert!(a * factor <= b, "{what}: {a:.3e} does not beat {b:.3e} by x{factor}");
     };
-    // Composite learning against the fixed-gain ISMC (measured x4.80 in u and x3.84 in w).
-    beats("NAISMC vs ISMC, u_rms", naismc.u_rms, ismc.u_rms, 3.2);
-    beats("NAISMC vs ISMC, w_rms", naismc.w_rms, ismc.w_rms, 2.5);
-    // ... and against FEL, the same network and observer without the estimator (measured x1.19).
+    // Composite learning against the fixed-gain ISMC (measured x9.00 in u and x5.14 in w).
+    beats("NAISMC vs ISMC, u_rms", naismc.u_rms, ismc.u_rms, 6.0);
+    beats("NAISMC vs ISMC, w_rms", naismc.w_rms, ismc.w_rms, 3.4);
+    // ... and against FEL, the same network and observer without the estimator (measured x1.16).
     beats("NAISMC vs FEL, w_rms", naismc.w_rms, fel.w_rms, 1.05);
     // Every sliding-mode controller beats the PID autopilots by an order of magnitude (measured x20-x72).
     for (name, m) in [("NAISMC", &naismc), ("ISMC", &ismc), ("FEL", &fel)] {
@@ -232,13 +233,13 @@ fn every_baseline_completes_both_cases_and_the_table_prints() {
         beats(&format!("{name} vs PID, w_rms"), m.w_rms, pid.w_rms, 10.0);
         beats(&format!("{name} vs PID, r_rms"), m.r_rms, pid.r_rms, 10.0);
     }
-    // The yaw loops: FEL (the same network and observer) within 10 % of NAISMC; the fixed-gain ISMC's
-    // worse (measured x1.03 and x2.10).
-    within("FEL r_rms vs NAISMC", fel.r_rms / naismc.r_rms, 0.9, 1.1);
-    beats("NAISMC vs ISMC, r_rms", naismc.r_rms, ismc.r_rms, 1.4);
+    // The yaw loops: NAISMC leads FEL (the same network and observer without the estimator) and the
+    // fixed-gain ISMC (measured x1.19 and x5.84).
+    beats("NAISMC vs FEL, r_rms", naismc.r_rms, fel.r_rms, 1.05);
+    beats("NAISMC vs ISMC, r_rms", naismc.r_rms, ismc.r_rms, 3.9);
     // Each ablation does worse than the full NAISMC in Case 2 heave, where the disturbance acts (measured:
-    // x3.48 without the network, x1.42 without the observer, x1.19 without the estimator).
-    for (name, factor) in [("NAISMC w/o network", 2.3), ("NAISMC w/o observer", 1.2), ("NAISMC w/o composite", 1.1)] {
+    // x4.66 without the network, x1.51 without the observer, x1.16 without the estimator).
+    for (name, factor) in [("NAISMC w/o network", 3.1), ("NAISMC w/o observer", 1.25), ("NAISMC w/o composite", 1.08)] {
         beats(&format!("NAISMC vs {name}, w_rms"), naismc.w_rms, get("case2", name).w_rms, factor);
     }
 }

@@ -68,20 +68,74 @@ pub struct Fillet {
     pub radius: f64,
     /// Signed course change `theta = ssa(psi_out - psi_in)` [rad] (positive: to starboard).
     pub turn: f64,
-    /// Tangent distance `T` from the waypoint to each point where the turn leaves a leg [m].
+    /// Tangent distance `T` from the waypoint back along the incoming leg to where the turn starts [m].
     pub tangent_length: f64,
+    /// Tangent distance from the waypoint along the outgoing leg to where the turn ends [m] (equal to
+    /// `tangent_length` when both spirals are equal).
+    pub exit_tangent_length: f64,
     /// Tangent angle of the incoming segment [rad].
     pub psi_in: f64,
-    /// Length of each transition spiral [m] (0: a circular fillet arc).
+    /// Length of the entry spiral [m] (0: the arc starts on the leg).
     pub transition: f64,
+    /// Length of the exit spiral [m].
+    pub exit_transition: f64,
     /// First tangent point `(x, y)` [m], the origin of the entry frame.
     origin: (f64, f64),
-    /// Curvature at the spiral's end [1/m] (`1 / radius`; 0 without spirals).
-    kappa_end: f64,
     /// The arc's centre in the entry frame [m].
     center_local: (f64, f64),
-    /// The entry spiral (the exit one is its mirror image).
-    spiral: Spiral,
+    /// Second tangent point and the outgoing tangent in the entry frame: the exit frame's origin and
+    /// `(cos theta, sin theta)`.
+    exit_origin: (f64, f64),
+    /// `(cos |theta|, sin |theta|)`.
+    exit_dir: (f64, f64),
+    /// The leg before (after) the turn is shared with a neighbouring turn's arc: beyond the arc on that
+    /// side the path continues on the same circle, not on the leg.
+    shared: (bool, bool),
+    /// The entry spiral, in the entry frame.
+    entry: Spiral,
+    /// The exit spiral, in the exit frame (origin at the second tangent point, `x` back along the
+    /// outgoing leg, `y` towards the inside of the turn): traversed backwards it is an entry spiral.
+    exit: Spiral,
+}
+
+/// The shape of a turn before it is placed: spirals, smallest radius, the arc's centre seen from each
+/// leg, and the tangent lengths.
+struct Shape {
+    entry: Spiral,
+    exit: Spiral,
+    r_min: f64,
+    /// The arc's centre in the entry frame.
+    center: (f64, f64),
+    tangent_in: f64,
+    tangent_out: f64,
+}
+
+impl Shape {
+    /// A turn by `abs_turn` with arc radius `radius` and spirals of `l_in`, `l_out` (0: none): the spirals
+    /// have the mean curvature rate `1 / (R L)`; with less course change than they make, both are
+    /// shortened by the same factor and meet without an arc at a curvature above `1 / R`.
+    fn new(abs_turn: f64, radius: f64, l_in: f64, l_out: f64) -> Self {
+        let sum = l_in + l_out;
+        let lambda = if sum > 0.0 { sqrt(2.0 * radius * abs_turn / sum).min(1.0) } else { 1.0 };
+        let r_min = radius / lambda;
+        let kappa = 1.0 / r_min;
+        let spiral = |l: f64| if l > 0.0 { Spiral::new(kappa, lambda * l) } else { Spiral::new(0.0, 0.0) };
+        let (entry, exit) = (spiral(l_in), spiral(l_out));
+        // Each spiral's end, and the arc's centre R inside it, in the spiral's own frame.
+        let centre_of = |sp: &Spiral| {
+            let (end, phi, _) = sp.at(sp.length);
+            (end.0 - r_min * sin(phi), end.1 + r_min * cos(phi))
+        };
+        let (c1, c2) = (centre_of(&entry), centre_of(&exit));
+        // The centre lies c1.y inside the incoming line and c2.y inside the outgoing one. With the
+        // waypoint W at the entry frame's (T_in, 0) and the outgoing tangent (cos theta, sin theta):
+        // C = W + alpha t_in + c1.y n_in with -alpha sin theta + c1.y cos theta = c2.y.
+        let (ct, st) = (cos(abs_turn), sin(abs_turn));
+        let alpha = (c1.1 * ct - c2.1) / st;
+        let tangent_in = c1.0 - alpha;
+        let tangent_out = c2.0 + alpha * ct + c1.1 * st;
+        Self { entry, exit, r_min, center: c1, tangent_in, tangent_out }
+    }
 }
 
 /// Where the vehicle is with respect to a fillet.
@@ -225,83 +279,153 @@ fn project_entry(spiral: &Spiral, q: (f64, f64)) -> (f64, f64, f64, f64) {
     (sigma, phi, kappa, -(q.0 - cx) * sin(phi) + (q.1 - cy) * cos(phi))
 }
 
+/// The end point and tangent angle of a spiral of length `length` ending at curvature `kappa_end`, by
+/// 10-point Gauss–Legendre quadrature (for deciding a turn's shape; the turn itself uses the table).
+fn spiral_end(kappa_end: f64, length: f64) -> ((f64, f64), f64) {
+    const GL10: [(f64, f64); 5] = [
+        (0.148_874_338_981_631_2, 0.295_524_224_714_752_9),
+        (0.433_395_394_129_247_2, 0.269_266_719_309_996_3),
+        (0.679_409_568_299_024_4, 0.219_086_362_515_982),
+        (0.865_063_366_688_984_5, 0.149_451_349_150_580_6),
+        (0.973_906_528_517_171_7, 0.066_671_344_308_688_1),
+    ];
+    if kappa_end <= 0.0 || length <= 0.0 {
+        return ((0.0, 0.0), 0.0);
+    }
+    let half = 0.5 * length;
+    let (mut x, mut y) = (0.0, 0.0);
+    for (xi, w) in GL10 {
+        for s in [half * (1.0 - xi), half * (1.0 + xi)] {
+            let (phi, _) = spiral_heading(kappa_end, length, s);
+            x += half * w * cos(phi);
+            y += half * w * sin(phi);
+        }
+    }
+    ((x, y), 0.5 * kappa_end * length)
+}
+
+/// Tangent lengths `(T_in, T_out)` of a turn by `abs_turn` with arc radius `radius` and spirals of `l_in`
+/// and `l_out` (the geometry of [`Shape::new`] from the spirals' end points alone).
+fn tangent_lengths(abs_turn: f64, radius: f64, l_in: f64, l_out: f64) -> (f64, f64) {
+    let sum = l_in + l_out;
+    let lambda = if sum > 0.0 { sqrt(2.0 * radius * abs_turn / sum).min(1.0) } else { 1.0 };
+    let r_min = radius / lambda;
+    let centre = |l: f64| {
+        let ((x, y), phi) = spiral_end(1.0 / r_min, lambda * l);
+        (x - r_min * sin(phi), y + r_min * cos(phi))
+    };
+    let (c1, c2) = (centre(l_in), centre(l_out));
+    let (ct, st) = (cos(abs_turn), sin(abs_turn));
+    let alpha = (c1.1 * ct - c2.1) / st;
+    (c1.0 - alpha, c2.0 + alpha * ct + c1.1 * st)
+}
+
+/// The signed course change at waypoint `k` of `path`, and the lengths of its legs in and out, when it
+/// gets a fillet turn.
+fn corner_of<W: AsRef<[[f64; 3]]>>(path: &Path<W>, k: usize) -> Option<(f64, f64, f64)> {
+    let (a, b) = (path.segment(k.checked_sub(1)?)?, path.segment(k)?);
+    let t = ssa(b.psi_p - a.psi_p);
+    (MIN_TURN..=MAX_TURN).contains(&t.abs()).then_some((t, a.length_xy, b.length_xy))
+}
+
+/// Whether segment `k` (from waypoint `k` to `k + 1`) is shared by the fillet turns at both its ends:
+/// they turn the same way, and for each of them, without a spiral on this leg and with one on its
+/// other leg, this leg is the one that limits the turn (it needs more than half of it, and relatively
+/// more than of the other leg). Then both turns are scaled to exactly half of the leg and their arcs
+/// meet at its midpoint.
+fn shared_leg<W: AsRef<[[f64; 3]]>>(path: &Path<W>, k: usize, radius: f64, transition: f64) -> bool {
+    let (Some((t1, in1, leg)), Some((t2, _, out2))) = (corner_of(path, k), corner_of(path, k + 1)) else {
+        return false;
+    };
+    if transition <= 0.0 || t1.signum() != t2.signum() {
+        return false;
+    }
+    // Turn k: spiral on its incoming leg, none on this (its outgoing) one; turn k + 1 the mirror.
+    let (other1, here1) = tangent_lengths(t1.abs(), radius, transition, 0.0);
+    let (here2, other2) = tangent_lengths(t2.abs(), radius, 0.0, transition);
+    let limits = |here: f64, other: f64, other_leg: f64| 0.5 * leg <= here && leg / here <= other_leg / other;
+    limits(here1, other1, in1) && limits(here2, other2, out2)
+}
+
 impl Fillet {
     /// The fillet of radius `radius` with transition spirals of length `transition` (0: a circular arc) at
     /// waypoint `corner` of `path`, or `None` at the first and last waypoints, where the legs are
     /// collinear or reverse (see [`MIN_TURN`], [`MAX_TURN`]), or when `radius` is not positive or
     /// `transition` negative.
+    ///
+    /// A leg between two turns in the same direction that is too short for both of them, and the leg that
+    /// limits both, carries no spiral: each turn's arc ends at the leg's midpoint, where the two arcs
+    /// meet (at the same curvature when the two turns are alike), as in the U-turn at the end of a survey
+    /// line. Otherwise a leg that is too short scales the whole turn down (`R` and `L` by the same
+    /// factor) to half its length.
     pub fn at<W: AsRef<[[f64; 3]]>>(path: &Path<W>, corner: usize, radius: f64, transition: f64) -> Option<Self> {
-        if corner == 0 || radius.is_nan() || radius <= 0.0 || transition.is_nan() || transition < 0.0 {
+        if corner == 0 || !radius.is_finite() || radius <= 0.0 || !transition.is_finite() || transition < 0.0 {
             return None;
         }
         let inc = path.segment(corner - 1)?;
         let out = path.segment(corner)?;
         let turn = ssa(out.psi_p - inc.psi_p);
         let abs_turn = turn.abs();
-        if !(MIN_TURN..=MAX_TURN).contains(&abs_turn) || !transition.is_finite() || !radius.is_finite() {
+        if !(MIN_TURN..=MAX_TURN).contains(&abs_turn) {
             return None;
         }
-        let half = 0.5 * abs_turn;
-        let tan_half = tan(half);
-        // The configured shape, then scaled down to fit half of the shorter leg.
-        let shape = |radius: f64, transition: f64| {
-            // Mean curvature rate 1 / (R L); with less course change than two spirals make, shorter
-            // spirals at that rate meet at the bisector.
-            let (length, kappa_end, r_min) = if transition > 0.0 {
-                let length = transition.min(sqrt(abs_turn * radius * transition));
-                let r_min = radius * transition / length;
-                (length, 1.0 / r_min, r_min)
-            } else {
-                (0.0, 0.0, radius)
-            };
-            let spiral = Spiral::new(kappa_end, length);
-            let (end, phi_end, _) = spiral.at(length);
-            let c = (end.0 - r_min * sin(phi_end), end.1 + r_min * cos(phi_end));
-            (spiral, r_min, c, c.0 + c.1 * tan_half)
-        };
-        let limit = 0.5 * inc.length_xy.min(out.length_xy);
-        let (mut spiral, mut r_min, mut c, mut tangent_length) = shape(radius, transition);
-        if tangent_length > limit {
-            let k = limit / tangent_length;
-            (spiral, r_min, c, tangent_length) = shape(radius * k, transition * k);
+        // Whether the leg between corners `k` and `k + 1` is shared (see above), decided from the path alone
+        // so that both turns decide alike.
+        let sharing = (shared_leg(path, corner - 1, radius, transition), shared_leg(path, corner, radius, transition));
+        let l_in = if sharing.0 { 0.0 } else { transition };
+        let l_out = if sharing.1 { 0.0 } else { transition };
+        // The configured shape, then scaled down to fit half of each leg.
+        let mut shape = Shape::new(abs_turn, radius, l_in, l_out);
+        let k = (0.5 * inc.length_xy / shape.tangent_in).min(0.5 * out.length_xy / shape.tangent_out);
+        if k < 1.0 {
+            shape = Shape::new(abs_turn, radius * k, l_in * k, l_out * k);
         }
         let (ct, st) = inc.tangent();
         let side = turn.signum();
-        let origin = (inc.end.x - tangent_length * ct, inc.end.y - tangent_length * st);
+        let t_in = shape.tangent_in;
+        let origin = (inc.end.x - t_in * ct, inc.end.y - t_in * st);
+        let c = shape.center;
         // Entry frame -> NED: x along (ct, st), y = side * starboard normal (-st, ct).
         let center = (origin.0 + c.0 * ct - side * c.1 * st, origin.1 + c.0 * st + side * c.1 * ct);
+        let exit_dir = (cos(abs_turn), sin(abs_turn));
+        let exit_origin = (t_in + shape.tangent_out * exit_dir.0, shape.tangent_out * exit_dir.1);
         Some(Self {
             corner,
             center,
-            radius: r_min,
+            radius: shape.r_min,
             turn,
-            tangent_length,
+            tangent_length: t_in,
+            exit_tangent_length: shape.tangent_out,
             psi_in: inc.psi_p,
-            transition: spiral.length,
+            transition: shape.entry.length,
+            exit_transition: shape.exit.length,
             origin,
-            kappa_end: spiral.kappa_end,
             center_local: c,
-            spiral,
+            exit_origin,
+            exit_dir,
+            shared: sharing,
+            entry: shape.entry,
+            exit: shape.exit,
         })
     }
 
-    /// Distance from the corner's waypoint to the turn's midpoint, `C_y / cos(theta / 2) - R` [m]
-    /// (`R (1 / cos(theta / 2) - 1)` for a circular arc).
+    /// Distance from the corner's waypoint to the arc's circle, `|W - C| - R` [m]: the corner cut
+    /// (`R (1 / cos(theta / 2) - 1)` for a circular arc; `C_y / cos(theta / 2) - R` with equal spirals).
     pub fn corner_cut(&self) -> f64 {
-        self.center_local.1 / cos(0.5 * self.turn) - self.radius
+        let (wx, wy) = (self.tangent_length - self.center_local.0, -self.center_local.1);
+        sqrt(wx * wx + wy * wy) - self.radius
     }
 
-    /// Tangent angle at the end of each spiral, `L / (2 R)` [rad] (0 without spirals).
-    fn phi_end(&self) -> f64 {
-        0.5 * self.kappa_end * self.transition
+    /// Tangent angles at the ends of the entry and exit spirals, `L / (2 R)` [rad] (0 without).
+    fn phi_ends(&self) -> (f64, f64) {
+        (0.5 * self.entry.kappa_end * self.entry.length, 0.5 * self.exit.kappa_end * self.exit.length)
     }
 
-    /// Length of the turn [m]: the two spirals and the arc, `2 L + R (|theta| - L / R)`, `R |theta|` for
-    /// a circular arc.
+    /// Length of the turn [m]: the two spirals and the arc, `L_in + L_out + R (|theta| - (L_in + L_out) /
+    /// (2 R))`; `R |theta|` for a circular arc.
     pub fn arc_length(&self) -> f64 {
-        let abs_turn = self.turn.abs();
-        let phi_end = self.phi_end();
-        2.0 * self.transition + self.radius * (abs_turn - 2.0 * phi_end).max(0.0)
+        let (p1, p2) = self.phi_ends();
+        self.transition + self.exit_transition + self.radius * (self.turn.abs() - p1 - p2).max(0.0)
     }
 
     /// The vehicle at horizontal position `(x, y)` moving at `(x_dot, y_dot)` (NED) with respect to the
@@ -316,29 +440,29 @@ impl Fillet {
         let q = (dx * ci + dy * si, side * (-dx * si + dy * ci));
         let q_dot = (x_dot * ci + y_dot * si, side * (-x_dot * si + y_dot * ci));
         let (cx, cy) = self.center_local;
-        let phi_end = self.phi_end();
+        let (p1, p2) = self.phi_ends();
         let total = self.arc_length();
-        // The angle of q about the centre, from the bisector (positive: towards the exit).
+        // The angle of q about the centre, from the middle of the arc (positive: towards the exit).
         let (rx, ry) = (q.0 - cx, q.1 - cy);
         let d = sqrt(rx * rx + ry * ry);
-        let half = 0.5 * abs_turn;
-        let from_bisector = ssa(atan2(rx, -ry) - half);
-        let arc_half = half - phi_end;
+        let mid = 0.5 * (p1 + abs_turn - p2);
+        let from_mid = ssa(atan2(rx, -ry) - mid);
+        let arc_half = 0.5 * (abs_turn - p1 - p2).max(0.0);
         // (arclength from the first tangent point, tangent angle, curvature, inward offset), entry frame.
         let (s, heading, kappa, y_in) = if d <= 0.0 {
             (0.0, 0.0, 0.0, 0.0)
-        } else if from_bisector.abs() <= arc_half {
-            let heading = half + from_bisector;
-            (self.transition + self.radius * (heading - phi_end), heading, 1.0 / self.radius, self.radius - d)
-        } else if from_bisector < 0.0 {
-            project_entry(&self.spiral, q)
+        } else if from_mid.abs() <= arc_half || (from_mid < 0.0 && self.shared.0) || (from_mid > 0.0 && self.shared.1) {
+            // On the arc, or on its circle beyond a shared leg's end (the neighbour's arc continues it).
+            let heading = mid + from_mid;
+            (self.transition + self.radius * (heading - p1), heading, 1.0 / self.radius, self.radius - d)
+        } else if from_mid < 0.0 {
+            project_entry(&self.entry, q)
         } else {
-            // Reflect q about the bisector (the axis through the centre at angle `half` from the
-            // entry tangent's normal), project on the entry spiral, and reflect back.
-            let (bx, by) = (sin(half), -cos(half));
-            let along = rx * bx + ry * by;
-            let mirrored = (cx + 2.0 * along * bx - rx, cy + 2.0 * along * by - ry);
-            let (sigma, phi, kappa, y_in) = project_entry(&self.spiral, mirrored);
+            // The exit frame: x back along the outgoing leg, y towards the inside of the turn.
+            let (ex, ey) = (q.0 - self.exit_origin.0, q.1 - self.exit_origin.1);
+            let (ox, oy) = self.exit_dir;
+            let back = (-(ex * ox + ey * oy), -ex * oy + ey * ox);
+            let (sigma, phi, kappa, y_in) = project_entry(&self.exit, back);
             (total - sigma, abs_turn - phi, kappa, y_in)
         };
         let (st, ct) = (sin(heading), cos(heading));
@@ -655,5 +779,52 @@ mod tests {
             assert!((m.psi_p_dot - ssa(b.psi_p - a.psi_p) / (2.0 * h)).abs() < 1e-6, "{frac}: {m:?}");
             assert!((m.y_e_dot - (b.y_e - a.y_e) / (2.0 * h)).abs() < 1e-6, "{frac}: {m:?}");
         }
+    }
+
+    #[test]
+    fn a_u_turn_shares_its_short_connector_without_spirals() {
+        // A survey line north, a 10 m connector east, the next line south: both corners turn to
+        // starboard, and with 8 m spirals the two turns would need more than the connector. The
+        // connector then carries no spiral: each turn is a spiral on its line and an arc that ends (starts)
+        // at the connector's midpoint, where the two arcs meet at the same curvature.
+        let p = Path::new(vec![[0.0, 0.0, 5.0], [50.0, 0.0, 5.0], [50.0, 10.0, 5.0], [0.0, 10.0, 5.0]]).unwrap();
+        let (a, b) = (Fillet::at(&p, 1, 5.0, 8.0).unwrap(), Fillet::at(&p, 2, 5.0, 8.0).unwrap());
+        assert!(a.transition > 0.0 && a.exit_transition == 0.0, "{a:?}");
+        assert!(b.transition == 0.0 && b.exit_transition > 0.0, "{b:?}");
+        assert!((a.exit_tangent_length - 5.0).abs() < 1e-9 && (b.tangent_length - 5.0).abs() < 1e-9);
+        assert!((a.radius - b.radius).abs() < 1e-12 && a.radius < 5.0, "scaled to fit: {}", a.radius);
+        // Just before the midpoint on the first turn, just after it on the second.
+        let (ea, eb) = (a.locate(50.0, 5.0 - 1e-7, 0.0, 0.0), b.locate(50.0, 5.0 + 1e-7, 0.0, 0.0));
+        assert!((ea.fraction - 1.0).abs() < 1e-7 && eb.fraction.abs() < 1e-7, "{ea:?} {eb:?}");
+        assert!(ea.y_e.abs() < 1e-9 && eb.y_e.abs() < 1e-9);
+        assert!((ea.curvature - 1.0 / a.radius).abs() < 1e-9 && (eb.curvature - ea.curvature).abs() < 1e-9);
+        // Walking the whole U-turn, through the first turn and on into the second at the midpoint: the
+        // curvature changes by at most its largest rate times the step, and the walk ends on the second
+        // line with its course.
+        let rate_max = 2.0 / (a.radius * a.transition);
+        let (mut x, mut y, mut psi) = (50.0 - a.tangent_length, 0.0, 0.0);
+        let mut prev = 0.0;
+        for f in [&a, &b] {
+            let n = (f.arc_length() / 0.005).ceil();
+            let h = f.arc_length() / n;
+            for _ in 0..n as usize {
+                let at = f.locate(x, y, 0.0, 0.0);
+                assert!((at.curvature - prev).abs() <= rate_max * 0.005 * 1.01 + 1e-9, "{at:?} after {prev}");
+                assert!(at.y_e.abs() < 1e-4, "{at:?}");
+                prev = at.curvature;
+                let m = f.locate(x + 0.5 * h * cos(psi), y + 0.5 * h * sin(psi), 0.0, 0.0);
+                let mid_psi = psi + 0.5 * h * at.curvature;
+                psi += h * m.curvature;
+                x += h * cos(mid_psi);
+                y += h * sin(mid_psi);
+            }
+        }
+        assert!((x - (50.0 - b.exit_tangent_length)).abs() < 1e-3 && (y - 10.0).abs() < 1e-3, "({x}, {y})");
+        assert!(ssa(psi - core::f64::consts::PI).abs() < 1e-3, "{psi}");
+        // Opposite turns at the ends of a short leg (an S-bend) keep their spirals: the curvature must
+        // pass through zero between them.
+        let s = Path::new(vec![[0.0, 0.0, 5.0], [50.0, 0.0, 5.0], [50.0, 10.0, 5.0], [100.0, 10.0, 5.0]]).unwrap();
+        let (c, d) = (Fillet::at(&s, 1, 5.0, 8.0).unwrap(), Fillet::at(&s, 2, 5.0, 8.0).unwrap());
+        assert!(c.exit_transition > 0.0 && d.transition > 0.0, "{c:?} {d:?}");
     }
 }

@@ -208,7 +208,7 @@ impl Default for GuidanceConfig {
             lookahead_decay: 0.5,
             turns: Turns::Fillet,
             turn_radius: 5.0,
-            turn_transition: 8.0,
+            turn_transition: 12.0,
             depth_acceptance: 1.0,
             depth_first: true,
         }
@@ -444,12 +444,12 @@ impl Geometry {
     }
 
     /// On the fillet turn `f` at `corner`, where the vehicle is `a`. The path coordinate maps the turn
-    /// linearly onto the polyline's `[-T, T]` about the corner, so that `s` stays the waypoint polyline's
+    /// linearly onto the polyline's `[-T_in, T_out]` about the corner, so that `s` stays the waypoint polyline's
     /// arclength (turn windows and progress are measured on it); the depth follows the incoming segment's
     /// profile before the corner and the outgoing one's after it.
     fn arc(corner: &Corner, f: &Fillet, a: &ArcLocal, u_d: f64) -> Self {
         let frac = a.fraction.clamp(0.0, 1.0);
-        let rel = f.tangent_length * (2.0 * frac - 1.0);
+        let rel = frac * (f.tangent_length + f.exit_tangent_length) - f.tangent_length;
         let slope = if rel < 0.0 { corner.slope_in } else { corner.slope_out };
         Self {
             psi_p: a.psi_p,
@@ -644,17 +644,17 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
                 let mut arc = None;
                 for _ in 0..2 * self.path.num_segments() + 2 {
                     if self.on_arc {
-                        let Some(f) = self.fillet else {
+                        let Some(f) = self.fillet.as_ref() else {
                             self.on_arc = false;
                             continue;
                         };
                         let a = f.locate(x, y, x_dot, y_dot);
                         if a.fraction < 1.0 {
-                            arc = Some((f, a));
+                            arc = Some(a);
                             break;
                         }
                         self.on_arc = false;
-                    } else if let Some(f) = self.fillet {
+                    } else if let Some(f) = self.fillet.as_ref() {
                         if loc.along >= seg.length_xy - f.tangent_length {
                             self.on_arc = true;
                             continue;
@@ -677,11 +677,11 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
                     self.fillet = self.fillet_at(self.segment + 1);
                     switched = true;
                 }
-                if let Some((f, a)) = arc {
+                if let (Some(a), Some(f)) = (arc, self.fillet.as_ref()) {
                     let slope_out = self.path.segment(self.segment + 1).map_or(0.0, |n| n.slope());
                     let corner =
                         Corner { s: self.seg_s0 + seg.length_xy, z: seg.end.z, slope_in: seg.slope(), slope_out };
-                    Geometry::arc(&corner, &f, &a, cfg.u_d)
+                    Geometry::arc(&corner, f, &a, cfg.u_d)
                 } else {
                     // The desired point is the projection: x_e = 0. Its depth is clamped to the segment;
                     // it moves with the vehicle's along-track speed, nominally U_d, so
