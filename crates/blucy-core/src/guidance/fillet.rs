@@ -42,7 +42,7 @@
 //! normal.
 
 use crate::guidance::path::Path;
-use crate::math::{atan2, cos, sin, sqrt, ssa, tan};
+use crate::math::{atan2, cos, sin, sqrt, ssa};
 
 /// Course changes smaller than this [rad] get no fillet (the legs are collinear).
 pub const MIN_TURN: f64 = 1e-6;
@@ -485,6 +485,7 @@ impl Fillet {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::tan;
     use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, TAU};
 
     /// 10-point Gauss–Legendre nodes on `[-1, 1]` (positive half) and weights.
