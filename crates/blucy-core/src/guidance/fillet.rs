@@ -5,38 +5,46 @@
 //!
 //! At corner `k` (waypoint `k`, between segment `k - 1` with tangent `psi_in` and segment `k` with
 //! tangent `psi_out`), the signed course change is `theta = ssa(psi_out - psi_in)` (positive: a turn to
-//! starboard). The turn is symmetric about the bisector of the corner and made of three pieces:
+//! starboard). The turn is made of three pieces:
 //!
-//! 1. an entry *transition spiral* of length `L` whose curvature rises from 0 to `1 / R` along the
+//! 1. an entry *transition spiral* of length `L_in` whose curvature rises from 0 to `1 / R` along the
 //!    sine ramp `kappa(sigma) = (1 / R) (x - sin(2 pi x) / (2 pi))`, `x = sigma / L` (the railway
 //!    engineer's sinusoidal transition; a clothoid, `kappa = sigma / (R L)`, has the same mean rate but
 //!    its curvature rate steps at both ends, which a yaw loop with a filtered feed-forward derivative
 //!    cannot follow without a transient); the tangent turns by
 //!    `phi(sigma) = (L / R) (x^2 / 2 + (cos(2 pi x) - 1) / (4 pi^2))`, by `L / (2 R)` over the spiral;
-//! 2. a circular arc of radius `R` over the course change that is left, `|theta| - L / R`;
-//! 3. the exit spiral, the mirror image of the entry one about the bisector.
+//! 2. a circular arc of radius `R` over the course change that is left, `|theta| - (L_in + L_out) / (2 R)`;
+//! 3. the exit spiral of length `L_out`, traversed the other way.
 //!
-//! With `L = 0` it is the circular fillet arc (curvature steps from 0 to `1 / R` at the tangent
-//! points). When `|theta| < L / R` there is no arc: two spirals of length `sqrt(|theta| R L)` meet at the
-//! bisector with the same mean curvature rate `1 / (R L)`. The *tangent distance* `T` from the waypoint
-//! to the points where the turn leaves the legs is limited to half of each adjacent segment (two turns on
-//! one segment never overlap); where the configured turn is longer, the whole turn is scaled down (`R` and
-//! `L` by the same factor, a similar curve), which shrinks `R` on short legs.
+//! Both spirals have the configured length `L`, except on a leg *shared* with the next or previous turn:
+//! two turns the same way whose leg between them is too short for both and limits both (the connector of
+//! a lawnmower's U-turn). That leg carries no spiral and each turn is scaled to exactly half of it, so the
+//! two arcs meet at its midpoint (at the same curvature when the turns are alike) instead of the curvature
+//! dipping to zero between them (`shared_leg`).
 //!
-//! Spiral coordinates: in the turn's *entry frame* (origin at the first tangent point, `x` along
-//! `psi_in`, `y` towards the inside of the turn) the entry spiral is `x + i y = int_0^sigma exp(i phi(s))
-//! ds`, tabulated once per corner by 4-point Gauss–Legendre quadrature over 32 intervals and interpolated
-//! between the table's points by quintic Hermite polynomials (position, tangent and curvature match at
-//! the points: below 1e-9 m), so the per-step projection costs a few polynomial evaluations and two sine
-//! pairs per Newton step, no quadrature. The arc's centre `C` is `R` inside the spiral's end; the waypoint lies
-//! on the bisector through `C`, which gives `T = C_x + C_y tan(|theta| / 2)` and the corner cut
-//! `C_y / cos(theta / 2) - R` (`R tan` and `R (1 / cos - 1)` for the circular arc).
+//! With `L = 0` it is the circular fillet arc (curvature steps from 0 to `1 / R` at the tangent points).
+//! When the course change is less than the spirals make, there is no arc: both spirals shrink by the same
+//! factor (the mean curvature rate `1 / (R L)` kept) and meet at a curvature above `1 / R`. The *tangent
+//! distances* from the waypoint to where the turn leaves the legs are limited to half of each adjacent
+//! segment (two turns on one segment never overlap); where the configured turn is longer, the whole turn is
+//! scaled down (`R` and `L` by the same factor, a similar curve), which shrinks `R` on short legs.
+//!
+//! Spiral coordinates: in a spiral's own frame (origin where it leaves its leg, `x` along the leg towards
+//! the corner, `y` towards the inside of the turn) the spiral is `x + i y = int_0^sigma exp(i phi(s)) ds`,
+//! tabulated once per corner by 4-point Gauss–Legendre quadrature over 32 intervals and interpolated
+//! between the table's points by quintic Hermite polynomials (position, tangent and curvature match at the
+//! points: below 1e-9 m), so the per-step projection costs a few polynomial evaluations and two sine pairs
+//! per Newton step, no quadrature. The arc's centre `C` is `R` inside each spiral's end, so it lies
+//! `c1_y` inside the incoming line and `c2_y` inside the outgoing one; with the waypoint `W` at `(T_in, 0)`
+//! of the entry frame, `C = W + alpha t_in + c1_y n_in` with `alpha = (c1_y cos theta - c2_y) / sin theta`,
+//! so `T_in = c1_x - alpha` and `T_out = c2_x + alpha cos theta + c1_y sin theta` (`R tan(theta / 2)` each
+//! for the circular arc). The corner cut is `|W - C| - R`.
 //!
 //! The path frame at the vehicle (the curved-path form of the path-tangential frame, Fossen 2021,
 //! §12.4): the vehicle's projection on the turn (on the arc from the angle about `C`; on a spiral by
-//! Newton's method on `(q - c(sigma)) . t(sigma) = 0`; the exit spiral through the reflection about the
-//! bisector), the tangent angle `psi_p` there and the cross-track error `y_e` (positive to starboard of
-//! the path direction, as on a straight segment). Their rates follow from the horizontal velocity with
+//! Newton's method on `(q - c(sigma)) . t(sigma) = 0`, the exit spiral in its own frame running back from
+//! the turn's end), the tangent angle `psi_p` there and the cross-track error `y_e` (positive to starboard
+//! of the path direction, as on a straight segment). Their rates follow from the horizontal velocity with
 //! the Serret–Frenet relations: `sigma_dot = (p_dot . t) / (1 - kappa y_in)`, `psi_p_dot = +-kappa
 //! sigma_dot`, `y_in_dot = p_dot . n`, with `y_in` the offset towards the inside and `n` the inward
 //! normal.
