@@ -89,6 +89,8 @@ pub struct Fillet {
     pub exit_transition: f64,
     /// First tangent point `(x, y)` [m], the origin of the entry frame.
     origin: (f64, f64),
+    /// `(cos psi_in, sin psi_in)`, the entry frame's `x` axis.
+    dir_in: (f64, f64),
     /// The arc's centre in the entry frame [m].
     center_local: (f64, f64),
     /// Second tangent point and the outgoing tangent in the entry frame: the exit frame's origin and
@@ -183,32 +185,47 @@ const GAUSS4_NODES: [f64; 2] = [0.339_981_043_584_856_3, 0.861_136_311_594_052_6
 /// The weights of [`GAUSS4_NODES`].
 const GAUSS4_WEIGHTS: [f64; 2] = [0.652_145_154_862_546_1, 0.347_854_845_137_453_9];
 
-/// The entry spiral of one turn: length, end curvature and a table of its points, tangents and
-/// curvatures at `TABLE_INTERVALS + 1` equally spaced arclengths, from which a point at any arclength is
-/// the quintic Hermite interpolant (position, tangent and curvature match at both ends of the interval:
-/// error of order `h^6`, below 1e-9 m on any turn of this module). Built once per corner, so the
-/// per-step projection needs no quadrature.
+/// The entry spiral of one turn: length, end curvature and a table of its points, tangents, curvatures,
+/// tangent angles and curvature rates at `TABLE_INTERVALS + 1` equally spaced arclengths. Between the
+/// points, the position and the tangent angle are the quintic Hermite interpolants (value, first and
+/// second derivative match at both ends of the interval: error of order `h^6`, below 1e-9 m and 1e-9 rad on
+/// any turn of this module), so a point, its tangent and its curvature cost a few polynomial terms and no
+/// trigonometry. Built once per corner.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Spiral {
     /// Length `L` [m] (0: no spiral).
     length: f64,
     /// Curvature at the end [1/m].
     kappa_end: f64,
-    /// `(x, y, cos phi, sin phi, kappa)` at `sigma_j = j L / TABLE_INTERVALS` in the entry frame.
-    nodes: [[f64; 5]; TABLE_INTERVALS + 1],
+    /// `(x, y, cos phi, sin phi, kappa, phi, kappa')` at `sigma_j = j L / TABLE_INTERVALS`, in the
+    /// spiral's frame.
+    nodes: [[f64; 7]; TABLE_INTERVALS + 1],
+}
+
+/// A point of a [`Spiral`]: position, first and second derivatives in arclength, tangent angle and
+/// curvature.
+#[derive(Clone, Copy, Debug)]
+struct SpiralPoint {
+    p: (f64, f64),
+    d1: (f64, f64),
+    d2: (f64, f64),
+    phi: f64,
+    kappa: f64,
 }
 
 impl Spiral {
     /// The spiral of length `length` ending at curvature `kappa_end`; both not positive: none.
     fn new(kappa_end: f64, length: f64) -> Self {
-        let mut nodes = [[0.0; 5]; TABLE_INTERVALS + 1];
+        use core::f64::consts::TAU;
+        let mut nodes = [[0.0; 7]; TABLE_INTERVALS + 1];
         if kappa_end > 0.0 && length > 0.0 {
             let h = length / TABLE_INTERVALS as f64;
             let (mut x, mut y) = (0.0, 0.0);
             for (j, node) in nodes.iter_mut().enumerate() {
                 let s0 = h * j as f64;
                 let (phi, kappa) = spiral_heading(kappa_end, length, s0);
-                *node = [x, y, cos(phi), sin(phi), kappa];
+                let rate = kappa_end / length * (1.0 - cos(TAU * s0 / length));
+                *node = [x, y, cos(phi), sin(phi), kappa, phi, rate];
                 // int_{s0}^{s0 + h} exp(i phi(s)) ds by Gauss–Legendre, for the next node.
                 let mid = s0 + 0.5 * h;
                 for (&xi, &w) in GAUSS4_NODES.iter().zip(GAUSS4_WEIGHTS.iter()) {
@@ -223,68 +240,117 @@ impl Spiral {
         Self { length, kappa_end, nodes }
     }
 
-    /// Position, tangent angle and curvature at arclength `sigma` (clamped to the spiral's end); before
-    /// the spiral (`sigma <= 0`) or without one, the line `(sigma, 0)`.
-    fn at(&self, sigma: f64) -> ((f64, f64), f64, f64) {
-        if self.kappa_end <= 0.0 || self.length <= 0.0 || sigma <= 0.0 {
-            return ((sigma, 0.0), 0.0, 0.0);
-        }
-        let sigma = sigma.min(self.length);
+    /// Whether there is a spiral at all.
+    fn exists(&self) -> bool {
+        self.kappa_end > 0.0 && self.length > 0.0
+    }
+
+    /// The point at arclength `sigma`, clamped to `[0, L]` (callers handle the line before the spiral).
+    fn eval(&self, sigma: f64) -> SpiralPoint {
         let h = self.length / TABLE_INTERVALS as f64;
+        let sigma = sigma.clamp(0.0, self.length);
         let j = ((sigma / h) as usize).min(TABLE_INTERVALS - 1);
         let (Some(a), Some(b)) = (self.nodes.get(j), self.nodes.get(j + 1)) else {
-            return ((sigma, 0.0), 0.0, 0.0); // unreachable: j + 1 <= TABLE_INTERVALS
+            // Unreachable: j + 1 <= TABLE_INTERVALS.
+            return SpiralPoint { p: (sigma, 0.0), d1: (1.0, 0.0), d2: (0.0, 0.0), phi: 0.0, kappa: 0.0 };
         };
         let u = sigma / h - j as f64;
         let (u2, u3) = (u * u, u * u * u);
         let (u4, u5) = (u3 * u, u3 * u2);
-        // Quintic Hermite basis: values, first and second derivatives at u = 0 and u = 1.
-        let h0 = 1.0 - 10.0 * u3 + 15.0 * u4 - 6.0 * u5;
-        let h1 = u - 6.0 * u3 + 8.0 * u4 - 3.0 * u5;
-        let h2 = 0.5 * (u2 - 3.0 * u3 + 3.0 * u4 - u5);
-        let h3 = 10.0 * u3 - 15.0 * u4 + 6.0 * u5;
-        let h4 = -4.0 * u3 + 7.0 * u4 - 3.0 * u5;
-        let h5 = 0.5 * (u3 - 2.0 * u4 + u5);
-        // p' = t = (cos phi, sin phi), p'' = kappa n = kappa (-sin phi, cos phi); d/du = h d/dsigma.
+        // Quintic Hermite basis (values, first and second derivatives at u = 0 and u = 1) and its
+        // derivatives in u.
+        let w = [
+            1.0 - 10.0 * u3 + 15.0 * u4 - 6.0 * u5,
+            u - 6.0 * u3 + 8.0 * u4 - 3.0 * u5,
+            0.5 * (u2 - 3.0 * u3 + 3.0 * u4 - u5),
+            10.0 * u3 - 15.0 * u4 + 6.0 * u5,
+            -4.0 * u3 + 7.0 * u4 - 3.0 * u5,
+            0.5 * (u3 - 2.0 * u4 + u5),
+        ];
+        let w1 = [
+            -30.0 * u2 + 60.0 * u3 - 30.0 * u4,
+            1.0 - 18.0 * u2 + 32.0 * u3 - 15.0 * u4,
+            0.5 * (2.0 * u - 9.0 * u2 + 12.0 * u3 - 5.0 * u4),
+            30.0 * u2 - 60.0 * u3 + 30.0 * u4,
+            -12.0 * u2 + 28.0 * u3 - 15.0 * u4,
+            0.5 * (3.0 * u2 - 8.0 * u3 + 5.0 * u4),
+        ];
+        let w2 = [
+            -60.0 * u + 180.0 * u2 - 120.0 * u3,
+            -36.0 * u + 96.0 * u2 - 60.0 * u3,
+            0.5 * (2.0 - 18.0 * u + 36.0 * u2 - 20.0 * u3),
+            60.0 * u - 180.0 * u2 + 120.0 * u3,
+            -24.0 * u + 84.0 * u2 - 60.0 * u3,
+            0.5 * (6.0 * u - 24.0 * u2 + 20.0 * u3),
+        ];
         let hh = h * h;
-        let x = h0 * a[0] + h1 * h * a[2] - h2 * hh * a[4] * a[3] + h3 * b[0] + h4 * h * b[2] - h5 * hh * b[4] * b[3];
-        let y = h0 * a[1] + h1 * h * a[3] + h2 * hh * a[4] * a[2] + h3 * b[1] + h4 * h * b[3] + h5 * hh * b[4] * b[2];
-        let (phi, kappa) = spiral_heading(self.kappa_end, self.length, sigma);
-        ((x, y), phi, kappa)
+        // Data per basis function: p, h p' = h t, h^2 p'' = h^2 kappa n, for x and y; phi, h kappa,
+        // h^2 kappa' for the angle.
+        let xs = [a[0], h * a[2], -hh * a[4] * a[3], b[0], h * b[2], -hh * b[4] * b[3]];
+        let ys = [a[1], h * a[3], hh * a[4] * a[2], b[1], h * b[3], hh * b[4] * b[2]];
+        let ps = [a[5], h * a[4], hh * a[6], b[5], h * b[4], hh * b[6]];
+        let dot = |wk: &[f64; 6], v: &[f64; 6]| wk.iter().zip(v.iter()).map(|(p, q)| p * q).sum::<f64>();
+        SpiralPoint {
+            p: (dot(&w, &xs), dot(&w, &ys)),
+            d1: (dot(&w1, &xs) / h, dot(&w1, &ys) / h),
+            d2: (dot(&w2, &xs) / hh, dot(&w2, &ys) / hh),
+            phi: dot(&w, &ps),
+            kappa: dot(&w1, &ps) / h,
+        }
+    }
+
+    /// Position, tangent angle and curvature at arclength `sigma` (clamped to the spiral's end); before
+    /// the spiral (`sigma <= 0`) or without one, the line `(sigma, 0)`.
+    fn at(&self, sigma: f64) -> ((f64, f64), f64, f64) {
+        if !self.exists() || sigma <= 0.0 {
+            return ((sigma, 0.0), 0.0, 0.0);
+        }
+        let e = self.eval(sigma);
+        (e.p, e.phi, e.kappa)
     }
 }
 
-/// The projection of `q` (entry frame) on the entry spiral and the line before it: arclength `sigma`
-/// from the tangent point (negative before it), tangent angle and curvature there, and `q`'s offset
-/// towards the inside of the turn.
-fn project_entry(spiral: &Spiral, q: (f64, f64)) -> (f64, f64, f64, f64) {
+/// Where a point is with respect to a spiral and the line before it: arclength `sigma` from where the
+/// spiral leaves its leg (negative before it), tangent angle, curvature, the point's offset towards the
+/// inside of the turn, and the unit tangent, all in the spiral's frame.
+struct Projection {
+    sigma: f64,
+    phi: f64,
+    kappa: f64,
+    y_in: f64,
+    tangent: (f64, f64),
+}
+
+/// The projection of `q` (the spiral's frame) on the spiral and the line before it.
+fn project_entry(spiral: &Spiral, q: (f64, f64)) -> Projection {
     let length = spiral.length;
-    if spiral.kappa_end <= 0.0 || length <= 0.0 || q.0 <= 0.0 {
-        return (q.0, 0.0, 0.0, q.1);
+    if !spiral.exists() || q.0 <= 0.0 {
+        return Projection { sigma: q.0, phi: 0.0, kappa: 0.0, y_in: q.1, tangent: (1.0, 0.0) };
     }
-    // Newton on g(sigma) = (q - c) . t = 0, g' = -1 + kappa (q - c) . n, from the along-track
-    // coordinate; clamped to the spiral (the arc and the line continue it with the same tangent).
+    // Newton on g(sigma) = (q - p) . p' = 0, g' = -|p'|^2 + (q - p) . p'' (the nearest point of the
+    // interpolated curve), from the along-track coordinate; clamped to the spiral (the arc and the line
+    // continue it with the same tangent).
     let mut sigma = q.0.min(length);
-    let mut at = spiral.at(sigma);
+    let mut at = spiral.eval(sigma);
     for _ in 0..NEWTON_STEPS {
-        let ((cx, cy), phi, kappa) = at;
-        let (st, ct) = (sin(phi), cos(phi));
-        let (dx, dy) = (q.0 - cx, q.1 - cy);
-        let g = dx * ct + dy * st;
-        let slope = -1.0 + kappa * (-dx * st + dy * ct);
+        let (dx, dy) = (q.0 - at.p.0, q.1 - at.p.1);
+        let g = dx * at.d1.0 + dy * at.d1.1;
+        let slope = -(at.d1.0 * at.d1.0 + at.d1.1 * at.d1.1) + dx * at.d2.0 + dy * at.d2.1;
         if slope >= -1e-9 {
             break; // beyond the spiral's centre of curvature: no better projection
         }
         let next = (sigma - g / slope).clamp(0.0, length);
         let step = next - sigma;
         sigma = next;
-        at = spiral.at(sigma);
+        at = spiral.eval(sigma);
         if step.abs() < 1e-12 {
             break;
         }
     }
-    let ((cx, cy), phi, kappa) = at;
-    (sigma, phi, kappa, -(q.0 - cx) * sin(phi) + (q.1 - cy) * cos(phi))
+    let norm = sqrt(at.d1.0 * at.d1.0 + at.d1.1 * at.d1.1);
+    let t = (at.d1.0 / norm, at.d1.1 / norm);
+    let y_in = -(q.0 - at.p.0) * t.1 + (q.1 - at.p.1) * t.0;
+    Projection { sigma, phi: at.phi, kappa: at.kappa, y_in, tangent: t }
 }
 
 /// The end point and tangent angle of a spiral of length `length` ending at curvature `kappa_end`, by
@@ -408,6 +474,7 @@ impl Fillet {
             transition: shape.entry.length,
             exit_transition: shape.exit.length,
             origin,
+            dir_in: (ct, st),
             center_local: c,
             exit_origin,
             exit_dir,
@@ -442,7 +509,7 @@ impl Fillet {
     pub fn locate(&self, x: f64, y: f64, x_dot: f64, y_dot: f64) -> ArcLocal {
         let side = self.turn.signum();
         let abs_turn = self.turn.abs();
-        let (ci, si) = (cos(self.psi_in), sin(self.psi_in));
+        let (ci, si) = self.dir_in;
         // NED -> entry frame.
         let (dx, dy) = (x - self.origin.0, y - self.origin.1);
         let q = (dx * ci + dy * si, side * (-dx * si + dy * ci));
@@ -456,24 +523,30 @@ impl Fillet {
         let mid = 0.5 * (p1 + abs_turn - p2);
         let from_mid = ssa(atan2(rx, -ry) - mid);
         let arc_half = 0.5 * (abs_turn - p1 - p2).max(0.0);
-        // (arclength from the first tangent point, tangent angle, curvature, inward offset), entry frame.
-        let (s, heading, kappa, y_in) = if d <= 0.0 {
-            (0.0, 0.0, 0.0, 0.0)
+        // (arclength from the first tangent point, tangent angle, curvature, inward offset, unit tangent
+        // (cos, sin) of the tangent angle), entry frame.
+        let (s, heading, kappa, y_in, (ct, st)) = if d <= 0.0 {
+            (0.0, 0.0, 0.0, 0.0, (1.0, 0.0))
         } else if from_mid.abs() <= arc_half || (from_mid < 0.0 && self.shared.0) || (from_mid > 0.0 && self.shared.1) {
             // On the arc, or on its circle beyond a shared leg's end (the neighbour's arc continues it).
+            // The radial direction (sin heading, -cos heading) gives the tangent without trigonometry.
             let heading = mid + from_mid;
-            (self.transition + self.radius * (heading - p1), heading, 1.0 / self.radius, self.radius - d)
+            let s = self.transition + self.radius * (heading - p1);
+            (s, heading, 1.0 / self.radius, self.radius - d, (-ry / d, rx / d))
         } else if from_mid < 0.0 {
-            project_entry(&self.entry, q)
+            let e = project_entry(&self.entry, q);
+            (e.sigma, e.phi, e.kappa, e.y_in, e.tangent)
         } else {
             // The exit frame: x back along the outgoing leg, y towards the inside of the turn.
             let (ex, ey) = (q.0 - self.exit_origin.0, q.1 - self.exit_origin.1);
             let (ox, oy) = self.exit_dir;
             let back = (-(ex * ox + ey * oy), -ex * oy + ey * ox);
-            let (sigma, phi, kappa, y_in) = project_entry(&self.exit, back);
-            (total - sigma, abs_turn - phi, kappa, y_in)
+            let e = project_entry(&self.exit, back);
+            // The forward tangent is minus the backward one mapped back: t_b.x t_out - t_b.y n_out.
+            let (tx, ty) = e.tangent;
+            let t = (tx * ox + ty * oy, tx * oy - ty * ox);
+            (total - e.sigma, abs_turn - e.phi, e.kappa, e.y_in, t)
         };
-        let (st, ct) = (sin(heading), cos(heading));
         // Serret–Frenet rates in the entry frame, then back to NED signs.
         let along = q_dot.0 * ct + q_dot.1 * st;
         let y_in_dot = -q_dot.0 * st + q_dot.1 * ct;
@@ -527,7 +600,8 @@ mod tests {
     #[test]
     fn the_spiral_table_interpolates_the_spirals_integral() {
         // Spirals that turn by up to pi/2 (the most a turn's spiral can), short and long: the interpolated
-        // points within 1e-9 m of the quadrature, the tangent and curvature exact.
+        // points within 1e-9 m of the quadrature, the tangent angle within 1e-9 rad and the curvature
+        // within 1e-7 / m of the analytic ones.
         for (kappa_end, length) in [(0.2, 8.0), (1.0 / 3.0, 3.0 * core::f64::consts::PI), (2.0, 0.5), (0.05, 30.0)] {
             let sp = Spiral::new(kappa_end, length);
             for k in 0..=200 {
@@ -539,7 +613,7 @@ mod tests {
                     "{kappa_end} {length} at {sigma}: {x} {y} vs {xr} {yr}"
                 );
                 let (phir, kappar) = spiral_heading(kappa_end, length, sigma);
-                assert!(phi == phir && kappa == kappar);
+                assert!((phi - phir).abs() < 1e-9 && (kappa - kappar).abs() < 1e-7, "{phi} {phir} {kappa} {kappar}");
             }
             // The end: tangent turned by L / (2 R), curvature 1 / R.
             let (_, phi, kappa) = sp.at(length);
