@@ -31,10 +31,10 @@
 //!
 //! Spiral coordinates: in a spiral's own frame (origin where it leaves its leg, `x` along the leg towards
 //! the corner, `y` towards the inside of the turn) the spiral is `x + i y = int_0^sigma exp(i phi(s)) ds`,
-//! tabulated once per corner by 4-point Gauss–Legendre quadrature over 32 intervals and interpolated
-//! between the table's points by quintic Hermite polynomials (position, tangent and curvature match at the
-//! points: below 1e-9 m), so the per-step projection costs a few polynomial evaluations and two sine pairs
-//! per Newton step, no quadrature. The arc's centre `C` is `R` inside each spiral's end, so it lies
+//! tabulated once per corner by 4-point Gauss–Legendre quadrature over 32 intervals; between the table's
+//! points the position and the tangent angle are quintic Hermite polynomials (value, first and second
+//! derivative match at the points: below 1e-9 m and 1e-9 rad), so the per-step projection costs a few
+//! polynomial evaluations per Newton step, no quadrature and no trigonometry. The arc's centre `C` is `R` inside each spiral's end, so it lies
 //! `c1_y` inside the incoming line and `c2_y` inside the outgoing one; with the waypoint `W` at `(T_in, 0)`
 //! of the entry frame, `C = W + alpha t_in + c1_y n_in` with `alpha = (c1_y cos theta - c2_y) / sin theta`,
 //! so `T_in = c1_x - alpha` and `T_out = c2_x + alpha cos theta + c1_y sin theta` (`R tan(theta / 2)` each
