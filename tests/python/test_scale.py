@@ -97,7 +97,14 @@ def test_maps_and_line_report(tmp_path):
     rows = export.line_report(res)
     survey_lines = [r for r in rows[1::2]]  # legs 1, 3, ...: the 80 m survey lines
     assert all(r["xte_rms_m"] < 0.1 and r["depth_err_rms_m"] < 0.05 for r in survey_lines)
-    assert all(r["duration_s"] == pytest.approx(r["length_m"] / 0.5, rel=0.1) for r in survey_lines)
+    # Each line's time is the time its segment was active, at U_d = 0.5 m/s along the path: the fillet turns
+    # take their tangent lengths off the line's ends, so the distance is the path coordinate's advance
+    # while the segment was active, not the line's length.
+    seg, s = np.asarray(res.segment), np.asarray(res.s)
+    for r in survey_lines:
+        on = np.flatnonzero(seg == r["line"])
+        assert r["duration_s"] == pytest.approx((s[on[-1]] - s[on[0]]) / 0.5, rel=0.1)
+        assert 0.7 * r["length_m"] / 0.5 < r["duration_s"] < 1.1 * r["length_m"] / 0.5
 
 
 def test_kml_escapes_names(tmp_path):
