@@ -204,26 +204,39 @@ impl RbfBasis {
         aw.eval(xw, &mut gw);
         ar.eval(xr, &mut gr);
         let n = self.len();
-        // The (w, r) plane once, g_w[j] g_r[k] at j n_r + k, then n_u scaled copies of it:
-        // mu[i (n_w n_r) + j n_r + k] = g_u[i] (g_w[j] g_r[k]) (node order: r fastest, then w, then u).
-        let plane_len = aw.n * ar.n;
-        let mut plane = [0.0; MAX_NODES_PER_AXIS * MAX_NODES_PER_AXIS];
-        let gr = gr.get(..ar.n).unwrap_or(&[]);
-        for (&b, row) in gw.iter().take(aw.n).zip(plane.chunks_exact_mut(ar.n.max(1))) {
-            for (p, &c) in row.iter_mut().zip(gr) {
-                *p = b * c;
-            }
-        }
-        let plane = plane.get(..plane_len).unwrap_or(&[]);
-        for (&a, block) in
-            gu.iter().take(au.n).zip(mu.get_mut(..n).unwrap_or(&mut []).chunks_exact_mut(plane_len.max(1)))
-        {
-            for (m, &p) in block.iter_mut().zip(plane) {
-                *m = a * p;
-            }
+        let (gu, gw, gr) =
+            (gu.get(..au.n).unwrap_or(&[]), gw.get(..aw.n).unwrap_or(&[]), gr.get(..ar.n).unwrap_or(&[]));
+        let mu = mu.get_mut(..n).unwrap_or(&mut []);
+        // The default grid's (w, r) plane with its size known to the compiler (unrolled, vectorised); the
+        // same products either way.
+        if (aw.n, ar.n) == (5, 5) {
+            products::<5, 5>(gu, gw, gr, mu);
+        } else {
+            products::<0, 0>(gu, gw, gr, mu);
         }
         let sq = |g: &[f64], k: usize| g.iter().take(k).map(|v| v * v).sum::<f64>();
-        (n, sq(&gu, au.n) * sq(&gw, aw.n) * sq(gr, ar.n))
+        (n, sq(gu, au.n) * sq(gw, aw.n) * sq(gr, ar.n))
+    }
+}
+
+/// `mu[i (n_w n_r) + j n_r + k] = g_u[i] (g_w[j] g_r[k])` (node order: `r` fastest, then `w`, then `u`): the
+/// `(w, r)` plane once, then `n_u` scaled copies of it. `NW`, `NR` are the plane's sizes when the caller
+/// knows them (so that the compiler does too), or 0 for sizes taken from the slices.
+#[inline]
+fn products<const NW: usize, const NR: usize>(gu: &[f64], gw: &[f64], gr: &[f64], mu: &mut [f64]) {
+    let (nw, nr) = if NW * NR > 0 { (NW, NR) } else { (gw.len(), gr.len()) };
+    let plane_len = nw * nr;
+    let mut plane = [0.0; MAX_NODES_PER_AXIS * MAX_NODES_PER_AXIS];
+    for (&b, row) in gw.iter().take(nw).zip(plane.chunks_exact_mut(nr.max(1))) {
+        for (p, &c) in row.iter_mut().zip(gr.iter().take(nr)) {
+            *p = b * c;
+        }
+    }
+    let plane = plane.get(..plane_len).unwrap_or(&[]);
+    for (&a, block) in gu.iter().zip(mu.chunks_exact_mut(plane_len.max(1))) {
+        for (m, &p) in block.iter_mut().zip(plane) {
+            *m = a * p;
+        }
     }
 }
 
@@ -324,6 +337,22 @@ mod tests {
         assert_eq!(cfg.validate().unwrap_err().field(), Some("controller.naismc.rbf.width_scale"));
         let cfg = RbfConfig { lower: [f64::NAN, 0.0, 0.0], ..RbfConfig::default() };
         assert_eq!(cfg.validate().unwrap_err().field(), Some("controller.naismc.rbf.lower"));
+    }
+
+    /// The products with the plane's size known to the compiler are those of the general loop, to the bit.
+    #[test]
+    fn fixed_size_products_equal_the_general_ones() {
+        let g = |s: f64| core::array::from_fn::<f64, 5, _>(|k| (s * (k as f64 + 1.0)).sin().abs() + 0.01);
+        for n_u in [1, 3, 5, 9] {
+            let gu: Vec<f64> = (0..n_u).map(|k| 0.3 + 0.07 * k as f64).collect();
+            let (gw, gr) = (g(0.7), g(1.9));
+            let (mut fixed, mut general) = ([0.0; MAX_NODES], [0.0; MAX_NODES]);
+            let n = n_u * 25;
+            products::<5, 5>(&gu, &gw, &gr, &mut fixed[..n]);
+            products::<0, 0>(&gu, &gw, &gr, &mut general[..n]);
+            assert!(fixed[..n].iter().all(|&m| m > 0.0));
+            assert_eq!(fixed.map(f64::to_bits), general.map(f64::to_bits), "n_u = {n_u}");
+        }
     }
 
     #[test]
