@@ -125,27 +125,41 @@ impl Shape {
     /// have the mean curvature rate `1 / (R L)`; with less course change than they make, both are
     /// shortened by the same factor and meet without an arc at a curvature above `1 / R`.
     fn new(abs_turn: f64, radius: f64, l_in: f64, l_out: f64) -> Self {
-        let sum = l_in + l_out;
-        let lambda = if sum > 0.0 { sqrt(2.0 * radius * abs_turn / sum).min(1.0) } else { 1.0 };
-        let r_min = radius / lambda;
+        let (lambda, r_min) = spiral_scale(abs_turn, radius, l_in, l_out);
         let kappa = 1.0 / r_min;
         let spiral = |l: f64| if l > 0.0 { Spiral::new(kappa, lambda * l) } else { Spiral::new(0.0, 0.0) };
         let (entry, exit) = (spiral(l_in), spiral(l_out));
-        // Each spiral's end, and the arc's centre R inside it, in the spiral's own frame.
-        let centre_of = |sp: &Spiral| {
+        let end_of = |sp: &Spiral| {
             let (end, phi, _) = sp.at(sp.length);
-            (end.0 - r_min * sin(phi), end.1 + r_min * cos(phi))
+            (end, phi)
         };
-        let (c1, c2) = (centre_of(&entry), centre_of(&exit));
-        // The centre lies c1.y inside the incoming line and c2.y inside the outgoing one. With the
-        // waypoint W at the entry frame's (T_in, 0) and the outgoing tangent (cos theta, sin theta):
-        // C = W + alpha t_in + c1.y n_in with -alpha sin theta + c1.y cos theta = c2.y.
-        let (ct, st) = (cos(abs_turn), sin(abs_turn));
-        let alpha = (c1.1 * ct - c2.1) / st;
-        let tangent_in = c1.0 - alpha;
-        let tangent_out = c2.0 + alpha * ct + c1.1 * st;
+        let (c1, tangent_in, tangent_out) = place(abs_turn, r_min, end_of(&entry), end_of(&exit));
         Self { entry, exit, r_min, center: c1, tangent_in, tangent_out }
     }
+}
+
+/// The spirals' common shortening factor `lambda` and the smallest radius `R / lambda` of a turn by
+/// `abs_turn` with arc radius `radius` and spirals of `l_in`, `l_out` (mean curvature rate `1 / (R L)`:
+/// with less course change than the spirals make, both shorten by `lambda < 1` and meet without an arc).
+fn spiral_scale(abs_turn: f64, radius: f64, l_in: f64, l_out: f64) -> (f64, f64) {
+    let sum = l_in + l_out;
+    let lambda = if sum > 0.0 { sqrt(2.0 * radius * abs_turn / sum).min(1.0) } else { 1.0 };
+    (lambda, radius / lambda)
+}
+
+/// Places the arc of radius `r_min` between the spirals ending at `end_in` and `end_out` (end point and
+/// tangent angle in each spiral's frame): the arc's centre in the entry frame and the tangent lengths
+/// `(T_in, T_out)` (module documentation).
+fn place(abs_turn: f64, r_min: f64, end_in: ((f64, f64), f64), end_out: ((f64, f64), f64)) -> ((f64, f64), f64, f64) {
+    // Each spiral's end, and the arc's centre R inside it, in the spiral's own frame.
+    let centre = |((x, y), phi): ((f64, f64), f64)| (x - r_min * sin(phi), y + r_min * cos(phi));
+    let (c1, c2) = (centre(end_in), centre(end_out));
+    // The centre lies c1.y inside the incoming line and c2.y inside the outgoing one. With the waypoint W
+    // at the entry frame's (T_in, 0) and the outgoing tangent (cos theta, sin theta):
+    // C = W + alpha t_in + c1.y n_in with -alpha sin theta + c1.y cos theta = c2.y.
+    let (ct, st) = (cos(abs_turn), sin(abs_turn));
+    let alpha = (c1.1 * ct - c2.1) / st;
+    (c1, c1.0 - alpha, c2.0 + alpha * ct + c1.1 * st)
 }
 
 /// Where the vehicle is with respect to a fillet.
@@ -181,9 +195,33 @@ const TABLE_INTERVALS: usize = 32;
 
 /// Gauss–Legendre nodes on `[-1, 1]` (positive half) and weights, 4 points: the integral over one table
 /// interval (at most `L / 32` long, the tangent turning by at most `pi / 64` over it) to round-off.
-const GAUSS4_NODES: [f64; 2] = [0.339_981_043_584_856_3, 0.861_136_311_594_052_6];
-/// The weights of [`GAUSS4_NODES`].
-const GAUSS4_WEIGHTS: [f64; 2] = [0.652_145_154_862_546_1, 0.347_854_845_137_453_9];
+const GAUSS4: [(f64, f64); 2] =
+    [(0.339_981_043_584_856_3, 0.652_145_154_862_546_1), (0.861_136_311_594_052_6, 0.347_854_845_137_453_9)];
+
+/// 10-point Gauss–Legendre nodes (positive half) and weights: a whole spiral (its tangent turns by at
+/// most `pi / 2`) to about 1e-12.
+const GAUSS10: [(f64, f64); 5] = [
+    (0.148_874_338_981_631_2, 0.295_524_224_714_752_9),
+    (0.433_395_394_129_247_2, 0.269_266_719_309_996_3),
+    (0.679_409_568_299_024_4, 0.219_086_362_515_982),
+    (0.865_063_366_688_984_5, 0.149_451_349_150_580_6),
+    (0.973_906_528_517_171_7, 0.066_671_344_308_688_1),
+];
+
+/// `int_a^b exp(i phi(s)) ds` along the spiral of length `length` ending at curvature `kappa_end`, by the
+/// symmetric Gauss–Legendre rule `rule` (positive nodes and their weights).
+fn spiral_integral(kappa_end: f64, length: f64, a: f64, b: f64, rule: &[(f64, f64)]) -> (f64, f64) {
+    let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
+    let (mut x, mut y) = (0.0, 0.0);
+    for &(xi, w) in rule {
+        for s in [mid - half * xi, mid + half * xi] {
+            let (phi, _) = spiral_heading(kappa_end, length, s);
+            x += half * w * cos(phi);
+            y += half * w * sin(phi);
+        }
+    }
+    (x, y)
+}
 
 /// The entry spiral of one turn: length, end curvature and a table of its points, tangents, curvatures,
 /// tangent angles and curvature rates at `TABLE_INTERVALS + 1` equally spaced arclengths. Between the
@@ -227,14 +265,9 @@ impl Spiral {
                 let rate = kappa_end / length * (1.0 - cos(TAU * s0 / length));
                 *node = [x, y, cos(phi), sin(phi), kappa, phi, rate];
                 // int_{s0}^{s0 + h} exp(i phi(s)) ds by Gauss–Legendre, for the next node.
-                let mid = s0 + 0.5 * h;
-                for (&xi, &w) in GAUSS4_NODES.iter().zip(GAUSS4_WEIGHTS.iter()) {
-                    for s in [mid - 0.5 * h * xi, mid + 0.5 * h * xi] {
-                        let (phi, _) = spiral_heading(kappa_end, length, s);
-                        x += 0.5 * h * w * cos(phi);
-                        y += 0.5 * h * w * sin(phi);
-                    }
-                }
+                let (dx, dy) = spiral_integral(kappa_end, length, s0, s0 + h, &GAUSS4);
+                x += dx;
+                y += dy;
             }
         }
         Self { length, kappa_end, nodes }
@@ -356,42 +389,19 @@ fn project_entry(spiral: &Spiral, q: (f64, f64)) -> Projection {
 /// The end point and tangent angle of a spiral of length `length` ending at curvature `kappa_end`, by
 /// 10-point Gauss–Legendre quadrature (for deciding a turn's shape; the turn itself uses the table).
 fn spiral_end(kappa_end: f64, length: f64) -> ((f64, f64), f64) {
-    const GL10: [(f64, f64); 5] = [
-        (0.148_874_338_981_631_2, 0.295_524_224_714_752_9),
-        (0.433_395_394_129_247_2, 0.269_266_719_309_996_3),
-        (0.679_409_568_299_024_4, 0.219_086_362_515_982),
-        (0.865_063_366_688_984_5, 0.149_451_349_150_580_6),
-        (0.973_906_528_517_171_7, 0.066_671_344_308_688_1),
-    ];
     if kappa_end <= 0.0 || length <= 0.0 {
         return ((0.0, 0.0), 0.0);
     }
-    let half = 0.5 * length;
-    let (mut x, mut y) = (0.0, 0.0);
-    for (xi, w) in GL10 {
-        for s in [half * (1.0 - xi), half * (1.0 + xi)] {
-            let (phi, _) = spiral_heading(kappa_end, length, s);
-            x += half * w * cos(phi);
-            y += half * w * sin(phi);
-        }
-    }
-    ((x, y), 0.5 * kappa_end * length)
+    (spiral_integral(kappa_end, length, 0.0, length, &GAUSS10), 0.5 * kappa_end * length)
 }
 
 /// Tangent lengths `(T_in, T_out)` of a turn by `abs_turn` with arc radius `radius` and spirals of `l_in`
 /// and `l_out` (the geometry of [`Shape::new`] from the spirals' end points alone).
 fn tangent_lengths(abs_turn: f64, radius: f64, l_in: f64, l_out: f64) -> (f64, f64) {
-    let sum = l_in + l_out;
-    let lambda = if sum > 0.0 { sqrt(2.0 * radius * abs_turn / sum).min(1.0) } else { 1.0 };
-    let r_min = radius / lambda;
-    let centre = |l: f64| {
-        let ((x, y), phi) = spiral_end(1.0 / r_min, lambda * l);
-        (x - r_min * sin(phi), y + r_min * cos(phi))
-    };
-    let (c1, c2) = (centre(l_in), centre(l_out));
-    let (ct, st) = (cos(abs_turn), sin(abs_turn));
-    let alpha = (c1.1 * ct - c2.1) / st;
-    (c1.0 - alpha, c2.0 + alpha * ct + c1.1 * st)
+    let (lambda, r_min) = spiral_scale(abs_turn, radius, l_in, l_out);
+    let end = |l: f64| spiral_end(1.0 / r_min, lambda * l);
+    let (_, t_in, t_out) = place(abs_turn, r_min, end(l_in), end(l_out));
+    (t_in, t_out)
 }
 
 /// The signed course change at waypoint `k` of `path`, and the lengths of its legs in and out, when it
@@ -569,32 +579,13 @@ mod tests {
     use crate::math::tan;
     use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, TAU};
 
-    /// 10-point Gauss–Legendre nodes on `[-1, 1]` (positive half) and weights.
-    const GL10: [(f64, f64); 5] = [
-        (0.148_874_338_981_631_2, 0.295_524_224_714_752_9),
-        (0.433_395_394_129_247_2, 0.269_266_719_309_996_3),
-        (0.679_409_568_299_024_4, 0.219_086_362_515_982),
-        (0.865_063_366_688_984_5, 0.149_451_349_150_580_6),
-        (0.973_906_528_517_171_7, 0.066_671_344_308_688_1),
-    ];
-
     /// `int_0^sigma exp(i phi(s)) ds` by composite 10-point Gauss–Legendre over 64 pieces: the
     /// reference the table is checked against.
     fn spiral_by_quadrature(kappa_end: f64, length: f64, sigma: f64) -> (f64, f64) {
-        let pieces = 64;
-        let h = sigma / f64::from(pieces);
-        let (mut x, mut y) = (0.0, 0.0);
-        for k in 0..pieces {
-            let mid = h * (f64::from(k) + 0.5);
-            for (xi, w) in GL10 {
-                for s in [mid - 0.5 * h * xi, mid + 0.5 * h * xi] {
-                    let (phi, _) = spiral_heading(kappa_end, length, s);
-                    x += 0.5 * h * w * cos(phi);
-                    y += 0.5 * h * w * sin(phi);
-                }
-            }
-        }
-        (x, y)
+        let h = sigma / 64.0;
+        (0..64)
+            .map(|k| spiral_integral(kappa_end, length, h * f64::from(k), h * f64::from(k + 1), &GAUSS10))
+            .fold((0.0, 0.0), |(x, y), (dx, dy)| (x + dx, y + dy))
     }
 
     #[test]
