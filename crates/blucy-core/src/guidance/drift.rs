@@ -137,6 +137,9 @@ pub struct DriftState {
     pub beta_hat: f64,
     /// Earth-frame current estimate `(north, east)` [m/s].
     pub current: (f64, f64),
+    /// The sideslip filter's `exp(-dt / T)` for the `(dt, T)` it was last evaluated at (the guidance runs
+    /// at a fixed period: one `exp` per run, not per step).
+    decay: (f64, f64, f64),
 }
 
 /// Below this ground speed [m/s] the measured sideslip is undefined and taken as 0.
@@ -204,7 +207,14 @@ impl DriftState {
                 let beta_dot = if tc > 0.0 { (measured - beta) / tc } else { 0.0 };
                 if dt_ok {
                     // The exact discretisation of the first-order filter (stable for any dt).
-                    self.beta_hat = if tc > 0.0 { measured + (beta - measured) * exp(-i.dt / tc) } else { measured };
+                    self.beta_hat = if tc > 0.0 {
+                        if self.decay.0 != i.dt || self.decay.1 != tc {
+                            self.decay = (i.dt, tc, exp(-i.dt / tc));
+                        }
+                        measured + (beta - measured) * self.decay.2
+                    } else {
+                        measured
+                    };
                 }
                 if tc > 0.0 {
                     DriftOutput { y_s: i.y_e, y_s_rate_extra: 0.0, beta, beta_dot }

@@ -198,8 +198,7 @@ const TABLE_INTERVALS: usize = 32;
 const GAUSS4: [(f64, f64); 2] =
     [(0.339_981_043_584_856_3, 0.652_145_154_862_546_1), (0.861_136_311_594_052_6, 0.347_854_845_137_453_9)];
 
-/// 10-point Gauss–Legendre nodes (positive half) and weights: a whole spiral (its tangent turns by at
-/// most `pi / 2`) to about 1e-12.
+/// 10-point Gauss–Legendre nodes (positive half) and weights (a quarter of a spiral to round-off).
 const GAUSS10: [(f64, f64); 5] = [
     (0.148_874_338_981_631_2, 0.295_524_224_714_752_9),
     (0.433_395_394_129_247_2, 0.269_266_719_309_996_3),
@@ -387,12 +386,20 @@ fn project_entry(spiral: &Spiral, q: (f64, f64)) -> Projection {
 }
 
 /// The end point and tangent angle of a spiral of length `length` ending at curvature `kappa_end`, by
-/// 10-point Gauss–Legendre quadrature (for deciding a turn's shape; the turn itself uses the table).
+/// Gauss–Legendre quadrature (for deciding a turn's shape and scale before its tables are built).
 fn spiral_end(kappa_end: f64, length: f64) -> ((f64, f64), f64) {
     if kappa_end <= 0.0 || length <= 0.0 {
         return ((0.0, 0.0), 0.0);
     }
-    (spiral_integral(kappa_end, length, 0.0, length, &GAUSS10), 0.5 * kappa_end * length)
+    // Four pieces of 10-point Gauss–Legendre: within 1e-13 of the table's end on any spiral here.
+    let q = 0.25 * length;
+    let (mut x, mut y) = (0.0, 0.0);
+    for k in 0..4 {
+        let (dx, dy) = spiral_integral(kappa_end, length, q * f64::from(k), q * f64::from(k + 1), &GAUSS10);
+        x += dx;
+        y += dy;
+    }
+    ((x, y), 0.5 * kappa_end * length)
 }
 
 /// Tangent lengths `(T_in, T_out)` of a turn by `abs_turn` with arc radius `radius` and spirals of `l_in`
@@ -459,11 +466,10 @@ impl Fillet {
         let l_in = if sharing.0 { 0.0 } else { transition };
         let l_out = if sharing.1 { 0.0 } else { transition };
         // The configured shape, then scaled down to fit half of each leg.
-        let mut shape = Shape::new(abs_turn, radius, l_in, l_out);
-        let k = (0.5 * inc.length_xy / shape.tangent_in).min(0.5 * out.length_xy / shape.tangent_out);
-        if k < 1.0 {
-            shape = Shape::new(abs_turn, radius * k, l_in * k, l_out * k);
-        }
+        // (The scale from the spirals' end points alone, so that the tables are built once.)
+        let (t_in, t_out) = tangent_lengths(abs_turn, radius, l_in, l_out);
+        let k = (0.5 * inc.length_xy / t_in).min(0.5 * out.length_xy / t_out).min(1.0);
+        let shape = Shape::new(abs_turn, radius * k, l_in * k, l_out * k);
         let (ct, st) = inc.tangent();
         let side = turn.signum();
         let t_in = shape.tangent_in;
