@@ -84,7 +84,8 @@ def test_logs_match_the_json(survey):
     ]
 
 
-# The floors of the paper's results (README "Results"), default vehicle and mission, 0.05 s step.
+# Coarse floors of the paper's results through the CLI, default vehicle and mission, 0.05 s step (the close
+# ones, within 1.5x of the measurements in README "Results", are crates/blucy-core/tests/survey.rs).
 CASE1_FLOORS = {
     "xte_rms_straight": 0.05,
     "xte_max_turn": 2.5,
@@ -108,7 +109,7 @@ def test_missions_complete(survey, case):
     ("case", "metric", "floor"),
     [("case_1", k, v) for k, v in CASE1_FLOORS.items()] + [("case_2", k, v) for k, v in CASE2_FLOORS.items()],
 )
-def test_metrics_within_issue_3_floors(survey, case, metric, floor):
+def test_metrics_within_the_cli_floors(survey, case, metric, floor):
     value = json.loads((survey / "metrics.json").read_text())[case]["metrics"][metric]
     assert value <= floor, f"{case} {metric} = {value:.4g} > floor {floor:g}"
 
