@@ -3,7 +3,7 @@
 //! 1-50 m and transition spirals of 0-30 m (0: a circular arc).
 //!
 //! Geometry: walking the turn by its own tangent and curvature (the curvature `locate` reports,
-//! integrated with the midpoint rule in steps of at most 1 cm and 0.002 rad) from the first tangent point ends on the outgoing
+//! integrated with the midpoint rule in steps of at most 1 cm, 0.002 rad and a twentieth of a spiral) from the first tangent point ends on the outgoing
 //! leg at `T` past the waypoint with the outgoing course; on the way the walked point stays on the path
 //! (`y_e` within the walk's own error), the fraction grows from 0 to 1 and the curvature never exceeds
 //! `1 / radius`; the turn fits in half of each leg.
@@ -27,6 +27,7 @@ use blucy_core::guidance::path::Path;
 use blucy_core::math::{cos, sin, ssa};
 use nalgebra::Vector6;
 use proptest::prelude::*;
+use proptest::test_runner::Config as ProptestConfig;
 
 mod common;
 
@@ -82,8 +83,8 @@ proptest! {
         prop_assert!(f.tangent_length <= 0.5 * inc.length_xy.min(out.length_xy) + 1e-9, "{f:?}");
         prop_assert!(f.radius > 0.0 && f.corner_cut() >= -1e-9, "{f:?}");
         let total = f.arc_length();
-        // Steps of at most 1 cm and 0.002 rad of the tightest curvature.
-        let h = 0.01f64.min(0.002 * f.radius);
+        // Steps of at most 1 cm, 0.002 rad of the tightest curvature and a twentieth of a spiral.
+        let h = step_for(&f);
         let n = (total / h).ceil() as usize;
         let h = total / n as f64;
         let start = inc.point_at(inc.length_xy - f.tangent_length);
@@ -114,6 +115,16 @@ proptest! {
             prop_assert!(last.curvature.abs() < 1e-9, "{last:?}");
         }
     }
+
+}
+
+proptest! {
+    // A quarter of the random corners are too tight to fly at U_d within the yaw-rate limit, or leave no
+    // room to settle, and are skipped: room for that many rejections at any case count.
+    #![proptest_config(ProptestConfig {
+        max_global_rejects: u32::MAX,
+        ..common::config(64, "proptest-regressions/prop_turns.txt")
+    })]
 
     #[test]
     fn an_ideal_inner_loop_flies_the_turn_and_leaves_it_on_the_next_leg(c in corner()) {
@@ -156,6 +167,13 @@ proptest! {
         let tail = after.expect("the vehicle reaches 15 m past the turn");
         prop_assert!(tail.abs() < 0.01, "{tail} m off the outgoing leg 15 m past the turn");
     }
+}
+
+/// A walking step that resolves the turn `f`: at most 1 cm, 0.002 rad of its tightest curvature and a
+/// twentieth of its shorter spiral (spirals scaled down to millimetres on short legs are as sharp as that).
+fn step_for(f: &Fillet) -> f64 {
+    let spiral = [f.transition, f.exit_transition].into_iter().filter(|&l| l > 0.0).fold(f64::INFINITY, f64::min);
+    0.01f64.min(0.002 * f.radius).min(spiral / 20.0)
 }
 
 /// Walks the turn `f` from the point `(x, y)` with course `psi` by its own tangent and curvature in
@@ -204,7 +222,7 @@ proptest! {
         let b = Fillet::at(&p, 2, radius, transition).unwrap();
         let gap = connector - a.exit_tangent_length - b.tangent_length;
         prop_assert!(gap >= -1e-9, "the turns overlap on the connector by {}: {a:?} {b:?}", -gap);
-        let h = 0.01f64.min(0.002 * a.radius.min(b.radius));
+        let h = step_for(&a).min(step_for(&b));
         let ((x, y, psi), jump_a, last, off_a) = walk(&a, (line - a.tangent_length, 0.0, 0.0), 0.0, h);
         // Along the connector between the turns (curvature 0 there), then the second turn.
         let (x, y) = (x + gap.max(0.0) * cos(psi), y + gap.max(0.0) * sin(psi));
