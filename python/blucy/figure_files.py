@@ -278,11 +278,14 @@ class FigureWriter:
         """
         if self._pool is None:
             return
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        self._pool = None
+        pool, self._pool = self._pool, None
         workers = set(multiprocessing.active_children()) - self._before
         for proc in workers:
             proc.terminate()
+        # The pool's manager thread notices the terminated workers and reaps them; waiting for it (rather
+        # than racing it: a worker it has just reaped still looks alive here for a moment) leaves no child
+        # of ours behind.
+        pool.shutdown(wait=True, cancel_futures=True)
         for proc in workers:
             proc.join(timeout=5)
         for target, _ in self._figures:
