@@ -93,10 +93,9 @@ pub struct Fillet {
     dir_in: (f64, f64),
     /// The arc's centre in the entry frame [m].
     center_local: (f64, f64),
-    /// Second tangent point and the outgoing tangent in the entry frame: the exit frame's origin and
-    /// `(cos theta, sin theta)`.
+    /// Second tangent point in the entry frame, the exit frame's origin.
     exit_origin: (f64, f64),
-    /// `(cos |theta|, sin |theta|)`.
+    /// The outgoing tangent in the entry frame, `(cos |theta|, sin |theta|)`.
     exit_dir: (f64, f64),
     /// The leg before (after) the turn is shared with a neighbouring turn's arc: beyond the arc on that
     /// side the path continues on the same circle, not on the leg.
@@ -353,8 +352,9 @@ struct Projection {
     tangent: (f64, f64),
 }
 
-/// The projection of `q` (the spiral's frame) on the spiral and the line before it.
-fn project_entry(spiral: &Spiral, q: (f64, f64)) -> Projection {
+/// The projection of `q` (the spiral's frame) on the spiral and the line before it (the entry spiral in
+/// the entry frame, the exit spiral in the exit frame).
+fn project_on_spiral(spiral: &Spiral, q: (f64, f64)) -> Projection {
     let length = spiral.length;
     if !spiral.exists() || q.0 <= 0.0 {
         return Projection { sigma: q.0, phi: 0.0, kappa: 0.0, y_in: q.1, tangent: (1.0, 0.0) };
@@ -550,14 +550,14 @@ impl Fillet {
             let s = self.transition + self.radius * (heading - p1);
             (s, heading, 1.0 / self.radius, self.radius - d, (-ry / d, rx / d))
         } else if from_mid < 0.0 {
-            let e = project_entry(&self.entry, q);
+            let e = project_on_spiral(&self.entry, q);
             (e.sigma, e.phi, e.kappa, e.y_in, e.tangent)
         } else {
             // The exit frame: x back along the outgoing leg, y towards the inside of the turn.
             let (ex, ey) = (q.0 - self.exit_origin.0, q.1 - self.exit_origin.1);
             let (ox, oy) = self.exit_dir;
             let back = (-(ex * ox + ey * oy), -ex * oy + ey * ox);
-            let e = project_entry(&self.exit, back);
+            let e = project_on_spiral(&self.exit, back);
             // The forward tangent is minus the backward one mapped back: t_b.x t_out - t_b.y n_out.
             let (tx, ty) = e.tangent;
             let t = (tx * ox + ty * oy, tx * oy - ty * ox);
