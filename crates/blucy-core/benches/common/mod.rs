@@ -120,3 +120,9 @@ pub fn record() -> Recording {
     assert!((first.x - sim.x).norm() < 1e-9, "the spelled-out loop must reproduce Simulation's");
     Recording { sim, guidance: g0, controller: c0, allocator, world, dt, samples }
 }
+
+/// [`record`] on the heap: the instruction benchmarks take and return it by value, and a box moves as a
+/// pointer where the recording itself would be copied in and out of the measured function.
+pub fn record_boxed() -> Box<Recording> {
+    Box::new(record())
+}
