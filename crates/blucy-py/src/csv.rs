@@ -161,9 +161,11 @@ impl Formatter {
             out.push(b'0');
             return;
         }
-        let decimal = if let Some(decimal) = scaled_g10(x.abs()) {
-            decimal
-        } else {
+        if let Some((n, exponent)) = scaled_g10(x.abs()) {
+            push_ten_digits(out, n, exponent);
+            return;
+        }
+        let decimal = {
             let shortest = Decimal::parse(self.shortest.format_finite(x.abs()));
             if shortest.len == SIGNIFICANT + 1 || x.abs() < f64::MIN_POSITIVE {
                 self.scratch.clear();
@@ -195,7 +197,7 @@ const MIDPOINT_MARGIN: f64 = 1e-5;
 /// rounding of at most half an ulp (below `2^-20` there); unless the scaled value lies within
 /// [`MIDPOINT_MARGIN`] of a midpoint `n + 1/2`, rounding it to the nearest integer gives the same integer
 /// as rounding the exact `a * 10^k`, so its digits are `%.10g`'s.
-fn scaled_g10(a: f64) -> Option<Decimal> {
+fn scaled_g10(a: f64) -> Option<(u64, i32)> {
     const LOW: f64 = 1e9;
     const HIGH: f64 = 1e10;
     // An estimate of the decimal exponent from the binary one, corrected below by at most one step.
@@ -231,15 +233,97 @@ fn scaled_g10(a: f64) -> Option<Decimal> {
         n /= 10;
         exponent += 1;
     }
-    let mut out = Decimal { digits: [b'0'; 24], len: SIGNIFICANT, exponent };
-    for slot in out.digits.iter_mut().take(SIGNIFICANT).rev() {
-        *slot = b'0' + (n % 10) as u8;
-        n /= 10;
+    Some((n, exponent))
+}
+
+/// `"00"` to `"99"`: two decimal digits per lookup.
+const DIGIT_PAIRS: [[u8; 2]; 100] = {
+    let mut pairs = [[b'0'; 2]; 100];
+    let mut k = 0;
+    while k < 100 {
+        pairs[k] = [b'0' + (k / 10) as u8, b'0' + (k % 10) as u8];
+        k += 1;
     }
-    while out.len > 1 && out.digits.get(out.len - 1) == Some(&b'0') {
-        out.len -= 1;
+    pairs
+};
+
+/// The five decimal digits of `x < 100_000`, leading zeros included.
+fn five_digits(x: u32) -> [u8; 5] {
+    let [a, b] = DIGIT_PAIRS[(x / 1000) as usize % 100];
+    let [c, d] = DIGIT_PAIRS[(x / 10 % 100) as usize];
+    [a, b, c, d, b'0' + (x % 10) as u8]
+}
+
+/// Appends `%g`'s text of the ten significant digits `n` (`1e9 <= n < 1e10`) with the exponent `X` of the
+/// first: the fixed form when `-4 <= X < 10`, the exponent form with at least two exponent digits otherwise
+/// (C11 7.21.6.1), trailing zeros and a trailing decimal point removed.
+///
+/// What [`push_decimal`] does digit by digit, with copies of a fixed length: the digits are moved in
+/// 16-byte blocks into a buffer on the stack (what lies beyond the text is overwritten or cut off), and the
+/// buffer is appended whole and cut back to the text, so that no copy of a variable length (a call to
+/// `memcpy`) is made per value.
+fn push_ten_digits(out: &mut Vec<u8>, n: u64, exponent: i32) {
+    /// Moves `BLOCK` bytes of `from` starting at `at_from` to `to` starting at `at_to` (in range by the
+    /// buffers' sizes).
+    fn block(to: &mut [u8; TEXT], at_to: usize, from: &[u8; TEXT], at_from: usize) {
+        if let (Some(to), Some(from)) = (to.get_mut(at_to..at_to + BLOCK), from.get(at_from..at_from + BLOCK)) {
+            to.copy_from_slice(from);
+        }
     }
-    Some(out)
+    const BLOCK: usize = 16;
+    const TEXT: usize = 32;
+    // n < 1e10, so both halves are below 1e5.
+    let [d0, d1, d2, d3, d4] = five_digits((n / 100_000) as u32);
+    let [d5, d6, d7, d8, d9] = five_digits((n % 100_000) as u32);
+    let mut digits = [b'0'; TEXT];
+    if let Some(first) = digits.first_chunk_mut::<10>() {
+        *first = [d0, d1, d2, d3, d4, d5, d6, d7, d8, d9];
+    }
+    let trailing_zeros =
+        digits.iter().take(SIGNIFICANT).rev().take(SIGNIFICANT - 1).take_while(|&&d| d == b'0').count();
+    let len = SIGNIFICANT - trailing_zeros;
+    let mut text = [b'0'; TEXT];
+    let end = if !(-4..SIGNIFICANT_EXPONENT).contains(&exponent) {
+        text[0] = d0;
+        let mut end = 1;
+        if len > 1 {
+            text[1] = b'.';
+            block(&mut text, 2, &digits, 1);
+            end = len + 1;
+        }
+        let magnitude = exponent.unsigned_abs() as usize;
+        let [tens, units] = DIGIT_PAIRS[magnitude % 100];
+        let sign = if exponent < 0 { b'-' } else { b'+' };
+        // "e+XX", or "e+XXX" from 1e100 (at most 308).
+        let suffix = if magnitude >= 100 {
+            [b'e', sign, b'0' + (magnitude / 100) as u8, tens, units]
+        } else {
+            [b'e', sign, tens, units, 0]
+        };
+        if let Some(slot) = text.get_mut(end..end + 5) {
+            slot.copy_from_slice(&suffix);
+        }
+        end + if magnitude >= 100 { 5 } else { 4 }
+    } else if exponent >= 0 {
+        let whole = exponent as usize + 1;
+        block(&mut text, 0, &digits, 0);
+        if len > whole {
+            text[whole] = b'.';
+            block(&mut text, whole + 1, &digits, whole);
+            len + 1
+        } else {
+            whole
+        }
+    } else {
+        // "0." and -X - 1 zeros (the buffer holds zeros), then the digits.
+        let zeros = (-exponent - 1) as usize;
+        text[1] = b'.';
+        block(&mut text, 2 + zeros, &digits, 0);
+        2 + zeros + len
+    };
+    let start = out.len();
+    out.extend_from_slice(&text);
+    out.truncate(start + end);
 }
 
 /// Appends `decimal` (trailing zeros removed) as `%g` lays it out: the fixed form when its exponent `X` is
@@ -376,8 +460,12 @@ mod tests {
         let mut state: u64 = 0x2545_f491_4f6c_dd1d;
         let (mut scaled, mut declined) = (0, 0);
         let mut check = |x: f64| {
-            if let Some(d) = scaled_g10(x) {
-                assert_eq!((d.digits().to_vec(), d.exponent), exact(x), "{x:e}");
+            if let Some((n, exponent)) = scaled_g10(x) {
+                let mut digits = n.to_string().into_bytes();
+                while digits.len() > 1 && digits.last() == Some(&b'0') {
+                    digits.pop();
+                }
+                assert_eq!((digits, exponent), exact(x), "{x:e}");
                 scaled += 1;
             } else {
                 declined += 1;
@@ -397,6 +485,27 @@ mod tests {
         }
         assert!(scaled > 190_000, "the scaling should decide almost every value ({scaled} did)");
         assert!(declined > 0, "values at midpoints must be left to the exact path");
+    }
+
+    #[test]
+    fn the_stack_layout_prints_what_the_digit_by_digit_layout_prints() {
+        // Every exponent from -320 to 320 and digit strings with 1 to 10 significant digits (trailing zeros
+        // of `n`), laid out by `push_ten_digits` and by `push_decimal` from the same digits.
+        let mut scratch = String::new();
+        let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+        for exponent in -320..=320 {
+            for zeros in 0..SIGNIFICANT as u32 {
+                state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+                let unit = 10_u64.pow(zeros);
+                let n = (1_000_000_000 + (state >> 20) % 9_000_000_000) / unit * unit;
+                let (mut fast, mut slow) = (Vec::new(), Vec::new());
+                push_ten_digits(&mut fast, n, exponent);
+                let mut decimal = Decimal::parse(&n.to_string());
+                decimal.exponent = exponent;
+                push_decimal(&mut slow, &decimal, &mut scratch);
+                assert_eq!(String::from_utf8_lossy(&fast), String::from_utf8_lossy(&slow), "{n} e{exponent}");
+            }
+        }
     }
 
     #[test]
