@@ -14,6 +14,7 @@ pub mod ismc;
 pub mod naismc;
 pub mod pid;
 pub mod rbf;
+mod vexp;
 
 use nalgebra::{Vector3, Vector6};
 use serde::{Deserialize, Serialize};

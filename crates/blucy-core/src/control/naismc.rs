@@ -60,7 +60,8 @@
 //!
 //! (In the code, the weight step of 4 shares one pass over the weights with `Delta_hat` of 3: it needs
 //! only `E_x` and `mu`, and `Delta_hat` is taken from the weights before the step, so the result is the
-//! same. One update of the default 5x5x5 network costs 15 exponentials and about 1500 flops.)
+//! same. One update of the default 5x5x5 network costs four exponentials and three tanh, evaluated side by
+//! side, and about 1500 flops.)
 //!
 //! # Discrete-time chattering condition (docs/pitfalls.md)
 //! At the control period the loop is a sampled system; keep `(lambda1 + K1) dt`, `(lambda2 + K0) dt` and
@@ -75,10 +76,11 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use wide::f64x4;
 
-use super::rbf::{RbfBasis, RbfConfig, MAX_NODES};
+use super::rbf::{ExpArgs, RbfBasis, RbfConfig, MAX_NODES};
+use super::vexp::exp_tanh;
 use super::{active_mask, actuated, ControlInput, ControlOutput, Controller};
 use crate::error::{each, non_negative, positive, Result};
-use crate::math::{sqrt, tanh};
+use crate::math::sqrt;
 use crate::model::design::DesignModel;
 
 /// Parameters of the NAISMC (TOML table `[controller.naismc]`). Gains are per channel `[u, w, r]`
@@ -312,15 +314,17 @@ impl Naismc {
     ///
     /// Each column is stored as `W_c = s_c V_c`: the leakage and the projection only rescale `s_c`, and the
     /// learning step is `V_c += (rate / s_c) mu`. When `s_c` falls below 1/4 it is folded back into `V_c`.
-    #[inline]
-    fn network_step(
+    #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+    #[inline(always)]
+    fn network_step<L: Lanes>(
         &mut self,
-        x: &[f64; 3],
+        l: L,
+        (args, exps): (&ExpArgs, [f64; 4]),
         e_x: &Vector3<f64>,
         active: &Vector3<f64>,
         dt: f64,
     ) -> (Vector3<f64>, f64) {
-        let (n, mu2) = self.basis.eval_norm2(x, &mut self.mu);
+        let (n, mu2) = self.basis.eval_exp(args, exps, &mut self.mu);
         let mu = self.mu.get(..n).unwrap_or(&[]);
         let gamma = self.cfg.gamma;
         let rate = (e_x * (dt * gamma)).component_mul(active);
@@ -359,7 +363,7 @@ impl Naismc {
                 }
             }
         }
-        let v_mu = weight_pass(&mut self.w, n, mu, keep_v, add_v);
+        let v_mu = weight_pass_on(l, &mut self.w, n, mu, keep_v, add_v);
         let mut delta = [0.0; 3];
         for (((((d, n2), &vm), &so), (&r, &k)), &a) in
             delta.iter_mut().zip(self.col_norm2.iter_mut()).zip(&v_mu).zip(&s_old).zip(rate.iter().zip(&keep)).zip(&act)
@@ -421,26 +425,6 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
         }
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
-/// One pass over the three weight columns (the first `n` nodes): returns `V_c . mu` for the values on
-/// entry and sets `V_c <- keep_c V_c + add_c mu` element-wise, every channel in the same loop so that `mu`
-/// is read once. With `keep_c = 1` the update is the plain `V_c + add_c mu` (the multiplication by one is
-/// skipped when every channel has it: the usual case).
-///
-/// On x86-64 with AVX2 (detected at run time, with `std`; `pulp`'s dispatch) the four lanes are one
-/// 256-bit register instead of two SSE2 ones: the same operations on the same lanes in the same order,
-/// so the same results to the bit, in about half the instructions.
-#[inline]
-fn weight_pass(w: &mut [[f64; MAX_NODES]; 3], n: usize, mu: &[f64], keep: [f64; 3], add: [f64; 3]) -> [f64; 3] {
-    #[cfg(all(feature = "std", target_arch = "x86_64"))]
-    if let Some(simd) = pulp::x86::V3::try_new() {
-        return simd.vectorize(
-            #[inline(always)]
-            move || weight_pass_on(simd, w, n, mu, keep, add),
-        );
-    }
-    weight_pass_on(Sse2, w, n, mu, keep, add)
 }
 
 /// Four `f64` lanes: what the weight pass needs of a vector type.
@@ -510,7 +494,14 @@ impl Lanes for pulp::x86::V3 {
     }
 }
 
-/// [`weight_pass`] on the lanes `l`.
+/// One pass over the three weight columns (the first `n` nodes) on the lanes `l`: returns `V_c . mu` for
+/// the values on entry and sets `V_c <- keep_c V_c + add_c mu` element-wise, every channel in the same
+/// loop so that `mu` is read once. With `keep_c = 1` the update is the plain `V_c + add_c mu` (the
+/// multiplication by one is skipped when every channel has it: the usual case).
+///
+/// On x86-64 with AVX2 the four lanes are one 256-bit register instead of two SSE2 ones: the same
+/// operations on the same lanes in the same order, so the same results to the bit, in about half the
+/// instructions.
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
 #[inline(always)]
 fn weight_pass_on<L: Lanes>(
@@ -533,7 +524,7 @@ fn weight_pass_on<L: Lanes>(
     }
 }
 
-/// The loop of [`weight_pass`]: four nodes at a time as 4-lane vectors, lane `j` of each channel's
+/// The loop of [`weight_pass_on`]: four nodes at a time as 4-lane vectors, lane `j` of each channel's
 /// accumulator summing the nodes `i = j mod 4` (the same order as a scalar loop with four partial sums),
 /// then the remainder.
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
@@ -588,8 +579,11 @@ fn pass<L: Lanes, const SCALE: bool>(
     [sum(s0, tail[0]), sum(s1, tail[1]), sum(s2, tail[2])]
 }
 
-impl Controller for Naismc {
-    fn update(&mut self, input: &ControlInput) -> ControlOutput {
+impl Naismc {
+    /// One update ([`Controller::update`]) with the weight pass on the lanes `l`.
+    #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+    #[inline(always)]
+    fn update_on<L: Lanes>(&mut self, l: L, input: &ControlInput) -> ControlOutput {
         let dt = input.dt;
         let nu = &input.nu;
         let (u, v, w, r) = (nu.x, nu.y, nu.z, nu.b);
@@ -621,15 +615,20 @@ impl Controller for Naismc {
         // Composite error E_x = S - K_E S0 (eq 28).
         let e_x = s - self.k_e.component_mul(&s0);
 
+        // The basis's four exponentials (eq 26) and the switching term's three tanh (paper §4.2) side by side.
+        let args = self.basis.exp_args(&[u, w, r]);
+        let y = e_x.component_mul(&self.inv_eps);
+        let (exps, th) = exp_tanh(args.args, [y.x, y.y, y.z]);
+
         // 3. Network Delta_hat = W_hat^T mu(X) (eq 26) with the current weights; the same pass takes the
         // learning step of eq 33 (it needs E_x only, so the order within the update is unchanged).
         let (delta_hat, w_norm) = if self.cfg.use_network {
-            self.network_step(&[u, w, r], &e_x, &active, dt)
+            self.network_step(l, (&args, exps), &e_x, &active, dt)
         } else {
             (Vector3::zeros(), 0.0)
         };
         // Smoothed switching term D_hat ⊙ tanh(E_x / epsilon) (paper §4.2 replaces sgn).
-        let switching = self.d_hat.component_mul(&e_x.component_mul(&self.inv_eps).map(tanh));
+        let switching = self.d_hat.component_mul(&Vector3::from(th));
         let fx = self.model.f(u, v, w, r);
         let estimate = delta_hat + switching;
 
@@ -654,6 +653,22 @@ impl Controller for Naismc {
         self.started = true;
 
         ControlOutput { tau, w_norm, d_hat: self.d_hat, estimate, x_hat: self.x_hat, s, e_x }
+    }
+}
+
+impl Controller for Naismc {
+    /// One update (module docs). On x86-64 with AVX2 (detected at run time, with `std`; `pulp`'s dispatch)
+    /// the whole update is compiled for it: the same operations in the same order (no fused
+    /// multiply-add), so the same results to the bit as on the baseline instruction set (tested).
+    fn update(&mut self, input: &ControlInput) -> ControlOutput {
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            return simd.vectorize(
+                #[inline(always)]
+                move || self.update_on(simd, input),
+            );
+        }
+        self.update_on(Sse2, input)
     }
 
     fn reset(&mut self) {
@@ -931,6 +946,41 @@ mod tests {
                 assert!(a != w, "n = {n}: the pass must change the weights");
             }
         }
+    }
+
+    /// The update compiled for AVX2 (where the machine has it) gives the bits of the baseline one, over a
+    /// recorded-like sequence of inputs that saturates, freezes and projects.
+    #[test]
+    fn update_is_the_same_on_every_instruction_set() {
+        let cfg = NaismcConfig { w_max: 0.05, gamma: 20.0, ..NaismcConfig::default() };
+        let (mut a, mut b) = (Naismc::new(cfg.clone(), model()).unwrap(), Naismc::new(cfg, model()).unwrap());
+        for k in 0..600 {
+            let t = f64::from(k) * 0.05;
+            let inp = ControlInput {
+                nu: Vector6::new(
+                    0.5 + 0.4 * (0.3 * t).sin(),
+                    0.02,
+                    0.1 * (0.7 * t).cos(),
+                    0.0,
+                    0.0,
+                    0.2 * (0.2 * t).sin(),
+                ),
+                x_r: Vector3::new(0.6, 0.05 * (0.1 * t).sin(), 0.1),
+                x_r_dot: Vector3::new(0.0, 0.005 * (0.1 * t).cos(), 0.0),
+                tau_applied: Vector3::new(10.0 * (0.4 * t).sin(), -3.0, 1.0),
+                saturated: [k % 7 == 0, k % 11 == 0, false],
+                dt: 0.05,
+                ..ControlInput::default()
+            };
+            let (oa, ob) = (a.update(&inp), b.update_on(Sse2, &inp));
+            let bits = |o: &ControlOutput| {
+                let v = [o.tau, o.d_hat, o.estimate, o.x_hat, o.s, o.e_x];
+                (v.map(|x| [x.x, x.y, x.z].map(f64::to_bits)), o.w_norm.to_bits())
+            };
+            assert_eq!(bits(&oa), bits(&ob), "update {k}");
+        }
+        assert!(a.w.iter().flatten().zip(b.w.iter().flatten()).all(|(x, y)| x.to_bits() == y.to_bits()));
+        assert!(a.weight_norm() > 0.04, "the projection must have been active");
     }
 
     #[test]

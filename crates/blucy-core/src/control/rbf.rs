@@ -7,12 +7,16 @@
 //! spacing of axis `a` times `width_scale`, which is the diagonal-metric form of the same Gaussian).
 //!
 //! Because the centres form a tensor grid and the metric is diagonal, every basis function factorises into
-//! a product of three one-dimensional Gaussians, `mu_(i,j,k) = g_u[i] g_w[j] g_r[k]`: one evaluation costs
-//! `n_u + n_w + n_r` exponentials (15 for the default 5x5x5 grid) and one multiplication per node, instead of
-//! one exponential per node.
+//! a product of three one-dimensional Gaussians, `mu_(i,j,k) = g_u[i] g_w[j] g_r[k]`, and along each axis
+//! the equally spaced centres let every Gaussian follow from its neighbour's by a recurrence
+//! ([`RbfBasis::eval_exp`]): one evaluation costs four exponentials (the product of the three axes' nearest
+//! Gaussians and one ratio per axis, evaluated side by side) and one multiplication per node, instead of one
+//! exponential per node.
 
 use serde::{Deserialize, Serialize};
+use wide::f64x4;
 
+use super::vexp::exp as exp4;
 use crate::error::{each, finite, positive, Error, Result};
 use crate::math::exp;
 
@@ -75,7 +79,7 @@ impl RbfConfig {
 }
 
 /// One axis of the grid: equally spaced centres, the inverse squared width, and what the recurrence of
-/// [`Axis::eval`] needs.
+/// [`Axis::fill`] needs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Axis {
     n: usize,
@@ -102,42 +106,62 @@ impl Axis {
         Self { n, centres, inv_b2, spacing: h, inv_spacing: inv_h, q: exp(-2.0 * h * h * inv_b2) }
     }
 
-    /// The 1-D Gaussians `g_k = exp(-(x - c_k)^2 / b^2)` of this axis into `out[..n]`.
+    /// The node `m` nearest to `x` and the arguments of the two exponentials [`Axis::fill`] needs:
+    /// `-(x - c_m)^2 / b^2` (of `g_m`) and `(2 h (x - c_m) - h^2) / b^2` (of the ratio `g_(m+1) / g_m`).
+    #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
+    #[inline(always)]
+    fn nearest(&self, x: f64) -> (usize, [f64; 2]) {
+        let c0 = self.centres[0];
+        // Nearest node (the cast saturates: below the grid and NaN give 0).
+        let top = i32::try_from(self.n.saturating_sub(1)).unwrap_or(0);
+        let m = (((x - c0) * self.inv_spacing + 0.5) as i32).clamp(0, top) as usize;
+        let cm = self.centres.get(m).copied().unwrap_or(c0);
+        let d = x - cm;
+        let h = self.spacing;
+        (m, [-d * d * self.inv_b2, (2.0 * h * d - h * h) * self.inv_b2])
+    }
+
+    /// The 1-D Gaussians of this axis relative to the nearest node's, `g_k / g_m` with
+    /// `g_k = exp(-(x - c_k)^2 / b^2)`, into `out[..n]`, from the nearest node `m` and the ratio
+    /// `up = g_(m+1) / g_m` of [`Axis::nearest`].
     ///
     /// The centres are equally spaced (`c_k = c_0 + k h`), so neighbouring Gaussians have the ratio
     /// `g_(k+1) / g_k = exp((2 h (x - c_k) - h^2) / b^2)`, which itself changes by the constant factor
-    /// `q = exp(-2 h^2 / b^2)` from one node to the next. Starting at the node `m` nearest to `x`, with
-    /// `g_m` and `R = g_(m+1) / g_m` (two exponentials), the nodes above follow by `g_(k+1) = g_k R q^(k-m)`
-    /// and those below by `g_(k-1) = g_k q^(m-k) / R` (since `g_(m-1) / g_m = q / R`): two exponentials and
-    /// one division per axis instead of one exponential per node, the same values to a few ulps. Starting
-    /// at the nearest node keeps every factor at most `exp(h^2 / b^2)` in the grid, and far outside it the
-    /// factors only shrink (to 0), so nothing overflows for finite `x`.
-    #[inline]
-    fn eval(&self, x: f64, out: &mut [f64; MAX_NODES_PER_AXIS]) {
-        let c0 = self.centres[0];
-        // Nearest node (the cast saturates: below the grid and NaN give 0).
-        let m = (((x - c0) * self.inv_spacing + 0.5) as usize).min(self.n.saturating_sub(1));
-        let cm = self.centres.get(m).copied().unwrap_or(c0);
-        let d = x - cm;
-        let g_m = exp(-d * d * self.inv_b2);
-        let h = self.spacing;
-        let up = exp((2.0 * h * d - h * h) * self.inv_b2);
+    /// `q = exp(-2 h^2 / b^2)` from one node to the next. Starting at the node `m` nearest to `x` with 1 and
+    /// `R = up`, the nodes above follow by `g_(k+1) = g_k R q^(k-m)` and those below by
+    /// `g_(k-1) = g_k q^(m-k) / R` (since `g_(m-1) / g_m = q / R`): one exponential and one division per axis
+    /// instead of one exponential per node, the same values to a few ulps. Starting at the nearest node
+    /// keeps every factor at most `exp(h^2 / b^2)` in the grid, and far outside it the factors only shrink
+    /// (to 0), so nothing overflows for finite `x`.
+    #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
+    #[inline(always)]
+    fn fill(&self, m: usize, up: f64, out: &mut [f64; MAX_NODES_PER_AXIS]) {
         let (below, above) = out.split_at_mut(m);
         let Some((om, above)) = above.split_first_mut() else { return };
-        *om = g_m;
-        let (mut g, mut r) = (g_m, up);
+        *om = 1.0;
+        let (mut g, mut r) = (1.0, up);
         for o in above.iter_mut().take(self.n.saturating_sub(m + 1)) {
             g *= r;
             r *= self.q;
             *o = g;
         }
-        let (mut g, mut r) = (g_m, self.q / up);
+        let (mut g, mut r) = (1.0, self.q / up);
         for o in below.iter_mut().rev() {
             g *= r;
             r *= self.q;
             *o = g;
         }
     }
+}
+
+/// The four exponentials the basis needs at one `X` ([`RbfBasis::exp_args`]): their arguments, and the
+/// nearest node of each axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExpArgs {
+    /// `-sum_a (X_a - c_(m_a) a)^2 / b_a^2` (the nearest node's Gaussian), then per axis the argument of
+    /// the ratio of the nearest node's neighbours, `(2 h_a (X_a - c_(m_a) a) - h_a^2) / b_a^2`.
+    pub args: [f64; 4],
+    nearest: [usize; 3],
 }
 
 /// The Gaussian basis `mu(X)` over a grid of centres (eq 26). The weights live with the controller.
@@ -195,14 +219,40 @@ impl RbfBasis {
     /// `(sum g_u^2) (sum g_w^2) (sum g_r^2)`.
     #[inline]
     pub fn eval_norm2(&self, x: &[f64; 3], mu: &mut [f64; MAX_NODES]) -> (usize, f64) {
+        let a = self.exp_args(x);
+        let e = exp4(f64x4::from(a.args)).to_array();
+        self.eval_exp(&a, e, mu)
+    }
+
+    /// The arguments of the four exponentials of `mu(X)` (one for the product of the three axes' nearest
+    /// Gaussians, one per axis for the recurrence of its neighbours), for [`RbfBasis::eval_exp`].
+    #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
+    #[inline(always)]
+    pub fn exp_args(&self, x: &[f64; 3]) -> ExpArgs {
+        let [au, aw, ar] = &self.axes;
+        let [xu, xw, xr] = *x;
+        let ((mu_, [gu, uu]), (mw, [gw, uw]), (mr, [gr, ur])) = (au.nearest(xu), aw.nearest(xw), ar.nearest(xr));
+        ExpArgs { args: [(gu + gw) + gr, uu, uw, ur], nearest: [mu_, mw, mr] }
+    }
+
+    /// [`RbfBasis::eval_norm2`] from the exponentials `exps` of the arguments `a` ([`RbfBasis::exp_args`]):
+    /// the nearest node's Gaussian `G = g_u,m g_w,m g_r,m` (eq 26 at the nearest centre) scales the
+    /// `u` axis's values relative to its nearest node, which the products then carry to every node.
+    #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
+    #[inline(always)]
+    pub fn eval_exp(&self, a: &ExpArgs, exps: [f64; 4], mu: &mut [f64; MAX_NODES]) -> (usize, f64) {
         let mut gu = [0.0; MAX_NODES_PER_AXIS];
         let mut gw = [0.0; MAX_NODES_PER_AXIS];
         let mut gr = [0.0; MAX_NODES_PER_AXIS];
         let [au, aw, ar] = &self.axes;
-        let [xu, xw, xr] = *x;
-        au.eval(xu, &mut gu);
-        aw.eval(xw, &mut gw);
-        ar.eval(xr, &mut gr);
+        let [g, up_u, up_w, up_r] = exps;
+        let [m_u, m_w, m_r] = a.nearest;
+        au.fill(m_u, up_u, &mut gu);
+        aw.fill(m_w, up_w, &mut gw);
+        ar.fill(m_r, up_r, &mut gr);
+        for v in gu.iter_mut().take(au.n) {
+            *v *= g;
+        }
         let n = self.len();
         let (gu, gw, gr) =
             (gu.get(..au.n).unwrap_or(&[]), gw.get(..aw.n).unwrap_or(&[]), gr.get(..ar.n).unwrap_or(&[]));
@@ -222,7 +272,8 @@ impl RbfBasis {
 /// `mu[i (n_w n_r) + j n_r + k] = g_u[i] (g_w[j] g_r[k])` (node order: `r` fastest, then `w`, then `u`): the
 /// `(w, r)` plane once, then `n_u` scaled copies of it. `NW`, `NR` are the plane's sizes when the caller
 /// knows them (so that the compiler does too), or 0 for sizes taken from the slices.
-#[inline]
+#[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
+#[inline(always)]
 fn products<const NW: usize, const NR: usize>(gu: &[f64], gw: &[f64], gr: &[f64], mu: &mut [f64]) {
     let (nw, nr) = if NW * NR > 0 { (NW, NR) } else { (gw.len(), gr.len()) };
     let plane_len = nw * nr;

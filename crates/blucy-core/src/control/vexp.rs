@@ -1,0 +1,198 @@
+//! The exponential and the hyperbolic tangent on four lanes at a time (`wide::f64x4`), for the NAISMC's
+//! Gaussian basis (eq 26) and its smoothed switching term (paper §4.2).
+//!
+//! The reduction and the kernel are those of fdlibm's `e_exp.c` (Sun Microsystems, 1993; musl's `exp.c` of
+//! 2013 and earlier): `x = k ln2 + r` with `k` the nearest integer to `x / ln2` and `ln2 = ln2_hi + ln2_lo`
+//! (Cody and Waite: `k ln2_hi` is exact), `|r| <= ln2 / 2`, and on that interval the Remez polynomial
+//! `c(r) = r - r^2 (P1 + r^2 (P2 + ... + r^2 P5))` gives `exp(r) = 1 + r + r c / (2 - c)` (error below
+//! 2^-59). Here `r c / (2 - c)` is also kept apart so that the same evaluation gives `exp(x) - 1` without
+//! cancellation, from which `tanh(y) = -expm1(-2|y|) / (expm1(-2|y|) + 2)` with the sign of `y`.
+//!
+//! `2^k` is built from the bits of `k + 1023` (two factors `2^k1 2^k2`, `k = k1 + k2`, so that the whole
+//! range from the subnormals to the overflow at `x > 709.78` needs no branch: the first product is exact,
+//! the second rounds once). Only additions, subtractions, multiplications, one division, bit operations and
+//! selects, no fused multiply-add: the same bits on every instruction set that runs the lanes.
+//!
+//! Accuracy, tested against the platform's `exp` and `tanh` (`libm` without `std`): `exp` within 1 ulp,
+//! `tanh` within 3 ulps (the quotient adds two roundings to `expm1`'s, and the library's `tanh` is not
+//! correctly rounded either).
+
+// fdlibm's constants with the digits it publishes (each rounds to the double it means).
+#![allow(clippy::excessive_precision)]
+
+use wide::{f64x4, u64x4};
+
+/// `1 / ln 2`.
+const LOG2E: f64 = core::f64::consts::LOG2_E;
+/// The leading bits of `ln 2` (its last 32 bits zero: `k ln2_hi` is exact for `|k| < 2^20`).
+const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+/// `ln 2 - LN2_HI`.
+const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+/// `1.5 2^52`: adding and subtracting it rounds a double of magnitude below `2^51` to the nearest integer.
+const SHIFT: f64 = 6_755_399_441_055_744.0;
+/// `2^52 + 1023`: the low bits of `k + BIAS` hold the biased exponent of `2^k`.
+const BIAS: f64 = 4_503_599_627_371_519.0;
+/// fdlibm's Remez coefficients of `c(r)` on `[-ln2/2, ln2/2]`.
+const P1: f64 = 1.666_666_666_666_660_190_37e-1;
+const P2: f64 = -2.777_777_777_701_559_338_42e-3;
+const P3: f64 = 6.613_756_321_437_934_361_17e-5;
+const P4: f64 = -1.653_390_220_546_525_153_90e-6;
+const P5: f64 = 4.138_136_797_057_238_460_39e-8;
+/// The arguments are clamped to `[X_MIN, X_MAX]` first: `exp` is 0 below (it rounds to 0 from -745.2) and
+/// infinite above (from 709.79); the clamp keeps `k` within the two factors' range.
+const X_MIN: f64 = -746.0;
+const X_MAX: f64 = 710.0;
+
+/// `exp(r) - 1` of the reduced argument and the two factors of `2^k`, for `x` in every lane.
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+fn reduce(x: f64x4) -> (f64x4, f64x4, f64x4) {
+    let splat = f64x4::splat;
+    let x = x.fast_max(splat(X_MIN)).fast_min(splat(X_MAX));
+    let kf = (x * splat(LOG2E) + splat(SHIFT)) - splat(SHIFT);
+    let hi = x - kf * splat(LN2_HI);
+    let lo = kf * splat(LN2_LO);
+    let r = hi - lo;
+    let t = r * r;
+    let p = splat(P1) + t * (splat(P2) + t * (splat(P3) + t * (splat(P4) + t * splat(P5))));
+    let c = r - t * p;
+    // exp(r) - 1 = r + r c / (2 - c), with r = hi - lo (fdlibm's `1 - ((lo - r c / (2 - c)) - hi)` less the 1).
+    let em = hi - (lo - (r * c) / (splat(2.0) - c));
+    let k1 = (kf * splat(0.5) + splat(SHIFT)) - splat(SHIFT);
+    let k2 = kf - k1;
+    let pow2 = |k: f64x4| f64x4::from_bits((k + splat(BIAS)).to_bits() << 52_u32);
+    (em, pow2(k1), pow2(k2))
+}
+
+/// `exp(x)` in every lane (NaN for NaN, 0 for `-inf`, `+inf` for `+inf` and beyond 709.78).
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+pub(crate) fn exp(x: f64x4) -> f64x4 {
+    let (em, s1, s2) = reduce(x);
+    let y = ((f64x4::ONE + em) * s1) * s2;
+    x.is_nan().bitselect(x, y)
+}
+
+/// `tanh(y)` in every lane (NaN for NaN, `±1` for `±inf`, the sign of zero kept).
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+pub(crate) fn tanh(y: f64x4) -> f64x4 {
+    let x = f64x4::splat(-2.0) * y.abs();
+    let (em_r, s1, s2) = reduce(x);
+    // expm1(x) = 2^k (expm1(r) + 1) - 1 = 2^k expm1(r) + (2^k - 1); 2^k - 1 is exact for k > -54 and
+    // the sum does not cancel (k != 0 only where |expm1(x)| > 0.29).
+    let s = s1 * s2;
+    let em = em_r * s + (s - f64x4::ONE);
+    let t = -em / (em + f64x4::splat(2.0));
+    let sign = u64x4::splat(0x8000_0000_0000_0000);
+    let t = f64x4::from_bits((t.to_bits() & !sign) | (y.to_bits() & sign));
+    x.is_nan().bitselect(y, t)
+}
+
+/// `exp` of four arguments and `tanh` of three, side by side (two vectors of four lanes). Compiled for
+/// whatever instruction set the caller is (the NAISMC's update dispatches to AVX2 at run time): the same
+/// results to the bit on every one (tested).
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+pub(crate) fn exp_tanh(exp_args: [f64; 4], [t0, t1, t2]: [f64; 3]) -> ([f64; 4], [f64; 3]) {
+    // The fourth lane repeats the third (a constant there would have the upper half zeroed by a `vmovq`
+    // that valgrind 3.19, which measures the instruction counts, cannot decode).
+    let [a, b, c, _] = tanh(f64x4::from([t0, t1, t2, t2])).to_array();
+    (exp(f64x4::from(exp_args)).to_array(), [a, b, c])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Distance in units in the last place between two finite doubles of the same sign (or zeros).
+    fn ulps(a: f64, b: f64) -> u64 {
+        // The doubles in order, mapped onto the unsigned integers (both zeros to the same one).
+        let key = |x: f64| {
+            let (b, top) = (x.to_bits(), 1_u64 << 63);
+            if b & top == 0 {
+                top + b
+            } else {
+                top - (b & !top)
+            }
+        };
+        key(a).abs_diff(key(b))
+    }
+
+    fn lanes(f: fn(f64x4) -> f64x4, x: f64) -> f64 {
+        f(f64x4::from([0.25, x, -1.0, 3.0])).to_array()[1]
+    }
+
+    /// A deterministic spread of arguments: uniform in `[lo, hi]` by a Weyl sequence, plus the ends.
+    fn grid(lo: f64, hi: f64, n: usize) -> impl Iterator<Item = f64> {
+        let phi = 0.618_033_988_749_894_9_f64;
+        (0..n).map(move |i| lo + (hi - lo) * ((i as f64) * phi).fract()).chain([lo, hi])
+    }
+
+    #[test]
+    fn exp_is_within_one_ulp_of_the_library() {
+        let mut worst = 0;
+        for (lo, hi, n) in
+            [(-1.0, 1.0, 400_000), (-30.0, 30.0, 400_000), (-708.0, 709.7, 400_000), (-1e-9, 1e-9, 50_000)]
+        {
+            for x in grid(lo, hi, n) {
+                let (got, want) = (lanes(exp, x), crate::math::exp(x));
+                let d = ulps(got, want);
+                worst = worst.max(d);
+                assert!(d <= 1, "exp({x:e}) = {got:e}, library {want:e}");
+            }
+        }
+        assert!(worst <= 1);
+    }
+
+    #[test]
+    fn exp_at_the_ends_of_its_range() {
+        assert_eq!(lanes(exp, 0.0), 1.0);
+        assert_eq!(lanes(exp, -0.0), 1.0);
+        assert_eq!(lanes(exp, f64::NEG_INFINITY), 0.0);
+        assert_eq!(lanes(exp, -746.0), 0.0);
+        assert_eq!(lanes(exp, f64::INFINITY), f64::INFINITY);
+        assert_eq!(lanes(exp, 709.8), f64::INFINITY);
+        assert_eq!(lanes(exp, 1e300), f64::INFINITY);
+        assert!(lanes(exp, f64::NAN).is_nan());
+        // The subnormals: the factors' second product rounds once, as the library's does.
+        for x in grid(-745.0, -708.5, 20_000) {
+            let (got, want) = (lanes(exp, x), crate::math::exp(x));
+            assert!((got - want).abs() <= f64::from_bits(1), "exp({x}) = {got:e}, library {want:e}");
+        }
+        let near_max = lanes(exp, 709.78);
+        assert!(near_max.is_finite() && ulps(near_max, crate::math::exp(709.78)) <= 1);
+    }
+
+    #[test]
+    fn tanh_is_within_three_ulps_of_the_library() {
+        for (lo, hi, n) in [(-1e-6, 1e-6, 50_000), (-0.5, 0.5, 400_000), (-5.0, 5.0, 400_000), (-40.0, 40.0, 200_000)] {
+            for x in grid(lo, hi, n) {
+                let (got, want) = (lanes(tanh, x), crate::math::tanh(x));
+                assert!(ulps(got, want) <= 3, "tanh({x:e}) = {got:e}, library {want:e}");
+            }
+        }
+        for x in [0.0, -0.0, 1e-300, -1e-300, f64::MIN_POSITIVE, 5e-324] {
+            assert_eq!(lanes(tanh, x).to_bits(), x.to_bits(), "tanh({x:e})");
+        }
+        assert_eq!(lanes(tanh, f64::INFINITY), 1.0);
+        assert_eq!(lanes(tanh, f64::NEG_INFINITY), -1.0);
+        assert_eq!(lanes(tanh, 800.0), 1.0);
+        assert!(lanes(tanh, f64::NAN).is_nan());
+    }
+
+    /// The AVX2 path (where the machine has it) gives the bits of the baseline one.
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    #[test]
+    fn every_instruction_set_gives_the_same_bits() {
+        let Some(v3) = pulp::x86::V3::try_new() else { return };
+        let xs: Vec<f64> = grid(-750.0, 750.0, 20_000).chain(grid(-3.0, 3.0, 20_000)).collect();
+        for w in xs.windows(7) {
+            let (e, t) = ([w[0], w[1], w[2], w[3]], [w[4], w[5], w[6]]);
+            let base = (exp(f64x4::from(e)).to_array(), tanh(f64x4::from([t[0], t[1], t[2], 0.0])).to_array());
+            let (ve, vt) = v3.vectorize(|| exp_tanh(e, t));
+            assert_eq!(ve.map(f64::to_bits), base.0.map(f64::to_bits));
+            assert_eq!(vt.map(f64::to_bits), [base.1[0], base.1[1], base.1[2]].map(f64::to_bits));
+        }
+    }
+}
