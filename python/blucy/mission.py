@@ -42,7 +42,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import pymap3d
 import tomli_w
 
 from blucy._io import atomic_write_text
@@ -418,6 +417,8 @@ class Mission:
         # h = -depth whose tangent-plane north and east are (n, e): solve for the tangent-plane down d by a
         # fixed-point iteration on the height error (the curvature term is ~r^2 / 2R, so it converges at
         # once; three steps reach 1e-10 m at 5 km from the origin).
+        import pymap3d  # on first use: it imports dateutil's parser and more (~20 ms at start-up)
+
         d = depth.astype(np.float64)
         for _ in range(3):
             lat, lon, h = pymap3d.ned2geodetic(
@@ -520,6 +521,8 @@ def geodetic_to_ned(points: npt.NDArray[np.float64], origin: Origin) -> npt.NDAr
     numpy.ndarray, shape (n, 3)
         North and east from :func:`pymap3d.geodetic2ned`; down = the depth.
     """
+    import pymap3d  # on first use, as in Mission.geodetic
+
     geo = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     n, e, _d = pymap3d.geodetic2ned(
         geo[:, 0], geo[:, 1], -geo[:, 2], origin.latitude, origin.longitude, 0.0, deg=True

@@ -142,3 +142,28 @@ def test_bracketed_table_names_survive_rendering(command, table):
     res = runner.invoke(app, [*command, "--help"], env={"COLUMNS": "2000", "NO_COLOR": "1"})
     assert res.exit_code == 0, res.output
     assert table in res.output
+
+
+TOP_LEVEL = [info.name for info in app.registered_commands if info.name]
+
+
+@pytest.mark.parametrize("name", TOP_LEVEL)
+@pytest.mark.parametrize("tail", [["--help"], ["--no-such-option"], ["--debug", "--help"]])
+def test_the_one_command_app_answers_as_the_whole_app(name: str, tail: list[str]) -> None:
+    # `blucy NAME ...` runs on an application holding only NAME (a shorter start-up); its help, its
+    # errors and its exit status must be the whole application's.
+    from blucy.cli import _app_for
+
+    single = _app_for(["blucy", name, *tail])
+    assert single is not app
+    env = {"COLUMNS": "200", "NO_COLOR": "1"}
+    whole = runner.invoke(app, [name, *tail], env=env)
+    alone = runner.invoke(single, [name, *tail], env=env)
+    assert (alone.exit_code, alone.output) == (whole.exit_code, whole.output)
+
+
+@pytest.mark.parametrize("argv", [[], ["--help"], ["mission", "--help"], ["simulat"], ["--debug"]])
+def test_anything_but_a_top_level_command_runs_on_the_whole_app(argv: list[str]) -> None:
+    from blucy.cli import _app_for
+
+    assert _app_for(["blucy", *argv]) is app

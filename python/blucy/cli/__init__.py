@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import functools
 import gc
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -130,6 +131,32 @@ def _main() -> None:
     """Simulate and control Blucy, an underactuated hybrid ROV/AUV."""
 
 
+def _app_for(argv: list[str]) -> typer.Typer:
+    """The application to run for ``argv``: ``app`` itself, or one with only the command ``argv`` names.
+
+    typer inspects the signature of every command of an application as it starts (34 of them, their
+    annotations evaluated from strings), which is a large part of the start-up of a short command. When the
+    first argument is the name of a top-level command (``blucy simulate ...``), an application with the
+    same settings, callback and only that command parses the same options, prints the same help and the
+    same errors; anything else (no command, an option first, a group such as ``mission``, a misspelt
+    command, which ``app`` answers with its list of commands) runs on ``app``.
+    """
+    name = argv[1] if len(argv) > 1 else None
+    for info in app.registered_commands:
+        if name is not None and info.name == name:
+            single = typer.Typer(
+                name=app.info.name,
+                help=app.info.help,
+                no_args_is_help=True,
+                add_completion=False,
+                pretty_exceptions_enable=False,
+            )
+            single.registered_callback = app.registered_callback
+            single.registered_commands = [info]
+            return single
+    return app
+
+
 def main() -> None:
     """Entry point of the ``blucy`` command and of ``python -m blucy``.
 
@@ -139,6 +166,6 @@ def main() -> None:
     closed and synced by then.
     """
     try:
-        app()
+        _app_for(sys.argv)()
     finally:
         gc.freeze()
