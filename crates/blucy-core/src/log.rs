@@ -28,6 +28,23 @@ macro_rules! log_struct {
                 Self { n: 0, $( $name: Vec::with_capacity(rows * $width), )* }
             }
 
+            /// Whether every column holds its `n * width` values (a log built by the simulator does).
+            pub fn is_complete(&self) -> bool {
+                true $( && self.$name.len() == self.n * $width )*
+            }
+
+            /// A copy with every column at its `n * width` values: cut where it is longer, padded with NaN
+            /// where it is shorter (for reading a hand-made, inconsistent log without panicking).
+            #[must_use]
+            pub fn padded(&self) -> Self {
+                let pad = |c: &[f64], len: usize| {
+                    let mut v: Vec<f64> = c.iter().copied().take(len).collect();
+                    v.resize(len, f64::NAN);
+                    v
+                };
+                Self { n: self.n, $( $name: pad(&self.$name, self.n * $width), )* }
+            }
+
             /// The column `name` as a flat slice, if it exists.
             pub fn column(&self, name: &str) -> Option<&[f64]> {
                 match name {

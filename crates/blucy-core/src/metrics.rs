@@ -162,10 +162,21 @@ struct Acc {
     n: usize,
 }
 
+/// The larger of a running maximum `m` (never NaN: every maximum here starts at 0) and `x`, `m` when `x`
+/// is NaN: `f64::max` for such an `m`, in one comparison.
+#[inline]
+fn fmax(m: f64, x: f64) -> f64 {
+    if x > m {
+        x
+    } else {
+        m
+    }
+}
+
 impl Acc {
     fn add(&mut self, x: f64) {
         self.sum2 += x * x;
-        self.max = self.max.max(x.abs());
+        self.max = fmax(self.max, x.abs());
         self.n += 1;
     }
     fn rms(&self) -> f64 {
@@ -184,9 +195,106 @@ impl Acc {
     }
 }
 
+/// One logged row, the columns [`Metrics::from_log`] reads.
+struct Row<'a> {
+    t: f64,
+    s: f64,
+    segment: f64,
+    y_e: f64,
+    z_e: f64,
+    psi_e: f64,
+    saturated: f64,
+    power: f64,
+    w_norm: f64,
+    eta: &'a [f64; 6],
+    nu: &'a [f64; 6],
+    eta_nav: &'a [f64; 6],
+    nu_nav: &'a [f64; 6],
+    rpm: &'a [f64; 6],
+    thrust: &'a [f64; 6],
+    rpm_cmd: &'a [f64; 6],
+    x_r: &'a [f64; 3],
+    d_hat: &'a [f64; 3],
+}
+
+impl<'a> Row<'a> {
+    /// Row `i` of `log`, `None` when a column is shorter than that.
+    #[inline]
+    fn of(log: &'a Log, i: usize) -> Option<Self> {
+        fn wide<const W: usize>(c: &[f64], i: usize) -> Option<&[f64; W]> {
+            c.get(W * i..W * i + W)?.try_into().ok()
+        }
+        Some(Self {
+            t: *log.t.get(i)?,
+            s: *log.s.get(i)?,
+            segment: *log.segment.get(i)?,
+            y_e: *log.y_e.get(i)?,
+            z_e: *log.z_e.get(i)?,
+            psi_e: *log.psi_e.get(i)?,
+            saturated: *log.saturated.get(i)?,
+            power: *log.power.get(i)?,
+            w_norm: *log.w_norm.get(i)?,
+            eta: wide(&log.eta, i)?,
+            nu: wide(&log.nu, i)?,
+            eta_nav: wide(&log.eta_nav, i)?,
+            nu_nav: wide(&log.nu_nav, i)?,
+            rpm: wide(&log.rpm, i)?,
+            thrust: wide(&log.thrust, i)?,
+            rpm_cmd: wide(&log.rpm_cmd, i)?,
+            x_r: wide(&log.x_r, i)?,
+            d_hat: wide(&log.d_hat, i)?,
+        })
+    }
+}
+
+/// `a - b` element by element.
+#[inline]
+fn difference(a: &[f64; 6], b: &[f64; 6]) -> [f64; 6] {
+    let mut d = [0.0; 6];
+    for ((d, &a), &b) in d.iter_mut().zip(a).zip(b) {
+        *d = a - b;
+    }
+    d
+}
+
+/// `|(a, b, c)|` as `hypot(hypot(a, b), c)`, 0 without evaluating it when all three are 0 (what it gives
+/// then): the navigation errors of a run on the true state.
+#[inline]
+fn norm3(a: f64, b: f64, c: f64) -> f64 {
+    if a == 0.0 && b == 0.0 && c == 0.0 {
+        0.0
+    } else {
+        a.hypot(b).hypot(c)
+    }
+}
+
+/// Folds the horizontal distance `hypot(dx, dy)` into the running minimum `closest`. The distance is not
+/// evaluated when its square is clearly above the minimum's (by a relative margin far beyond the
+/// round-off of either), where it could not lower it: the minimum is that of every distance.
+#[inline]
+fn fold_closest(closest: &mut f64, dx: f64, dy: f64) {
+    let c = *closest;
+    if c > 1e-100 && dx * dx + dy * dy > c * c * (1.0 + 1e-9) {
+        return;
+    }
+    *closest = c.min(dx.hypot(dy));
+}
+
 impl Metrics {
-    /// Computes the metrics of `log` on `path`.
+    /// Computes the metrics of `log` on `path`, in one pass over the rows.
+    ///
+    /// A log built by `Simulation` has every column at its full length; a hand-made, inconsistent log
+    /// reads NaN where a value is missing instead of panicking (it is evaluated on a copy padded with NaN,
+    /// [`Log::padded`]).
     pub fn from_log<W: AsRef<[[f64; 3]]>>(log: &Log, path: &Path<W>, config: &MetricsConfig) -> Self {
+        if log.is_complete() {
+            Self::from_complete_log(log, path, config)
+        } else {
+            Self::from_complete_log(&log.padded(), path, config)
+        }
+    }
+
+    fn from_complete_log<W: AsRef<[[f64; 3]]>>(log: &Log, path: &Path<W>, config: &MetricsConfig) -> Self {
         let n = log.n;
         let mut m = Self::nan();
         m.path_length = path.total_length();
@@ -202,6 +310,177 @@ impl Metrics {
         let (mut peak_rpm, mut peak_thrust, mut sat, mut energy, mut drpm) = (0.0f64, 0.0f64, 0usize, 0.0, 0.0);
         let (mut wmax, mut dmax, mut vmax, mut rollmax, mut pitchmax, mut smax) =
             (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        // Closest approach to each waypoint, from the rows on the segments that start or end there.
+        let wps = path.waypoints();
+        let mut closest = vec![f64::INFINITY; wps.len()];
+        let (mut nav_p, mut nav_v, mut nav_psi, mut chatter) =
+            (Acc::default(), Acc::default(), Acc::default(), Acc::default());
+        // The previous two rows' commands, and the previous row's time and power.
+        let mut cmd_1 = [f64::NAN; 6];
+        let mut cmd_2 = [f64::NAN; 6];
+        let (mut t_1, mut power_1) = (f64::NAN, f64::NAN);
+        for i in 0..n {
+            let Some(r) = Row::of(log, i) else { break };
+            let seg = r.segment;
+            if seg.is_finite() && seg >= 0.0 {
+                let k = seg as usize;
+                let (x, y) = (r.eta[0], r.eta[1]);
+                for j in [k, k + 1] {
+                    if let (Some(w), Some(c)) = (wps.get(j), closest.get_mut(j)) {
+                        fold_closest(c, x - w[0], y - w[1]);
+                    }
+                }
+            }
+            let t = r.t;
+            let s = r.s;
+            smax = fmax(smax, s);
+            let turn = turns.contains(s);
+            let y = r.y_e;
+            if turn {
+                xt.add(y);
+            } else {
+                xs.add(y);
+            }
+            if t >= config.settle_time {
+                let [dx, dy, dz, _, _, dpsi] = difference(r.eta_nav, r.eta);
+                nav_p.add(norm3(dx, dy, dz));
+                let [du, dv, dw, ..] = difference(r.nu_nav, r.nu);
+                nav_v.add(norm3(du, dv, dw));
+                nav_psi.add(crate::guidance::wrap_angle(dpsi).to_degrees());
+                depth.add(r.z_e);
+                if !turn {
+                    depth_straight.add(r.z_e);
+                }
+                head.add(r.psi_e);
+                let measured = [r.nu[0], r.nu[2], r.nu[5]];
+                for (((a, a_straight), &x), &x_r) in err.iter_mut().zip(&mut err_straight).zip(&measured).zip(r.x_r) {
+                    let e = x - x_r;
+                    a.add(e);
+                    if !turn {
+                        a_straight.add(e);
+                    }
+                }
+            }
+            for ((((&n, &f), &c), &c1), &c2) in r.rpm.iter().zip(r.thrust).zip(r.rpm_cmd).zip(&cmd_1).zip(&cmd_2) {
+                peak_rpm = fmax(peak_rpm, n.abs());
+                peak_thrust = fmax(peak_thrust, f.abs());
+                if i > 0 {
+                    drpm += (c - c1).abs() / 6.0;
+                }
+                if i > 1 {
+                    chatter.add(0.25 * (c - 2.0 * c1 + c2));
+                }
+            }
+            cmd_2 = cmd_1;
+            cmd_1 = *r.rpm_cmd;
+            if r.saturated > 0.5 {
+                sat += 1;
+            }
+            if i > 0 {
+                energy += 0.5 * (r.power + power_1) * (t - t_1);
+            }
+            (t_1, power_1) = (t, r.power);
+            wmax = fmax(wmax, r.w_norm);
+            for &dk in r.d_hat {
+                dmax = fmax(dmax, dk);
+            }
+            vmax = fmax(vmax, r.nu[1].abs());
+            rollmax = fmax(rollmax, r.eta[3].abs().to_degrees());
+            pitchmax = fmax(pitchmax, r.eta[4].abs().to_degrees());
+        }
+        m.duration = t_1;
+        m.progress = if m.path_length > 0.0 { (smax / m.path_length).min(1.0) } else { f64::NAN };
+        m.xte_rms_straight = xs.rms();
+        m.xte_max_straight = xs.max();
+        m.xte_rms_turn = xt.rms();
+        m.xte_max_turn = xt.max();
+        let interior = closest.get(1..wps.len().saturating_sub(1)).unwrap_or(&[]);
+        m.corner_cut_max = interior.iter().copied().filter(|c| c.is_finite()).fold(f64::NAN, f64::max);
+        m.depth_rms = depth.rms();
+        m.depth_rms_straight = depth_straight.rms();
+        m.depth_max_straight = depth_straight.max();
+        m.u_rms = err[0].rms();
+        m.w_rms = err[1].rms();
+        m.r_rms = err[2].rms();
+        m.u_rms_straight = err_straight[0].rms();
+        m.w_rms_straight = err_straight[1].rms();
+        m.r_rms_straight = err_straight[2].rms();
+        m.heading_rms = head.rms();
+        m.peak_rpm = peak_rpm;
+        m.peak_thrust = peak_thrust;
+        m.saturated_fraction = sat as f64 / n as f64;
+        m.energy = energy;
+        m.rpm_smoothness = if n > 1 { drpm / (n - 1) as f64 } else { 0.0 };
+        m.w_norm_max = wmax;
+        m.w_norm_final = log.w_norm.get(n - 1).copied().unwrap_or(f64::NAN);
+        m.d_hat_max = dmax;
+        m.v_max = vmax;
+        m.roll_max_deg = rollmax;
+        m.pitch_max_deg = pitchmax;
+        m.nav_position_rms = nav_p.rms();
+        m.nav_velocity_rms = nav_v.rms();
+        m.nav_heading_rms_deg = nav_psi.rms();
+        m.rpm_chatter = chatter.rms();
+        m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{RunConfig, PAPER_SURVEY};
+    use crate::model::VehicleParams;
+    use crate::sim::{simulate, SimResult};
+
+    /// The accumulator as it was, with `f64::max`.
+    #[derive(Default, Clone, Copy)]
+    struct OldAcc {
+        sum2: f64,
+        max: f64,
+        n: usize,
+    }
+
+    impl OldAcc {
+        fn add(&mut self, x: f64) {
+            self.sum2 += x * x;
+            self.max = self.max.max(x.abs());
+            self.n += 1;
+        }
+        fn rms(&self) -> f64 {
+            if self.n == 0 {
+                f64::NAN
+            } else {
+                (self.sum2 / self.n as f64).sqrt()
+            }
+        }
+        fn max(&self) -> f64 {
+            if self.n == 0 {
+                f64::NAN
+            } else {
+                self.max
+            }
+        }
+    }
+
+    /// The metrics as they were evaluated before the one-pass form: every value read by index with NaN
+    /// for a missing one, every distance evaluated.
+    fn reference<W: AsRef<[[f64; 3]]>>(log: &Log, path: &Path<W>, config: &MetricsConfig) -> Metrics {
+        let n = log.n;
+        let mut m = Metrics::nan();
+        m.path_length = path.total_length();
+        if n == 0 {
+            return m;
+        }
+        let turns = TurnWindows::new(path, config);
+
+        let (mut xs, mut xt, mut depth, mut head) =
+            (OldAcc::default(), OldAcc::default(), OldAcc::default(), OldAcc::default());
+        let mut depth_straight = OldAcc::default();
+        let mut err = [OldAcc::default(); 3];
+        let mut err_straight = [OldAcc::default(); 3];
+        let (mut peak_rpm, mut peak_thrust, mut sat, mut energy, mut drpm) = (0.0f64, 0.0f64, 0usize, 0.0, 0.0);
+        let (mut wmax, mut dmax, mut vmax, mut rollmax, mut pitchmax, mut smax) =
+            (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
         // A log built by `Simulation` has every column at its full length; a hand-made, inconsistent log
         // reads NaN where a value is missing instead of panicking.
         let at = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(f64::NAN);
@@ -210,7 +489,7 @@ impl Metrics {
         let wps = path.waypoints();
         let mut closest = vec![f64::INFINITY; wps.len()];
         let (mut nav_p, mut nav_v, mut nav_psi, mut chatter) =
-            (Acc::default(), Acc::default(), Acc::default(), Acc::default());
+            (OldAcc::default(), OldAcc::default(), OldAcc::default(), OldAcc::default());
         for i in 0..n {
             let seg = at(&log.segment, i);
             if seg.is_finite() && seg >= 0.0 {
@@ -314,5 +593,49 @@ impl Metrics {
         m.nav_heading_rms_deg = nav_psi.rms();
         m.rpm_chatter = chatter.rms();
         m
+    }
+
+    /// Every metric equal to the bit (NaN to NaN).
+    fn assert_same(a: &Metrics, b: &Metrics) {
+        for ((name, x), (_, y)) in a.pairs().into_iter().zip(b.pairs()) {
+            assert!(x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()), "{name}: {x:e} vs {y:e}");
+        }
+    }
+
+    fn run(config: &RunConfig, duration: f64) -> SimResult {
+        let mut config = config.clone();
+        config.sim.duration = Some(duration);
+        simulate(&PAPER_SURVEY, &VehicleParams::blucy_default(), &config, &mut |_| true).expect("a valid run")
+    }
+
+    #[test]
+    fn one_pass_gives_the_indexed_evaluation_to_the_bit() {
+        // Case 1 on the true state (the navigation errors exactly 0) past the first corner; Case 3 on the
+        // typical sensors at sea (non-zero navigation errors); a short settle time and a wide window too.
+        let runs = [(RunConfig::case1(), 260.0), (RunConfig::case3(), 120.0)];
+        for (config, duration) in &runs {
+            let r = run(config, *duration);
+            assert!(r.log.is_complete());
+            let path = Path::new(PAPER_SURVEY.to_vec()).expect("the survey is a valid path");
+            for mc in [config.metrics.clone(), MetricsConfig { turn_window: 40.0, settle_time: 0.0 }] {
+                assert_same(&Metrics::from_log(&r.log, &path, &mc), &reference(&r.log, &path, &mc));
+            }
+        }
+    }
+
+    #[test]
+    fn an_inconsistent_log_reads_nan_where_a_value_is_missing_as_before() {
+        let r = run(&RunConfig::case1(), 60.0);
+        let path = Path::new(PAPER_SURVEY.to_vec()).expect("the survey is a valid path");
+        let mc = MetricsConfig::default();
+        let mut log = r.log.clone();
+        log.eta.truncate(log.eta.len() - 7);
+        log.power.truncate(10);
+        log.rpm_cmd.push(1.0);
+        assert!(!log.is_complete());
+        assert_same(&Metrics::from_log(&log, &path, &mc), &reference(&log, &path, &mc));
+        let mut short = r.log;
+        short.t.clear();
+        assert_same(&Metrics::from_log(&short, &path, &mc), &reference(&short, &path, &mc));
     }
 }

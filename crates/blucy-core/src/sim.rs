@@ -566,8 +566,9 @@ impl Simulation {
         self.hold_flow(flow);
         // The last log row's attitude and thrust (taken at this state: only `run` records and keeps them),
         // if it was taken in this water.
-        let kept = self.kept.take().filter(|k| k.holds_for(&self.world));
-        self.x = lag_step::step_kept(&self.world, self.t, &self.x, &rpm_cmd, dt, kept.as_ref());
+        let kept = self.kept.as_ref().filter(|k| k.holds_for(&self.world));
+        self.x = lag_step::step_kept(&self.world, self.t, &self.x, &rpm_cmd, dt, kept);
+        self.kept = None;
         self.step += 1;
         self.t = self.step as f64 * dt;
         let (eta, nu, t) = (self.eta(), self.nu(), self.t);
@@ -584,10 +585,11 @@ impl Simulation {
     /// Checks the state and the controller's command against finiteness, and the state against the
     /// envelope; returns the reason if it left it.
     pub fn divergence(&self) -> Option<String> {
-        if self.x.iter().any(|v| !v.is_finite()) {
+        // Every element checked (no early exit: the common case is a finite state, checked without branches).
+        if !self.x.iter().fold(true, |ok, v| ok & v.is_finite()) {
             return Some("the state became non-finite".into());
         }
-        if self.autopilot.last_control().tau.iter().any(|v| !v.is_finite()) {
+        if !self.autopilot.last_control().tau.iter().fold(true, |ok, v| ok & v.is_finite()) {
             return Some("the controller's command [X, Z, N] became non-finite (gains too large?)".into());
         }
         let env = &self.config.sim.envelope;

@@ -50,6 +50,7 @@
 //! normal.
 
 use crate::guidance::path::Path;
+use crate::guidance::wrap_angle;
 use crate::math::{atan2, cos, sin, sqrt, ssa};
 
 /// Course changes smaller than this [rad] get no fillet (the legs are collinear).
@@ -537,7 +538,7 @@ impl Fillet {
         let (rx, ry) = (q.0 - cx, q.1 - cy);
         let d = sqrt(rx * rx + ry * ry);
         let mid = 0.5 * (p1 + abs_turn - p2);
-        let from_mid = ssa(atan2(rx, -ry) - mid);
+        let from_mid = wrap_angle(atan2(rx, -ry) - mid);
         let arc_half = 0.5 * (abs_turn - p1 - p2).max(0.0);
         // (arclength from the first tangent point, tangent angle, curvature, inward offset, unit tangent
         // (cos, sin) of the tangent angle), entry frame.
@@ -570,7 +571,7 @@ impl Fillet {
         let heading_dot = if den > 0.0 { kappa * along / den } else { 0.0 };
         ArcLocal {
             fraction: if total > 0.0 { s / total } else { 0.0 },
-            psi_p: ssa(self.psi_in + side * heading),
+            psi_p: wrap_angle(self.psi_in + side * heading),
             y_e: side * y_in,
             psi_p_dot: side * heading_dot,
             y_e_dot: side * y_in_dot,

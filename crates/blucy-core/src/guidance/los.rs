@@ -25,7 +25,8 @@ use crate::error::{non_negative, positive, Error, Result};
 use crate::guidance::drift::{Drift, DriftInput, DriftParams, DriftState};
 use crate::guidance::fillet::{ArcLocal, Fillet};
 use crate::guidance::path::{Path, Segment};
-use crate::math::{atan, cos, exp, sat, sin, sqrt, ssa};
+use crate::guidance::wrap_angle;
+use crate::math::{atan, cos, exp, sat, sin, sqrt};
 
 /// The shortest look-ahead distance `Delta` accepted [m] (eqs 16 and 20 divide by `Delta^2 + y_e^2`).
 pub const MIN_LOOKAHEAD: f64 = 1e-3;
@@ -766,8 +767,8 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
         );
         let y_s = drift.y_s;
         let chi_rel = atan(-y_s / delta); // psi_d - psi_p + beta, in (-pi/2, pi/2)
-        let psi_d = ssa(psi_p - drift.beta + chi_rel);
-        let psi_e = ssa(psi - psi_d);
+        let psi_d = wrap_angle(psi_p - drift.beta + chi_rel);
+        let psi_e = wrap_angle(psi - psi_d);
         // d/dt atan(-y_s / Delta) = -(Delta y_s_dot - y_s Delta_dot) / (Delta^2 + y_s^2), Delta_dot = dDelta/dy_e y_e_dot.
         let delta_dot = delta_rate_per_y_e * y_e_dot;
         let psi_d_dot = geo.psi_p_dot
@@ -841,6 +842,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::ssa;
     use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
     /// The paper's laws without reference shaping: what eqs 13-20 say, for the tests of those equations.

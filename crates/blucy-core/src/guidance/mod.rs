@@ -4,3 +4,14 @@ pub mod drift;
 pub mod fillet;
 pub mod los;
 pub mod path;
+
+/// [`crate::math::ssa`], with the angles already in `(-pi, pi]` returned as they are first (the same
+/// value: `angle % 2 pi` is `angle` there) without the remainder's division.
+#[inline]
+pub(crate) fn wrap_angle(angle: f64) -> f64 {
+    if angle > -core::f64::consts::PI && angle <= core::f64::consts::PI {
+        angle
+    } else {
+        crate::math::ssa(angle)
+    }
+}
