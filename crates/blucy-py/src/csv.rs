@@ -221,9 +221,11 @@ fn scaled_g10(a: f64) -> Option<(u64, i32)> {
     if !(LOW..HIGH).contains(&scaled) {
         return None;
     }
-    // In [1e9, 1e10) the conversion truncates, i.e. floors, and the difference is exact.
-    let whole = scaled as u64;
+    // In [1e9, 1e10) the conversion truncates, i.e. floors, and the difference is exact. Through i64, which
+    // the instruction set converts in one instruction each way (u64 needs a test of the sign bit).
+    let whole = scaled as i64;
     let fraction = scaled - whole as f64;
+    let whole = whole.unsigned_abs();
     if (fraction - 0.5).abs() < MIDPOINT_MARGIN {
         return None;
     }
