@@ -101,8 +101,8 @@ pub struct Allocator {
     a: SMatrix<f64, N_THRUSTERS, 3>,
     /// The columns of `a` (the per-channel thrust of a unit `X`, `Z`, `N`) as arrays.
     a_cols: [[f64; N_THRUSTERS]; 3],
-    lo: [f64; N_THRUSTERS],
-    hi: [f64; N_THRUSTERS],
+    /// The thrust limits, with the tolerances of the stages' feasibility test.
+    bounds: Bounds,
     /// `hi (1 - TOL)`, `lo (1 - TOL)` and `max_rpm (1 - TOL)`: where a thruster counts as saturated.
     hi_sat: [f64; N_THRUSTERS],
     lo_sat: [f64; N_THRUSTERS],
@@ -112,24 +112,44 @@ pub struct Allocator {
     decoupled: bool,
 }
 
+/// Per-thruster thrust limits `lo <= T <= hi` [N], and `lo - 1e-12 max(|lo|, 1)`, `hi + 1e-12 max(|hi|, 1)`:
+/// how far a thruster a stage does not move may be off them and still count as within (computed once).
+#[derive(Clone, Debug, PartialEq)]
+struct Bounds {
+    lo: [f64; N_THRUSTERS],
+    hi: [f64; N_THRUSTERS],
+    lo_tol: [f64; N_THRUSTERS],
+    hi_tol: [f64; N_THRUSTERS],
+}
+
+impl Bounds {
+    fn new(lo: [f64; N_THRUSTERS], hi: [f64; N_THRUSTERS]) -> Self {
+        Self {
+            lo,
+            hi,
+            lo_tol: lo.map(|l| l - 1e-12 * l.abs().max(1.0)),
+            hi_tol: hi.map(|h| h + 1e-12 * h.abs().max(1.0)),
+        }
+    }
+}
+
 /// The interval `[a_min, a_max]` of `a` with `lo <= base + a dir <= hi` elementwise, intersected with
 /// `[0, 1]`; `None` when it is empty.
-fn step_interval(
-    base: &[f64; N_THRUSTERS],
-    dir: &[f64; N_THRUSTERS],
-    lo: &[f64; N_THRUSTERS],
-    hi: &[f64; N_THRUSTERS],
-) -> Option<(f64, f64)> {
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+fn step_interval(base: &[f64; N_THRUSTERS], dir: &[f64; N_THRUSTERS], bounds: &Bounds) -> Option<(f64, f64)> {
     let negligible = 1e-12 * dir.iter().fold(0.0_f64, |m, d| m.max(d.abs()));
     let (mut a_min, mut a_max) = (0.0_f64, 1.0_f64);
-    for (((&b, &d), &l), &h) in base.iter().zip(dir).zip(lo).zip(hi) {
+    let Bounds { lo, hi, lo_tol, hi_tol } = bounds;
+    let tol = lo_tol.iter().zip(hi_tol);
+    for ((((&b, &d), &l), &h), (&l_tol, &h_tol)) in base.iter().zip(dir).zip(lo).zip(hi).zip(tol) {
         if d > negligible {
             a_min = a_min.max((l - b) / d);
             a_max = a_max.min((h - b) / d);
         } else if d < -negligible {
             a_min = a_min.max((h - b) / d);
             a_max = a_max.min((l - b) / d);
-        } else if b < l - 1e-12 * l.abs().max(1.0) || b > h + 1e-12 * h.abs().max(1.0) {
+        } else if b < l_tol || b > h_tol {
             return None;
         }
     }
@@ -143,13 +163,12 @@ fn max_scale_with_free(
     base: &[f64; N_THRUSTERS],
     dir: &[f64; N_THRUSTERS],
     free: &[f64; N_THRUSTERS],
-    lo: &[f64; N_THRUSTERS],
-    hi: &[f64; N_THRUSTERS],
+    bounds: &Bounds,
 ) -> f64 {
     let fits = |k: f64| {
         let mut t = *base;
         add_scaled(&mut t, dir, k);
-        step_interval(&t, free, lo, hi).is_some()
+        step_interval(&t, free, bounds).is_some()
     };
     if fits(1.0) {
         return 1.0;
@@ -167,6 +186,8 @@ fn max_scale_with_free(
 }
 
 /// `base += k dir` elementwise.
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
 fn add_scaled(base: &mut [f64; N_THRUSTERS], dir: &[f64; N_THRUSTERS], k: f64) {
     for (b, &d) in base.iter_mut().zip(dir) {
         *b += k * d;
@@ -260,8 +281,7 @@ impl Allocator {
             b_c,
             a,
             a_cols,
-            lo,
-            hi,
+            bounds: Bounds::new(lo, hi),
             hi_sat,
             lo_sat,
             rpm_sat,
@@ -316,7 +336,7 @@ impl Allocator {
 
     /// Per-thruster thrust limits `(lo, hi)` [N] (zero for non-allocated thrusters).
     pub fn thrust_limits(&self) -> ([f64; N_THRUSTERS], [f64; N_THRUSTERS]) {
-        (self.lo, self.hi)
+        (self.bounds.lo, self.bounds.hi)
     }
 
     /// Whether the allocation keeps `Y = K = M = 0` exactly (false only for thruster layouts that
@@ -345,14 +365,32 @@ impl Allocator {
         self.allocate_impl(tau_cmd, Some(nu))
     }
 
+    /// [`Allocator::allocate_here`], on x86-64 with AVX2 (detected at run time, with `std`; `pulp`'s
+    /// dispatch) compiled for it: the same operations in the same order (no fused multiply-add), so the
+    /// same results to the bit (tested), in fewer instructions.
     fn allocate_impl(&self, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>) -> Allocation {
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            return simd.vectorize(
+                #[inline(always)]
+                move || self.allocate_here(tau_cmd, nu),
+            );
+        }
+        self.allocate_here(tau_cmd, nu)
+    }
+
+    /// The allocation (module docs) for whatever instruction set the caller is compiled for.
+    #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+    #[inline(always)]
+    fn allocate_here(&self, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>) -> Allocation {
         if !tau_cmd.iter().all(|x| x.is_finite()) {
             return Allocation::idle();
         }
         let [a_x, a_z, a_n] = &self.a_cols;
         let times = |col: &[f64; N_THRUSTERS], v: f64| col.map(|a| a * v);
         let (t_x, t_z, t_n) = (times(a_x, tau_cmd.x), times(a_z, tau_cmd.y), times(a_n, tau_cmd.z));
-        let (lo, hi) = (&self.lo, &self.hi);
+        let bounds = &self.bounds;
+        let (lo, hi) = (&bounds.lo, &bounds.hi);
 
         // Stage 1: heave + yaw together, direction-preserving, as much as fits with surge free to take any
         // share of its command (surge may be reduced to make room for yaw, never the other way round).
@@ -363,11 +401,11 @@ impl Allocator {
         // stage 2) and stage 3 takes the largest share of it, so the stages reduce to this one test.
         let mut t = [0.0; N_THRUSTERS];
         add_scaled(&mut t, &t_zn, 1.0);
-        let alpha = if let Some((_, a_max)) = step_interval(&t, &t_x, lo, hi) {
+        let alpha = if let Some((_, a_max)) = step_interval(&t, &t_x, bounds) {
             a_max
         } else {
             t = [0.0; N_THRUSTERS];
-            let s = max_scale_with_free(&t, &t_zn, &t_x, lo, hi);
+            let s = max_scale_with_free(&t, &t_zn, &t_x, bounds);
             add_scaled(&mut t, &t_zn, s);
             // Stage 2: where stage 1 had to scale, restore yaw, then heave, towards their full command, each
             // as far as it fits with surge still free.
@@ -377,12 +415,12 @@ impl Allocator {
                     for v in &mut rest {
                         *v *= 1.0 - s;
                     }
-                    let k = max_scale_with_free(&t, &rest, &t_x, lo, hi);
+                    let k = max_scale_with_free(&t, &rest, &t_x, bounds);
                     add_scaled(&mut t, &rest, k);
                 }
             }
             // Stage 3: the largest share of the surge command that fits on top.
-            step_interval(&t, &t_x, lo, hi).map_or(0.0, |(_, a_max)| a_max)
+            step_interval(&t, &t_x, bounds).map_or(0.0, |(_, a_max)| a_max)
         };
         add_scaled(&mut t, &t_x, alpha);
 
@@ -394,7 +432,7 @@ impl Allocator {
             }
         }
         match nu {
-            Some(nu) => self.inverse.rpm(&self.thrusters, &out.thrust, nu, &mut out.rpm),
+            Some(nu) => self.inverse.rpm_here(&self.thrusters, &out.thrust, nu, &mut out.rpm),
             None => {
                 for (((ro, &ti), th), &on) in
                     out.rpm.iter_mut().zip(&out.thrust).zip(&self.thrusters).zip(&self.allocated)
@@ -535,20 +573,21 @@ mod tests {
     fn staged_thrust(al: &Allocator, cmd: &Vector3<f64>) -> [f64; N_THRUSTERS] {
         let (t_x, t_z, t_n) =
             (column_times(&al.a, 0, cmd.x), column_times(&al.a, 1, cmd.y), column_times(&al.a, 2, cmd.z));
-        let (lo, hi) = (&al.lo, &al.hi);
+        let bounds = &al.bounds;
+        let (lo, hi) = (&bounds.lo, &bounds.hi);
         let mut t_zn = t_z;
         add_scaled(&mut t_zn, &t_n, 1.0);
         let mut t = [0.0; N_THRUSTERS];
-        let s = max_scale_with_free(&t, &t_zn, &t_x, lo, hi);
+        let s = max_scale_with_free(&t, &t_zn, &t_x, bounds);
         add_scaled(&mut t, &t_zn, s);
         if s < 1.0 {
             for part in [&t_n, &t_z] {
                 let rest = part.map(|v| v * (1.0 - s));
-                let k = max_scale_with_free(&t, &rest, &t_x, lo, hi);
+                let k = max_scale_with_free(&t, &rest, &t_x, bounds);
                 add_scaled(&mut t, &rest, k);
             }
         }
-        let alpha = step_interval(&t, &t_x, lo, hi).map_or(0.0, |(_, a_max)| a_max);
+        let alpha = step_interval(&t, &t_x, bounds).map_or(0.0, |(_, a_max)| a_max);
         add_scaled(&mut t, &t_x, alpha);
         core::array::from_fn(|i| if al.allocated[i] { sat(t[i], lo[i], hi[i]) } else { 0.0 })
     }
@@ -575,6 +614,45 @@ mod tests {
         }
         // Both paths were taken: commands within reach and beyond it.
         assert!(saturating > 100 && saturating < 2 * 13 * 13 * 13 - 100, "{saturating}");
+    }
+
+    /// The allocation compiled for AVX2 (where the machine has it) gives every field of the baseline one to
+    /// the bit, with and without the inflow, saturating or not, on the nominal and a reconfigured set.
+    #[test]
+    fn allocation_is_the_same_on_every_instruction_set() {
+        let nominal = alloc();
+        let failed = nominal.reconfigured([true, false, true, true, true, true]).unwrap();
+        let nus = [
+            Vector6::zeros(),
+            Vector6::new(0.6, 0.02, 0.1, 0.0, 0.01, 0.05),
+            Vector6::new(-0.3, 0.0, -0.4, 0.0, 0.0, -0.2),
+        ];
+        let bits = |a: &Allocation| {
+            (
+                a.rpm.map(f64::to_bits),
+                a.thrust.map(f64::to_bits),
+                [a.tau.x, a.tau.y, a.tau.z].map(f64::to_bits),
+                a.saturated,
+                a.channel_saturated,
+            )
+        };
+        for al in [&nominal, &failed] {
+            for i in -4..=4 {
+                for j in -4..=4 {
+                    for k in -4..=4 {
+                        let cmd = Vector3::new(21.0 * f64::from(i), 13.0 * f64::from(j), 3.5 * f64::from(k));
+                        for nu in &nus {
+                            assert_eq!(
+                                bits(&al.allocate_with_inflow(&cmd, nu)),
+                                bits(&al.allocate_here(&cmd, Some(nu))),
+                                "{cmd:?}, {nu:?}"
+                            );
+                        }
+                        assert_eq!(bits(&al.allocate(&cmd)), bits(&al.allocate_here(&cmd, None)), "{cmd:?}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -12,7 +12,6 @@ use nalgebra::Vector6;
 use wide::f64x4;
 
 use super::thruster::Thruster;
-use crate::math::sat;
 use crate::model::params::N_THRUSTERS;
 
 /// Lanes per group.
@@ -39,6 +38,8 @@ struct Group {
     den_astern: [f64; LANES],
     /// `(1 - w) [e_i; l_i x e_i]` by component: the map from `nu` to the axial inflow.
     axis: [[f64; LANES]; 6],
+    /// `max_rpm`, the limit of the result [rpm].
+    max_rpm: [f64; LANES],
 }
 
 /// The inversion for a set of thrusters (those the allocator uses), lanes filled in thruster order.
@@ -63,6 +64,7 @@ impl ThrustInverse {
             den_ahead: [1.0; LANES],
             den_astern: [1.0; LANES],
             axis: [[0.0; LANES]; 6],
+            max_rpm: [0.0; LANES],
         };
         let mut groups = [empty.clone(), empty];
         let mut k = 0;
@@ -90,6 +92,7 @@ impl ThrustInverse {
             lane(&mut g.j_zero, th.j_zero());
             lane(&mut g.den_ahead, den(1.0));
             lane(&mut g.den_astern, den(eff));
+            lane(&mut g.max_rpm, th.max_rpm());
             for (row, &v) in g.axis.iter_mut().zip(axis.iter()) {
                 lane(row, v);
             }
@@ -103,7 +106,9 @@ impl ThrustInverse {
     /// untouched).
     ///
     /// On x86-64 with AVX2 (detected at run time, with `std`) the same code is compiled for it (`pulp`'s
-    /// dispatch; no fused multiply-add, so the same results to the bit) in fewer instructions.
+    /// dispatch; no fused multiply-add, so the same results to the bit) in fewer instructions. (The
+    /// allocator calls [`ThrustInverse::rpm_here`] within its own dispatch; this is what the tests run.)
+    #[cfg(test)]
     pub(crate) fn rpm(
         &self,
         thrusters: &[Thruster; N_THRUSTERS],
@@ -121,10 +126,11 @@ impl ThrustInverse {
         self.rpm_here(thrusters, thrust, nu, rpm);
     }
 
-    /// [`ThrustInverse::rpm`] for whatever instruction set the caller is compiled for.
+    /// [`ThrustInverse::rpm`] for whatever instruction set the caller is compiled for (the allocator
+    /// dispatches its whole allocation at once).
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
-    fn rpm_here(
+    pub(crate) fn rpm_here(
         &self,
         thrusters: &[Thruster; N_THRUSTERS],
         thrust: &[f64; N_THRUSTERS],
@@ -133,14 +139,14 @@ impl ThrustInverse {
     ) {
         for g in self.groups.iter().take(self.used) {
             let t = g.slot.map(|i| thrust.get(i).copied().unwrap_or(0.0));
-            let n = lanes_rpm(g, f64x4::from(t), nu).to_array();
+            let n = lanes_rpm(g, f64x4::from(t), nu);
+            // `sat(n, -max_rpm, max_rpm)` in every lane: below, above, or as it is (NaN, the lanes the scalar
+            // inverse takes, stays NaN).
+            let (hi, lo) = (f64x4::from(g.max_rpm), -f64x4::from(g.max_rpm));
+            let n = n.simd_lt(lo).bitselect(lo, n.simd_gt(hi).bitselect(hi, n)).to_array();
             for ((&i, &ti), &ni) in g.slot.iter().zip(&t).zip(&n) {
                 if let (Some(r), Some(th)) = (rpm.get_mut(i), thrusters.get(i)) {
-                    *r = if ni.is_nan() {
-                        th.rpm_for_thrust_at(ti, th.inflow(nu))
-                    } else {
-                        sat(ni, -th.max_rpm(), th.max_rpm())
-                    };
+                    *r = if ni.is_nan() { th.rpm_for_thrust_at(ti, th.inflow(nu)) } else { ni };
                 }
             }
         }
