@@ -106,15 +106,21 @@ impl<W: AsRef<[[f64; 3]]>, C: Controller> Autopilot<W, C> {
     /// (eqs 24-34 for NAISMC) on `X = [u, w, r]`, and the allocation of `[X, Z, N]` to rpm at the
     /// thrusters' current inflow. No thruster monitoring (see [`Autopilot::update_with_rpm`]).
     pub fn update(&mut self, t: f64, dt: f64, eta: &Vector6<f64>, nu: &Vector6<f64>) -> AutopilotOutput {
+        let g = self.step(t, dt, eta, nu);
+        AutopilotOutput { guidance: g, control: self.last_control, allocation: self.last }
+    }
+
+    /// [`Autopilot::update`], its controller output and allocation kept in place only
+    /// ([`Autopilot::last_control`], [`Autopilot::last_allocation`]); returns the guidance's output.
+    fn step(&mut self, t: f64, dt: f64, eta: &Vector6<f64>, nu: &Vector6<f64>) -> GuidanceOutput {
         let g = self.guidance.update(t, dt, eta, nu);
         if self.failsafe.is_some() {
-            return self.stopped(g);
+            self.stop();
+            return g;
         }
-        let c = self.controller.update(&control_input(&g, nu, &self.last, dt));
-        let a = self.allocator.allocate_with_inflow(&c.tau, nu);
-        self.last = a;
-        self.last_control = c;
-        AutopilotOutput { guidance: g, control: c, allocation: a }
+        self.last_control = self.controller.update(&control_input(&g, nu, &self.last, dt));
+        self.last = self.allocator.allocate_with_inflow(&self.last_control.tau, nu);
+        g
     }
 
     /// As [`Autopilot::update`], with the shaft speeds `rpm` the motor controllers report. First the
@@ -131,26 +137,50 @@ impl<W: AsRef<[[f64; 3]]>, C: Controller> Autopilot<W, C> {
         nu: &Vector6<f64>,
         rpm: &[f64; N_THRUSTERS],
     ) -> (AutopilotOutput, ThrusterStatus) {
+        let newly = self.check_health(t, dt, rpm);
+        let out = self.update(t, dt, eta, nu);
+        let status =
+            ThrusterStatus { newly_failed: newly, healthy: self.monitor.healthy(), failsafe: self.failsafe.is_some() };
+        (out, status)
+    }
+
+    /// [`Autopilot::update_with_rpm`] for a caller that reads the controller's output and the allocation
+    /// where the autopilot keeps them ([`Autopilot::last_control`], [`Autopilot::last_allocation`]) and the
+    /// thrusters' health from [`Autopilot::monitor`]: the same update, returning the guidance's output only.
+    pub fn update_in_place(
+        &mut self,
+        t: f64,
+        dt: f64,
+        eta: &Vector6<f64>,
+        nu: &Vector6<f64>,
+        rpm: &[f64; N_THRUSTERS],
+    ) -> GuidanceOutput {
+        self.check_health(t, dt, rpm);
+        self.step(t, dt, eta, nu)
+    }
+
+    /// The health check of [`Autopilot::update_with_rpm`]: the monitor updated with the reported `rpm`,
+    /// the allocation reconfigured (or the fail-safe engaged) when a thruster is declared failed; returns
+    /// the thrusters declared failed by this check.
+    fn check_health(&mut self, t: f64, dt: f64, rpm: &[f64; N_THRUSTERS]) -> [bool; N_THRUSTERS] {
         let newly = self.monitor.update(t, dt, self.allocator.thrusters(), &self.last.rpm, rpm);
-        let healthy = self.monitor.healthy();
         if newly.iter().any(|&n| n) && self.failsafe.is_none() {
-            match self.nominal_allocator.reconfigured(healthy) {
+            match self.nominal_allocator.reconfigured(self.monitor.healthy()) {
                 Ok(a) if a.producible() == [true; 3] => self.allocator = a,
                 _ => self.failsafe = Some(t),
             }
         }
-        let out = self.update(t, dt, eta, nu);
-        (out, ThrusterStatus { newly_failed: newly, healthy, failsafe: self.failsafe.is_some() })
+        newly
     }
 
-    fn stopped(&mut self, g: GuidanceOutput) -> AutopilotOutput {
+    /// Every thruster stopped (the fail-safe): zero rpm, thrust and force, the controller's output cleared.
+    fn stop(&mut self) {
         let mut a = self.allocator.allocate(&Vector3::zeros());
         a.rpm = [0.0; N_THRUSTERS];
         a.thrust = [0.0; N_THRUSTERS];
         a.tau = Vector3::zeros();
         self.last = a;
         self.last_control = ControlOutput::default();
-        AutopilotOutput { guidance: g, control: self.last_control, allocation: a }
     }
 
     /// When the fail-safe was engaged [s], if it was.

@@ -520,11 +520,13 @@ impl Simulation {
         self.flow = flow;
         self.world.current = flow.velocity();
         self.world.surface_elevation = flow.elevation;
-        self.world.accelerating_water = if self.sea.waves().is_calm() {
-            None
-        } else {
-            Some(AcceleratingWater { acceleration: flow.wave_acceleration, inertia: self.fluid })
-        };
+        if !self.sea.waves().is_calm() {
+            self.world.accelerating_water =
+                Some(AcceleratingWater { acceleration: flow.wave_acceleration, inertia: self.fluid });
+        } else if self.world.accelerating_water.is_some() {
+            // (Calm water holds none: written only when it did, not at every step.)
+            self.world.accelerating_water = None;
+        }
     }
 
     /// `eta` of the current state.
@@ -543,8 +545,7 @@ impl Simulation {
         // The navigation solution: the truth, or the filter's estimate as it reaches the controller.
         let (eta, nu) = self.navigation.as_ref().map_or_else(|| (self.eta(), self.nu()), SimulatedNavigation::estimate);
         let rpm = rpm_of(&self.x);
-        let (out, _) = self.autopilot.update_with_rpm(self.t, self.config.sim.control_period, &eta, &nu, &rpm);
-        out.guidance
+        self.autopilot.update_in_place(self.t, self.config.sim.control_period, &eta, &nu, &rpm)
     }
 
     /// One plant step: RK4 on the rigid body with the rpm commands of the last control update held

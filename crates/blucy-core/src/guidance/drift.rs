@@ -153,6 +153,7 @@ impl DriftState {
 
     /// One guidance step of the law in `p`: returns the correction for this step (from the state at its
     /// start) and advances the state by `dt`.
+    #[inline]
     pub fn step(&mut self, p: &DriftParams, i: &DriftInput) -> DriftOutput {
         let dt_ok = i.dt.is_finite() && i.dt > 0.0;
         let bound = p.crab_max;
