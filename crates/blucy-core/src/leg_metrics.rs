@@ -52,7 +52,7 @@ pub struct LegMetrics {
     pub xte_max: f64,
 }
 
-#[derive(Clone, Copy, Default)]
+#[derive(Clone, Copy, Debug, Default)]
 struct Sums {
     n: usize,
     z2: f64,
@@ -76,26 +76,56 @@ impl Sums {
     }
 }
 
+/// The sums of every leg, row by row: what [`LegMetrics::from_log`] accumulates, for a pass over the log
+/// that computes other metrics too ([`crate::metrics::Metrics::with_legs`]).
+#[derive(Clone, Debug)]
+pub(crate) struct LegSums {
+    sums: Vec<Sums>,
+}
+
+impl LegSums {
+    /// No rows yet on any of the `segments` legs.
+    pub(crate) fn new(segments: usize) -> Self {
+        Self { sums: vec![Sums::default(); segments] }
+    }
+
+    /// A row on the straight part of segment `seg` (as logged) after the settle time, with its depth and
+    /// cross-track errors `z` and `y`; a row of no segment (not finite, negative, beyond the last) counts
+    /// nowhere.
+    #[inline]
+    pub(crate) fn add(&mut self, seg: f64, z: f64, y: f64) {
+        if !(seg.is_finite() && seg >= 0.0) {
+            return;
+        }
+        let Some(acc) = self.sums.get_mut(seg as usize) else { return };
+        acc.n += 1;
+        acc.z2 += z * z;
+        acc.z_max = acc.z_max.max(z.abs());
+        acc.y2 += y * y;
+        acc.y_max = acc.y_max.max(y.abs());
+    }
+
+    /// The legs' metrics, one per segment in order.
+    pub(crate) fn legs(&self) -> Vec<LegMetrics> {
+        self.sums.iter().enumerate().map(|(k, a)| a.leg(k)).collect()
+    }
+}
+
 impl LegMetrics {
     /// The errors of every leg of `path` (one entry per segment, in order) from `log`.
     pub fn from_log<W: AsRef<[[f64; 3]]>>(log: &Log, path: &Path<W>, config: &MetricsConfig) -> Vec<Self> {
         let turns = TurnWindows::new(path, config);
-        let mut sums = vec![Sums::default(); path.num_segments()];
+        let mut sums = LegSums::new(path.num_segments());
         let at = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(f64::NAN);
         for i in 0..log.n {
             let (t, seg, s) = (at(&log.t, i), at(&log.segment, i), at(&log.s, i));
-            if !(t >= config.settle_time && seg.is_finite() && seg >= 0.0) || turns.contains(s) {
+            let settled = t >= config.settle_time; // false for a NaN time too
+            if !settled || turns.contains(s) {
                 continue;
             }
-            let Some(acc) = sums.get_mut(seg as usize) else { continue };
-            let (z, y) = (at(&log.z_e, i), at(&log.y_e, i));
-            acc.n += 1;
-            acc.z2 += z * z;
-            acc.z_max = acc.z_max.max(z.abs());
-            acc.y2 += y * y;
-            acc.y_max = acc.y_max.max(y.abs());
+            sums.add(seg, at(&log.z_e, i), at(&log.y_e, i));
         }
-        sums.iter().enumerate().map(|(k, a)| a.leg(k)).collect()
+        sums.legs()
     }
 
     /// The largest of the legs' RMS depth errors [m] (the worst line of a survey; NaN when no leg has

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{non_negative, positive, Result};
 use crate::guidance::path::Path;
-use crate::leg_metrics::TurnWindows;
+use crate::leg_metrics::{LegMetrics, LegSums, TurnWindows};
 use crate::log::Log;
 
 /// How metrics are measured.
@@ -287,14 +287,30 @@ impl Metrics {
     /// reads NaN where a value is missing instead of panicking (it is evaluated on a copy padded with NaN,
     /// [`Log::padded`]).
     pub fn from_log<W: AsRef<[[f64; 3]]>>(log: &Log, path: &Path<W>, config: &MetricsConfig) -> Self {
-        if log.is_complete() {
-            Self::from_complete_log(log, path, config)
-        } else {
-            Self::from_complete_log(&log.padded(), path, config)
-        }
+        Self::with_legs(log, path, config).0
     }
 
-    fn from_complete_log<W: AsRef<[[f64; 3]]>>(log: &Log, path: &Path<W>, config: &MetricsConfig) -> Self {
+    /// [`Metrics::from_log`] and [`LegMetrics::from_log`] in the same pass over the log (the same values).
+    pub fn with_legs<W: AsRef<[[f64; 3]]>>(
+        log: &Log,
+        path: &Path<W>,
+        config: &MetricsConfig,
+    ) -> (Self, Vec<LegMetrics>) {
+        let mut legs = LegSums::new(path.num_segments());
+        let m = if log.is_complete() {
+            Self::from_complete_log(log, path, config, &mut legs)
+        } else {
+            Self::from_complete_log(&log.padded(), path, config, &mut legs)
+        };
+        (m, legs.legs())
+    }
+
+    fn from_complete_log<W: AsRef<[[f64; 3]]>>(
+        log: &Log,
+        path: &Path<W>,
+        config: &MetricsConfig,
+        legs: &mut LegSums,
+    ) -> Self {
         let n = log.n;
         let mut m = Self::nan();
         m.path_length = path.total_length();
@@ -350,6 +366,7 @@ impl Metrics {
                 depth.add(r.z_e);
                 if !turn {
                     depth_straight.add(r.z_e);
+                    legs.add(seg, r.z_e, y);
                 }
                 head.add(r.psi_e);
                 let measured = [r.nu[0], r.nu[2], r.nu[5]];
@@ -602,6 +619,19 @@ mod tests {
         }
     }
 
+    /// Every leg's figures equal to the bit.
+    fn assert_same_legs(a: &[LegMetrics], b: &[LegMetrics]) {
+        assert_eq!(a.len(), b.len());
+        for (x, y) in a.iter().zip(b) {
+            assert_eq!(x.samples, y.samples, "leg {}", x.leg);
+            for (p, q) in
+                [(x.depth_rms, y.depth_rms), (x.depth_max, y.depth_max), (x.xte_rms, y.xte_rms), (x.xte_max, y.xte_max)]
+            {
+                assert!(p.to_bits() == q.to_bits() || (p.is_nan() && q.is_nan()), "leg {}: {p:e} vs {q:e}", x.leg);
+            }
+        }
+    }
+
     fn run(config: &RunConfig, duration: f64) -> SimResult {
         let mut config = config.clone();
         config.sim.duration = Some(duration);
@@ -618,7 +648,10 @@ mod tests {
             assert!(r.log.is_complete());
             let path = Path::new(PAPER_SURVEY.to_vec()).expect("the survey is a valid path");
             for mc in [config.metrics.clone(), MetricsConfig { turn_window: 40.0, settle_time: 0.0 }] {
-                assert_same(&Metrics::from_log(&r.log, &path, &mc), &reference(&r.log, &path, &mc));
+                let (m, legs) = Metrics::with_legs(&r.log, &path, &mc);
+                assert_same(&m, &reference(&r.log, &path, &mc));
+                assert_same_legs(&legs, &LegMetrics::from_log(&r.log, &path, &mc));
+                assert!(legs.iter().any(|l| l.samples > 0));
             }
         }
     }
@@ -634,6 +667,7 @@ mod tests {
         log.rpm_cmd.push(1.0);
         assert!(!log.is_complete());
         assert_same(&Metrics::from_log(&log, &path, &mc), &reference(&log, &path, &mc));
+        assert_same_legs(&Metrics::with_legs(&log, &path, &mc).1, &LegMetrics::from_log(&log, &path, &mc));
         let mut short = r.log;
         short.t.clear();
         assert_same(&Metrics::from_log(&short, &path, &mc), &reference(&short, &path, &mc));

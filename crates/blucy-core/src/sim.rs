@@ -748,8 +748,7 @@ impl Simulation {
                 shapes.push(tether.snapshot(self.t));
             }
         }
-        let metrics = Metrics::from_log(&log, self.autopilot.guidance.path(), &self.config.metrics);
-        let legs = LegMetrics::from_log(&log, self.autopilot.guidance.path(), &self.config.metrics);
+        let (metrics, legs) = Metrics::with_legs(&log, self.autopilot.guidance.path(), &self.config.metrics);
         SimResult {
             legs,
             status: Status { kind: status.0, step: self.step, time: self.t, reason: status.1 },
