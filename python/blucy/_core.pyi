@@ -109,6 +109,15 @@ def write_csv(path: str | os.PathLike[str], header: str, columns: Sequence[npt.N
     raises ``ParameterError`` naming ``columns[i]``.
     """
 
+def time_components(window: int = 1024, repeat: int = 20) -> dict[str, float]:
+    """Time the closed loop's parts in Rust on ``window`` recorded Case 1 control periods (GIL released).
+
+    Returns ns per call of ``guidance_ns``, ``naismc_update_ns``, ``allocation_ns``,
+    ``plant_derivative_ns``, ``plant_step_ns`` and ``closed_loop_step_ns`` (each the best of ``repeat``
+    passes over the window), with ``window`` and ``repeat``. Raises ``ParameterError`` naming ``window`` or
+    ``repeat`` outside 1..100000 and 1..10000.
+    """
+
 def montecarlo_run_config(
     config: Config,
     seed: int,

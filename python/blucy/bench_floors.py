@@ -9,9 +9,11 @@
   start to exit, best of a few.
 - **derivative**: the statement ``vehicle.derivative(x, tau)`` in a Python loop (numpy arrays in and out), and
   ``Vehicle.derivative_batch`` per state for :data:`BATCH_STATES` states at once.
+- **components**: the NAISMC update and the allocation (and the closed loop's other parts) timed in Rust on
+  a recorded window of Case 1 (:func:`blucy._core.time_components`, what ``cargo bench --bench step``
+  times), so that an installed wheel shows them without a Rust toolchain.
 
-The component floors of the Rust core (NAISMC update, allocation, instructions per step) are measured by
-``cargo bench`` (criterion and instruction counts), not from here.
+The instructions per step are counted by ``cargo bench --bench instructions`` (valgrind), not from here.
 """
 
 from __future__ import annotations
@@ -30,9 +32,11 @@ import numpy as np
 
 __all__ = [
     "BATCH_STATES",
+    "COMPONENT_WINDOW",
     "FLOORS",
     "STEP_DECIMATION",
     "STEP_STEPS",
+    "bench_components",
     "bench_derivative",
     "bench_floors",
     "bench_simulate_command",
@@ -47,12 +51,16 @@ FLOORS: dict[str, tuple[float, str]] = {
     "simulate_s": (2.0, "s"),
     "simulate_no_plots_s": (0.5, "s"),
     "derivative_us": (0.3, "µs"),
+    "naismc_update_us": (0.2, "µs"),
+    "allocation_us": (0.15, "µs"),
 }
 
 #: Plant steps of the closed-loop step measurement.
 STEP_STEPS = 100_000
 #: Its log decimation (one row in a thousand: the log's cost out of the per-step time).
 STEP_DECIMATION = 1000
+#: Control periods of the recorded window the components are timed on (the instruction benchmarks' window).
+COMPONENT_WINDOW = 1024
 #: States of one ``derivative_batch`` call.
 BATCH_STATES = 10_000
 
@@ -159,6 +167,26 @@ def bench_derivative(calls: int = 20_000, repeat: int = 5) -> dict[str, Any]:
     }
 
 
+def bench_components(repeat: int = 20) -> dict[str, float]:
+    """Time the closed loop's parts in Rust on :data:`COMPONENT_WINDOW` recorded Case 1 control periods.
+
+    Parameters
+    ----------
+    repeat : int, optional
+        Passes over the window; the best is kept for each part.
+
+    Returns
+    -------
+    dict
+        ns per call of ``guidance_ns``, ``naismc_update_ns``, ``allocation_ns``, ``plant_derivative_ns``,
+        ``plant_step_ns`` and ``closed_loop_step_ns``, with ``window`` and ``repeat``
+        (:func:`blucy._core.time_components`).
+    """
+    from blucy import _core
+
+    return dict(_core.time_components(window=COMPONENT_WINDOW, repeat=max(1, repeat)))
+
+
 def bench_floors(case1: dict[str, Any], quick: bool = False) -> dict[str, Any]:
     """Every floor measurable from Python, with ``case1`` (from :func:`blucy.bench.bench_case1`).
 
@@ -183,6 +211,7 @@ def bench_floors(case1: dict[str, Any], quick: bool = False) -> dict[str, Any]:
     sim = bench_simulate_command(no_plots=False, repeat=repeat)
     sim_np = bench_simulate_command(no_plots=True, repeat=repeat)
     der = bench_derivative(calls=2_000 if quick else 20_000, repeat=3 if quick else 5)
+    parts = bench_components(repeat=5 if quick else 20)
     return {
         "repeat": repeat,
         "load": {"before": load_before, "after": _load(), "cpus": os.cpu_count() or 1},
@@ -190,12 +219,15 @@ def bench_floors(case1: dict[str, Any], quick: bool = False) -> dict[str, Any]:
         "simulate": sim,
         "simulate_no_plots": sim_np,
         "derivative": der,
+        "components": parts,
         "values": {
             "closed_loop_step_us": step["us_per_step"],
             "case1_ms": case1["time_s"] * 1e3,
             "simulate_s": sim["time_s"],
             "simulate_no_plots_s": sim_np["time_s"],
             "derivative_us": der["per_call_us"],
+            "naismc_update_us": parts["naismc_update_ns"] * 1e-3,
+            "allocation_us": parts["allocation_ns"] * 1e-3,
         },
     }
 
@@ -230,6 +262,8 @@ def floor_rows(floors: dict[str, Any]) -> list[tuple[str, str, str]]:
         "simulate_s": ("blucy simulate", f"defaults, {floors['simulate']['files']} files with figures"),
         "simulate_no_plots_s": ("blucy simulate --no-plots", f"{floors['simulate_no_plots']['files']} files"),
         "derivative_us": ("Vehicle.derivative per call", "from a Python loop"),
+        "naismc_update_us": ("NAISMC update", "in Rust, on the recorded Case 1 window"),
+        "allocation_us": ("allocation", "in Rust, with the thrust curve's inverse at the inflow"),
     }
     rows = []
     for key, value in floors["values"].items():
@@ -253,12 +287,20 @@ def floor_rows(floors: dict[str, Any]) -> list[tuple[str, str, str]]:
             "inflated them",
         )
     )
+    parts = floors["components"]
     rows.append(
         (
-            "NAISMC update, allocation, instructions per step",
+            "closed-loop step in Rust",
+            f"{parts['closed_loop_step_ns'] * 1e-3:.2f} µs",
+            f"guidance {parts['guidance_ns']:.0f} ns, plant step {parts['plant_step_ns']:.0f} ns "
+            f"(derivative {parts['plant_derivative_ns']:.0f} ns), without the log; floor <= 0.8 µs",
+        )
+    )
+    rows.append(
+        (
+            "instructions per step",
             "cargo bench",
-            "the core's component floors: criterion (--bench step) and instruction counts "
-            "(--bench instructions)",
+            "counted by valgrind: cargo bench -p blucy-core --bench instructions",
         )
     )
     rows.append(

@@ -15,7 +15,7 @@ from conftest import blucy_cli, interrupt_cli
 import blucy
 from blucy import _core
 from blucy.bench import NumpyPlant, fit_exponent
-from blucy.bench_floors import BATCH_STATES, FLOORS, STEP_STEPS
+from blucy.bench_floors import BATCH_STATES, COMPONENT_WINDOW, FLOORS, STEP_STEPS
 from blucy.montecarlo import HIGHER_IS_BETTER, KEY_METRICS, MonteCarloResult
 
 RUNS = 8
@@ -262,6 +262,9 @@ def test_bench_quick(tmp_path):
     assert floors["closed_loop_step"]["steps"] == STEP_STEPS
     assert floors["simulate"]["files"] > floors["simulate_no_plots"]["files"] > 0
     assert floors["derivative"]["batch_states"] == BATCH_STATES
+    parts = floors["components"]
+    assert (parts["window"], parts["repeat"]) == (COMPONENT_WINDOW, 5)
+    assert all(math.isfinite(v) and v > 0 for k, v in parts.items() if k.endswith("_ns"))
     assert floors["repeat"] == 1
     assert floors["load"]["cpus"] >= 1
     assert all(v is None or v >= 0 for v in (floors["load"]["before"], floors["load"]["after"]))
@@ -269,8 +272,16 @@ def test_bench_quick(tmp_path):
     table = run_cli("bench", "--quick", "--python-steps", "50", cwd=tmp_path).stdout
     rows = ("case1 end to end", "decimation=1", "decimation=10", "growth exponent", "plain-Python loop")
     rows += ("closed-loop step from Python", "blucy simulate --no-plots", "Vehicle.derivative per call")
+    rows += ("NAISMC update", "allocation", "closed-loop step in Rust", "instructions per step")
     for row in (*rows, "Vehicle.derivative_batch", "machine load while measuring"):
         assert row in table, row
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [({"window": 0}, "window"), ({"repeat": 0}, "repeat")])
+def test_component_timing_names_a_bad_argument(kwargs, field):
+    with pytest.raises(blucy.ParameterError) as err:
+        _core.time_components(**kwargs)
+    assert err.value.field == field
 
 
 def test_ctrl_c_stops_the_study_and_keeps_the_finished_runs(tmp_path):

@@ -68,6 +68,8 @@ pub mod metrics;
 #[cfg(feature = "std")]
 pub mod montecarlo;
 #[cfg(feature = "std")]
+pub mod replay;
+#[cfg(feature = "std")]
 pub mod sim;
 #[cfg(feature = "std")]
 pub mod tether_coupling;

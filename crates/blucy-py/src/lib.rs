@@ -13,6 +13,7 @@ mod errors;
 mod montecarlo;
 mod run;
 mod schema;
+mod timing;
 mod trials;
 mod vehicle;
 
@@ -34,5 +35,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(schema::metric_schema, m)?)?;
     m.add_function(wrap_pyfunction!(schema::log_columns, m)?)?;
     m.add_function(wrap_pyfunction!(csv::write_csv, m)?)?;
+    m.add_function(wrap_pyfunction!(timing::time_components, m)?)?;
     Ok(())
 }
