@@ -50,12 +50,29 @@ pub struct ThrusterMonitor {
     expected: [f64; N_THRUSTERS],
     deviating_for: [f64; N_THRUSTERS],
     failed_at: [Option<f64>; N_THRUSTERS],
+    /// The motor-lag decays ([`lag_decays`]) for the period and the time constants they were last evaluated
+    /// at, as bits (the autopilot checks at a fixed period: one evaluation per run, not per check).
+    decays: Option<Decays>,
+}
+
+/// The lag decays of one check period `dt` and the thrusters' time constants, with the bits of both.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Decays {
+    dt: u64,
+    time_constants: [u64; N_THRUSTERS],
+    values: [f64; N_THRUSTERS],
 }
 
 impl ThrusterMonitor {
     /// A monitor with every thruster healthy and at rest.
     pub fn new(config: HealthConfig) -> Self {
-        Self { config, expected: [0.0; N_THRUSTERS], deviating_for: [0.0; N_THRUSTERS], failed_at: [None; N_THRUSTERS] }
+        Self {
+            config,
+            expected: [0.0; N_THRUSTERS],
+            deviating_for: [0.0; N_THRUSTERS],
+            failed_at: [None; N_THRUSTERS],
+            decays: None,
+        }
     }
 
     /// The settings.
@@ -74,7 +91,9 @@ impl ThrusterMonitor {
         reported: &[f64; N_THRUSTERS],
     ) -> [bool; N_THRUSTERS] {
         let mut newly = [false; N_THRUSTERS];
-        let decays = lag_decays(thrusters, dt);
+        let decays = self.decays_for(thrusters, dt);
+        let threshold = self.config.threshold;
+        let detection = self.config.detection_time * (1.0 - 1e-9);
         for ((((((e, dev), failed), new), th), (&c, &r)), decay) in self
             .expected
             .iter_mut()
@@ -88,19 +107,35 @@ impl ThrusterMonitor {
             if failed.is_some() {
                 continue;
             }
+            let max = th.max_rpm();
             // The lag's exact response over dt (`Thruster::rpm_after`, its decay shared by equal motors).
-            *e = th.rpm_decayed(*e, c, decay);
+            let expected = th.rpm_decayed(*e, c, decay);
             // A non-finite report is a failed sensor or motor controller: it counts as deviating.
-            let off = !(r - *e).is_finite() || (r - *e).abs() > self.config.threshold * th.max_rpm();
+            let d = r - expected;
+            let off = !d.is_finite() || d.abs() > threshold * max;
             *dev = if off { *dev + dt } else { 0.0 };
-            if *dev >= self.config.detection_time * (1.0 - 1e-9) {
+            if *dev >= detection {
                 *failed = Some(t);
                 *new = true;
             }
             // Keep the expectation bounded by what the motor can do.
-            *e = sat(*e, -th.max_rpm(), th.max_rpm());
+            *e = sat(expected, -max, max);
         }
         newly
+    }
+
+    /// [`lag_decays`] of `thrusters` over `dt`, evaluated again only when `dt` or a time constant differs
+    /// from the last call's.
+    fn decays_for(&mut self, thrusters: &[Thruster; N_THRUSTERS], dt: f64) -> [f64; N_THRUSTERS] {
+        let time_constants = thrusters.each_ref().map(|th| th.time_constant().to_bits());
+        match self.decays {
+            Some(k) if k.dt == dt.to_bits() && k.time_constants == time_constants => k.values,
+            _ => {
+                let decays = lag_decays(thrusters, dt);
+                self.decays = Some(Decays { dt: dt.to_bits(), time_constants, values: decays });
+                decays
+            }
+        }
     }
 
     /// Which thrusters are healthy (not declared failed).
