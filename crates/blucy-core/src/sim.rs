@@ -585,7 +585,31 @@ impl Simulation {
 
     /// Checks the state and the controller's command against finiteness, and the state against the
     /// envelope; returns the reason if it left it.
+    #[inline]
     pub fn divergence(&self) -> Option<String> {
+        // The common case, every check passed, tested first; the reason is worked out only when one fails.
+        let env = &self.config.sim.envelope;
+        let x = &self.x.data.0[0];
+        let finite = x.iter().fold(true, |ok, v| ok & v.is_finite())
+            && self.autopilot.last_control().tau.iter().fold(true, |ok, v| ok & v.is_finite());
+        let speed = self.x.fixed_rows::<3>(6).norm();
+        let [_, _, depth, roll, pitch, ..] = *x;
+        let inside = roll.to_degrees().abs() <= env.max_roll_deg
+            && pitch.to_degrees().abs() <= env.max_pitch_deg
+            && depth >= env.min_depth
+            && depth <= env.max_depth
+            && speed <= env.max_speed;
+        if finite && inside {
+            None
+        } else {
+            self.divergence_reason()
+        }
+    }
+
+    /// The reason of [`Simulation::divergence`], checked in order (`None` if every check passes).
+    #[cold]
+    #[inline(never)]
+    fn divergence_reason(&self) -> Option<String> {
         // Every element checked (no early exit: the common case is a finite state, checked without branches).
         if !self.x.iter().fold(true, |ok, v| ok & v.is_finite()) {
             return Some("the state became non-finite".into());
@@ -762,6 +786,7 @@ impl Simulation {
 
     /// Keeps a snapshot of the tether's shape when its time has come (every
     /// `scenario.tether.snapshot_interval`); nothing without a tether.
+    #[inline]
     fn keep_shape(&self, shapes: &mut Vec<TetherSnapshot>, next: &mut f64) {
         if let Some(tether) = &self.tether {
             if self.t + 1e-9 >= *next {
