@@ -58,8 +58,76 @@ macro_rules! log_struct {
                 vec![$( (stringify!($name), $width, self.$name) ),*]
             }
         }
+
+        /// Rows of a [`Log`] gathered column by column in fixed arrays and appended to the log
+        /// [`LogBlock::ROWS`] at a time ([`LogBlock::append_to`]): one capacity check and one copy per column
+        /// and block instead of one per column and row.
+        #[derive(Clone, Debug)]
+        pub struct LogBlock {
+            /// Rows gathered, at most [`LogBlock::ROWS`].
+            n: usize,
+            $( $(#[$doc])* pub $name: [[f64; $width]; LOG_BLOCK_ROWS], )*
+        }
+
+        impl LogBlock {
+            /// Rows a block holds.
+            pub const ROWS: usize = LOG_BLOCK_ROWS;
+
+            /// An empty block, on the heap (it holds `ROWS` rows of every column).
+            pub fn boxed() -> Box<Self> {
+                Box::new(Self { n: 0, $( $name: [[0.0; $width]; LOG_BLOCK_ROWS], )* })
+            }
+
+            /// Rows gathered and not yet appended.
+            pub fn len(&self) -> usize {
+                self.n
+            }
+
+            /// Whether no row is waiting to be appended.
+            pub fn is_empty(&self) -> bool {
+                self.n == 0
+            }
+
+            /// The index of a new row to fill in every column (the block's rows are appended to `log` first
+            /// when it is full).
+            #[inline]
+            pub fn next_row(&mut self, log: &mut Log) -> usize {
+                if self.n >= LOG_BLOCK_ROWS {
+                    self.append_to(log);
+                }
+                // Below ROWS (a power of two) here: the mask only tells the compiler so.
+                let k = self.n & (LOG_BLOCK_ROWS - 1);
+                self.n = k + 1;
+                k
+            }
+
+            /// Appends the rows gathered to `log`, in order, and empties the block.
+            pub fn append_to(&mut self, log: &mut Log) {
+                let n = self.n.min(LOG_BLOCK_ROWS);
+                $( if let Some(rows) = self.$name.get(..n) {
+                    log.$name.extend_from_slice(rows.as_flattened());
+                } )*
+                log.n += n;
+                self.n = 0;
+            }
+
+            /// Row `k` of every column, to fill in (`None` beyond [`LogBlock::ROWS`]).
+            #[inline]
+            pub fn row_mut(&mut self, k: usize) -> Option<LogRowMut<'_>> {
+                Some(LogRowMut { $( $name: self.$name.get_mut(k)?, )* })
+            }
+        }
+
+        /// One row of a [`LogBlock`], every column's slot (see [`Log::columns`]).
+        #[derive(Debug)]
+        pub struct LogRowMut<'a> {
+            $( $(#[$doc])* pub $name: &'a mut [f64; $width], )*
+        }
     };
 }
+
+/// Rows of a [`LogBlock`] (a power of two).
+const LOG_BLOCK_ROWS: usize = 32;
 
 log_struct! {
     /// Time [s].

@@ -21,7 +21,7 @@ use crate::guidance::path::Path;
 use crate::integrate::System;
 use crate::lag_step;
 use crate::leg_metrics::LegMetrics;
-use crate::log::Log;
+use crate::log::{Log, LogBlock};
 use crate::metrics::Metrics;
 use crate::model::design::DesignModel;
 use crate::model::kinematics::{eta_dot_rotated as kinematics_eta_dot_rotated, rotation, EulerTrig};
@@ -643,63 +643,69 @@ impl Simulation {
         None
     }
 
-    /// Appends one row to `log`: the state, the guidance's and the controller's outputs, the thrusters'
+    /// Appends one row to `log` through `block` (the row waits there until the block is full or appended,
+    /// [`LogBlock::append_to`]): the state, the guidance's and the controller's outputs, the thrusters'
     /// wrench at the state (evaluated once, its thrusts and torques giving the power), the disturbance
     /// (evaluated once for its wrench and its accelerations), the sea, the navigation and the tether.
-    fn record(&mut self, log: &mut Log, g: &GuidanceOutput) {
+    fn record(&mut self, log: &mut Log, block: &mut LogBlock, g: &GuidanceOutput) {
         let state: [f64; STATE_DIM] = self.x.data.0[0];
-        let depth = state[2];
-        let (eta, rest) = state.split_at(6);
-        let (nu, rpm) = rest.split_at(6);
-        let (w, kept) = self.world.first_stage(&self.x);
+        let [x, y, depth, phi, theta, psi, u, v, w, p, q, r, n0, n1, n2, n3, n4, n5] = state;
+        let eta = [x, y, depth, phi, theta, psi];
+        let nu = [u, v, w, p, q, r];
+        let rpm = [n0, n1, n2, n3, n4, n5];
+        let (wr, kept) = self.world.first_stage(&self.x);
         self.kept = Some(kept);
         let c = self.autopilot.last_control();
         let a = self.autopilot.last_allocation();
         let ext = self.world.external_tau(self.t);
         let flag = |b: bool| if b { 1.0 } else { 0.0 };
-        log.n += 1;
-        log.t.push(self.t);
-        log.eta.extend_from_slice(eta);
-        log.nu.extend_from_slice(nu);
-        log.x_r.extend_from_slice(&[g.u_r, g.w_r, g.r_r]);
-        log.x_r_dot.extend_from_slice(g.x_r_dot.as_slice());
-        log.psi_d.push(g.psi_d);
-        log.psi_p.push(g.psi_p);
-        log.x_e.push(g.x_e);
-        log.y_e.push(g.y_e);
-        log.z_e.push(g.z_e);
-        log.psi_e.push(g.psi_e);
-        log.s.push(g.s);
-        log.segment.push(g.segment as f64);
-        log.tau_cmd.extend_from_slice(c.tau.as_slice());
-        log.tau_achieved.extend_from_slice(&[w.tau.x, w.tau.z, w.tau.b]);
-        log.rpm.extend_from_slice(rpm);
-        log.rpm_cmd.extend_from_slice(&a.rpm);
-        log.thrust.extend_from_slice(&w.thrust);
-        log.w_norm.push(c.w_norm);
-        log.d_hat.extend_from_slice(c.d_hat.as_slice());
-        log.estimate.extend_from_slice(c.estimate.as_slice());
-        log.x_hat.extend_from_slice(c.x_hat.as_slice());
-        log.tau_dist.extend_from_slice(ext.as_slice());
-        log.d_true.extend_from_slice(self.world.channel_accelerations(&ext).as_slice());
-        log.saturated.push(flag(a.saturated.iter().any(|&s| s)));
-        log.power.push(crate::actuators::thruster::shaft_power(&rpm_of(&self.x), &w.torque));
-        log.thruster_ok.extend_from_slice(&self.autopilot.monitor().healthy().map(flag));
-        log.failsafe.push(flag(self.autopilot.failsafe_since().is_some()));
-        log.emerged.push(self.world.surface.emerged_fraction(self.world.depth_below_surface(depth)));
+        let v3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
+        let v6 = |v: &Vector6<f64>| [v.x, v.y, v.z, v.w, v.a, v.b];
+        let k = block.next_row(log);
+        let Some(b) = block.row_mut(k) else {
+            return; // unreachable: `next_row` is within the block
+        };
+        *b.t = [self.t];
+        *b.eta = eta;
+        *b.nu = nu;
+        *b.x_r = [g.u_r, g.w_r, g.r_r];
+        *b.x_r_dot = v3(&g.x_r_dot);
+        *b.psi_d = [g.psi_d];
+        *b.psi_p = [g.psi_p];
+        *b.x_e = [g.x_e];
+        *b.y_e = [g.y_e];
+        *b.z_e = [g.z_e];
+        *b.psi_e = [g.psi_e];
+        *b.s = [g.s];
+        *b.segment = [g.segment as f64];
+        *b.tau_cmd = v3(&c.tau);
+        *b.tau_achieved = [wr.tau.x, wr.tau.z, wr.tau.b];
+        *b.rpm = rpm;
+        *b.rpm_cmd = a.rpm;
+        *b.thrust = wr.thrust;
+        *b.w_norm = [c.w_norm];
+        *b.d_hat = v3(&c.d_hat);
+        *b.estimate = v3(&c.estimate);
+        *b.x_hat = v3(&c.x_hat);
+        *b.tau_dist = v6(&ext);
+        *b.d_true = v3(&self.world.channel_accelerations(&ext));
+        *b.saturated = [flag(a.saturated.iter().any(|&s| s))];
+        *b.power = [crate::actuators::thruster::shaft_power(&rpm, &wr.torque)];
+        *b.thruster_ok = self.autopilot.monitor().healthy().map(flag);
+        *b.failsafe = [flag(self.autopilot.failsafe_since().is_some())];
+        *b.emerged = [self.world.surface.emerged_fraction(self.world.depth_below_surface(depth))];
         if let Some(n) = &self.navigation {
-            log.eta_nav.extend_from_slice(n.output().eta.as_slice());
-            log.nu_nav.extend_from_slice(n.output().nu.as_slice());
+            *b.eta_nav = v6(&n.output().eta);
+            *b.nu_nav = v6(&n.output().nu);
         } else {
-            log.eta_nav.extend_from_slice(eta);
-            log.nu_nav.extend_from_slice(nu);
+            *b.eta_nav = eta;
+            *b.nu_nav = nu;
         }
-        log.current.extend_from_slice(self.flow.current.as_slice());
-        log.wave_velocity.extend_from_slice(self.flow.wave_velocity.as_slice());
-        log.tether_force
-            .extend_from_slice(self.tether.as_ref().map_or_else(Vector3::zeros, TetherCoupling::force).as_slice());
-        log.tether_tau.extend_from_slice(self.world.tether_tau.as_slice());
-        log.d_tether.extend_from_slice(self.world.channel_accelerations(&self.world.tether_tau).as_slice());
+        *b.current = v3(&self.flow.current);
+        *b.wave_velocity = v3(&self.flow.wave_velocity);
+        *b.tether_force = self.tether.as_ref().map_or([0.0; 3], |t| v3(&t.force()));
+        *b.tether_tau = v6(&self.world.tether_tau);
+        *b.d_tether = v3(&self.world.channel_accelerations(&self.world.tether_tau));
     }
 
     /// Runs to the end (path complete, time limit, divergence, fail-safe at the surface or interruption)
@@ -723,8 +729,9 @@ impl Simulation {
         let mut log = Log::with_capacity(
             ((reserve_time / sim.dt).ceil() as usize / sim.decimation + 2).min(n_max / sim.decimation + 2),
         );
+        let mut block = LogBlock::boxed();
         let mut g = self.control_update();
-        self.record(&mut log, &g);
+        self.record(&mut log, &mut block, &g);
         let mut shapes = Vec::new();
         let mut next_shape = 0.0;
         self.keep_shape(&mut shapes, &mut next_shape);
@@ -750,7 +757,7 @@ impl Simulation {
             self.plant_step();
             if let Some(reason) = self.divergence() {
                 // Keep the diverged row: it shows where the state left the envelope.
-                self.record(&mut log, &g);
+                self.record(&mut log, &mut block, &g);
                 break (StatusKind::Diverged, reason);
             }
             if self.step % ratio == 0 {
@@ -763,10 +770,11 @@ impl Simulation {
                 floating_since = Some(self.t);
             }
             if self.step % sim.decimation == 0 {
-                self.record(&mut log, &g);
+                self.record(&mut log, &mut block, &g);
             }
             self.keep_shape(&mut shapes, &mut next_shape);
         };
+        block.append_to(&mut log);
         if let Some(tether) = &self.tether {
             if shapes.last().map_or(true, |s| s.t < self.t) {
                 shapes.push(tether.snapshot(self.t));
@@ -970,12 +978,14 @@ mod tests {
     fn at_sea_after(steps: usize) -> (Simulation, Log) {
         let mut sim = Simulation::new(&PAPER_SURVEY, &VehicleParams::blucy_default(), &RunConfig::case3()).unwrap();
         let mut log = Log::with_capacity(4);
+        let mut block = LogBlock::boxed();
         let mut g = sim.control_update();
         for _ in 0..steps {
             sim.plant_step();
             g = sim.control_update();
         }
-        sim.record(&mut log, &g);
+        sim.record(&mut log, &mut block, &g);
+        block.append_to(&mut log);
         (sim, log)
     }
 
