@@ -817,7 +817,10 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
         self.x_r_prev = x_r;
         let (u_r, w_r, r_r) = (x_r.x, x_r.y, x_r.z);
         self.started = true;
-        self.seg = seg;
+        if switched {
+            // (The active segment's geometry changes only at a switch.)
+            self.seg = seg;
+        }
 
         GuidanceOutput {
             u_r,
