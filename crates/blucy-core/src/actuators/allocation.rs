@@ -46,6 +46,7 @@ use nalgebra::{Matrix6, SMatrix, Vector3, Vector6};
 
 use super::thrust_inverse::ThrustInverse;
 use super::thruster::{Thruster, ThrusterSet};
+use crate::control::lanes::{Lanes, Sse2};
 use crate::error::{each, positive, Error, Result};
 use crate::math::sat;
 use crate::model::params::{VehicleParams, N_THRUSTERS};
@@ -373,16 +374,17 @@ impl Allocator {
         if let Some(simd) = pulp::x86::V3::try_new() {
             return simd.vectorize(
                 #[inline(always)]
-                move || self.allocate_here(tau_cmd, nu),
+                move || self.allocate_here(simd, tau_cmd, nu),
             );
         }
-        self.allocate_here(tau_cmd, nu)
+        self.allocate_here(Sse2, tau_cmd, nu)
     }
 
-    /// The allocation (module docs) for whatever instruction set the caller is compiled for.
+    /// The allocation (module docs) for whatever instruction set the caller is compiled for, the thrust
+    /// inversion on the lanes `l`.
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
-    fn allocate_here(&self, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>) -> Allocation {
+    fn allocate_here<L: Lanes>(&self, l: L, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>) -> Allocation {
         if !tau_cmd.iter().all(|x| x.is_finite()) {
             return Allocation::idle();
         }
@@ -432,7 +434,7 @@ impl Allocator {
             }
         }
         match nu {
-            Some(nu) => self.inverse.rpm_here(&self.thrusters, &out.thrust, nu, &mut out.rpm),
+            Some(nu) => self.inverse.rpm_here(l, &self.thrusters, &out.thrust, nu, &mut out.rpm),
             None => {
                 for (((ro, &ti), th), &on) in
                     out.rpm.iter_mut().zip(&out.thrust).zip(&self.thrusters).zip(&self.allocated)
@@ -644,11 +646,11 @@ mod tests {
                         for nu in &nus {
                             assert_eq!(
                                 bits(&al.allocate_with_inflow(&cmd, nu)),
-                                bits(&al.allocate_here(&cmd, Some(nu))),
+                                bits(&al.allocate_here(Sse2, &cmd, Some(nu))),
                                 "{cmd:?}, {nu:?}"
                             );
                         }
-                        assert_eq!(bits(&al.allocate(&cmd)), bits(&al.allocate_here(&cmd, None)), "{cmd:?}");
+                        assert_eq!(bits(&al.allocate(&cmd)), bits(&al.allocate_here(Sse2, &cmd, None)), "{cmd:?}");
                     }
                 }
             }

@@ -3,15 +3,17 @@
 //! Each lane computes exactly what [`Thruster::rpm_for_thrust_at`] computes for its thruster (the cubic
 //! in the shaft speed `n` of `n^2 K_T(v / n) = T'`, docs/model.md, solved by three Halley steps from
 //! the root of its quadratic part), with the same operations in the same order, so the result is the
-//! same to the last bit; only the lanes run side by side (`wide::f64x4`), with the per-thruster
+//! same to the last bit; only the lanes run side by side (`Lanes`: two SSE2 or one AVX2 register), with the per-thruster
 //! constants laid out by lane once, when the allocator is built. Lanes whose case the scalar inverse
 //! handles apart (no thrust, no inflow in the propeller's own sense, non-finite input: the bollard
 //! inverse) are handed to it.
 
 use nalgebra::Vector6;
-use wide::f64x4;
 
 use super::thruster::Thruster;
+use crate::control::lanes::Lanes;
+#[cfg(test)]
+use crate::control::lanes::Sse2;
 use crate::model::params::N_THRUSTERS;
 
 /// Lanes per group.
@@ -120,18 +122,19 @@ impl ThrustInverse {
         if let Some(simd) = pulp::x86::V3::try_new() {
             return simd.vectorize(
                 #[inline(always)]
-                move || self.rpm_here(thrusters, thrust, nu, rpm),
+                move || self.rpm_here(simd, thrusters, thrust, nu, rpm),
             );
         }
-        self.rpm_here(thrusters, thrust, nu, rpm);
+        self.rpm_here(Sse2, thrusters, thrust, nu, rpm);
     }
 
     /// [`ThrustInverse::rpm`] for whatever instruction set the caller is compiled for (the allocator
     /// dispatches its whole allocation at once).
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
-    pub(crate) fn rpm_here(
+    pub(crate) fn rpm_here<L: Lanes>(
         &self,
+        l: L,
         thrusters: &[Thruster; N_THRUSTERS],
         thrust: &[f64; N_THRUSTERS],
         nu: &Vector6<f64>,
@@ -139,11 +142,12 @@ impl ThrustInverse {
     ) {
         for g in self.groups.iter().take(self.used) {
             let t = g.slot.map(|i| thrust.get(i).copied().unwrap_or(0.0));
-            let n = lanes_rpm(g, f64x4::from(t), nu);
+            let n = lanes_rpm(l, g, l.load(t), nu);
             // `sat(n, -max_rpm, max_rpm)` in every lane: below, above, or as it is (NaN, the lanes the scalar
             // inverse takes, stays NaN).
-            let (hi, lo) = (f64x4::from(g.max_rpm), -f64x4::from(g.max_rpm));
-            let n = n.simd_lt(lo).bitselect(lo, n.simd_gt(hi).bitselect(hi, n)).to_array();
+            let hi = l.load(g.max_rpm);
+            let lo = l.neg(hi);
+            let n = l.store(l.select(l.lt(n, lo), lo, l.select(l.gt(n, hi), hi, n)));
             for ((&i, &ti), &ni) in g.slot.iter().zip(&t).zip(&n) {
                 if let (Some(r), Some(th)) = (rpm.get_mut(i), thrusters.get(i)) {
                     *r = if ni.is_nan() { th.rpm_for_thrust_at(ti, th.inflow(nu)) } else { ni };
@@ -153,42 +157,47 @@ impl ThrustInverse {
     }
 }
 
-/// The shaft speeds [rpm, unsaturated] of one group's lanes; NaN in a lane that the scalar inverse
-/// must take (no thrust, no inflow in the propeller's own sense, non-finite input).
+/// The shaft speeds [rpm, unsaturated] of one group's lanes on the lanes `l`; NaN in a lane that the
+/// scalar inverse must take (no thrust, no inflow in the propeller's own sense, non-finite input).
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
 #[inline(always)]
-fn lanes_rpm(g: &Group, thrust: f64x4, nu: &Vector6<f64>) -> f64x4 {
-    let v = |a: [f64; LANES]| f64x4::from(a);
+fn lanes_rpm<L: Lanes>(l: L, g: &Group, thrust: L::V, nu: &Vector6<f64>) -> L::V {
+    let v = |a: [f64; LANES]| l.load(a);
+    let s = |c: f64| l.splat(c);
+    let (add, sub, mul, div) = (|a, b| l.add(a, b), |a, b| l.sub(a, b), |a, b| l.mul(a, b), |a, b| l.div(a, b));
     // V_a = (1 - w) [e; l x e] . nu, summed from zero in the order of `Thruster::inflow` (nalgebra's dot).
-    let [n0, n1, n2, n3, n4, n5] = [nu.x, nu.y, nu.z, nu.w, nu.a, nu.b].map(f64x4::splat);
+    let [n0, n1, n2, n3, n4, n5] = [nu.x, nu.y, nu.z, nu.w, nu.a, nu.b].map(s);
     let [x0, x1, x2, x3, x4, x5] = g.axis.map(v);
-    let v_a = f64x4::ZERO + x0 * n0 + x1 * n1 + x2 * n2 + x3 * n3 + x4 * n4 + x5 * n5;
-    let zero = f64x4::ZERO;
-    let reverse = thrust.simd_lt(zero);
-    let v_own = reverse.bitselect(-v_a, v_a);
-    let special = thrust.simd_eq(zero) | !thrust.is_finite() | !v_a.is_finite() | v_own.simd_le(zero);
-    let den = reverse.bitselect(v(g.den_astern), v(g.den_ahead));
-    let target = thrust.abs() / den;
+    let zero = s(0.0);
+    let v_a = add(
+        add(add(add(add(add(zero, mul(x0, n0)), mul(x1, n1)), mul(x2, n2)), mul(x3, n3)), mul(x4, n4)),
+        mul(x5, n5),
+    );
+    let reverse = l.lt(thrust, zero);
+    let v_own = l.select(reverse, l.neg(v_a), v_a);
+    let special = l.or(l.or(l.eq(thrust, zero), l.not_finite(thrust)), l.or(l.not_finite(v_a), l.le(v_own, zero)));
+    let den = l.select(reverse, v(g.den_astern), v(g.den_ahead));
+    let target = div(l.abs(thrust), den);
     let (a0, a1, a2, a3) = (v(g.a0), v(g.a1), v(g.a2), v(g.a3));
-    let vv = v_own / v(g.d);
-    let n_min = (vv / v(g.j_zero)) * f64x4::splat(1.0 + 1e-9);
-    let (b, c, e) = (a1 * vv, a2 * vv * vv - target, a3 * vv * vv * vv);
-    let two = f64x4::splat(2.0);
-    // `fast_max(x, y)` is `f64::max` wherever `y` is not NaN (it gives `y` for a NaN `x`), which holds for
+    let vv = div(v_own, v(g.d));
+    let n_min = mul(div(vv, v(g.j_zero)), s(1.0 + 1e-9));
+    let (b, c, e) = (mul(a1, vv), sub(mul(mul(a2, vv), vv), target), mul(mul(mul(a3, vv), vv), vv));
+    let two = s(2.0);
+    // `max(x, y)` is `f64::max` wherever `y` is not NaN (it gives `y` for a NaN `x`), which holds for
     // zero and for `n_min` outside the special lanes.
-    let disc = (b * b - f64x4::splat(4.0) * a0 * c).fast_max(zero);
-    let mut n = ((-b + disc.sqrt()) / (two * a0)).fast_max(n_min);
-    let (a0_3, a0_6, b2) = (f64x4::splat(3.0) * a0, f64x4::splat(6.0) * a0, two * b);
+    let disc = l.max(sub(mul(b, b), mul(mul(s(4.0), a0), c)), zero);
+    let mut n = l.max(div(add(l.neg(b), l.sqrt(disc)), mul(two, a0)), n_min);
+    let (a0_3, a0_6, b2) = (mul(s(3.0), a0), mul(s(6.0), a0), mul(two, b));
     for _ in 0..3 {
-        let f = ((a0 * n + b) * n + c) * n + e;
-        let f1 = (a0_3 * n + b2) * n + c;
-        let f2 = a0_6 * n + b2;
-        let step = two * f * f1 / (two * f1 * f1 - f * f2);
+        let f = add(mul(add(mul(add(mul(a0, n), b), n), c), n), e);
+        let f1 = add(mul(add(mul(a0_3, n), b2), n), c);
+        let f2 = add(mul(a0_6, n), b2);
+        let step = div(mul(mul(two, f), f1), sub(mul(mul(two, f1), f1), mul(f, f2)));
         // `0 step` is (signed) zero exactly when `step` is finite (NaN for an infinity or a NaN).
-        n = (step * zero).simd_eq(zero).bitselect((n - step).fast_max(n_min), n);
+        n = l.select(l.eq(mul(step, zero), zero), l.max(sub(n, step), n_min), n);
     }
-    let n = reverse.bitselect(-n, n);
-    special.bitselect(f64x4::splat(f64::NAN), f64x4::splat(60.0) * n)
+    let n = l.select(reverse, l.neg(n), n);
+    l.select(special, s(f64::NAN), mul(s(60.0), n))
 }
 
 #[cfg(test)]
@@ -197,7 +206,7 @@ mod tests {
     use crate::actuators::thruster::ThrusterSet;
     use crate::model::params::VehicleParams;
 
-    /// Every lane gives the scalar inverse's rpm to the last bit, on every path of it (ahead, astern,
+    /// Every lane gives the scalar inverse's rpm to the last bit (on the baseline lanes and on AVX2), on every path of it (ahead, astern,
     /// no thrust, inflow against the propeller, saturation, non-finite input), for any set of thrusters.
     #[test]
     fn lanes_equal_the_scalar_inverse_bit_for_bit() {
@@ -219,8 +228,10 @@ mod tests {
                     // A different thrust on every thruster, from the list, with the sign of the lane.
                     let t: [f64; N_THRUSTERS] =
                         core::array::from_fn(|i| thrusts.get((k + 3 * i) % thrusts.len()).copied().unwrap_or(t0));
-                    let mut rpm = [7.0; N_THRUSTERS];
+                    let (mut rpm, mut base) = ([7.0; N_THRUSTERS], [7.0; N_THRUSTERS]);
                     inv.rpm(th, &t, nu, &mut rpm);
+                    inv.rpm_here(Sse2, th, &t, nu, &mut base);
+                    assert_eq!(rpm.map(f64::to_bits), base.map(f64::to_bits), "T = {t:?}, nu = {nu:?}");
                     for i in 0..N_THRUSTERS {
                         let expect = if on[i] { th[i].rpm_for_thrust_at(t[i], th[i].inflow(nu)) } else { 7.0 };
                         assert!(

@@ -11,6 +11,7 @@
 //! onboard code can use the concrete types directly. Nothing here allocates, panics, or needs `std`.
 
 pub mod ismc;
+pub(crate) mod lanes;
 pub mod naismc;
 pub mod pid;
 pub mod rbf;

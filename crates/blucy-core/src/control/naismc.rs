@@ -74,8 +74,8 @@
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
-use wide::f64x4;
 
+use super::lanes::{Lanes, Sse2};
 use super::rbf::{ExpArgs, RbfBasis, RbfConfig, MAX_NODES};
 use super::vexp::exp_tanh;
 use super::{active_mask, actuated, ControlInput, ControlOutput, Controller};
@@ -427,73 +427,6 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
-/// Four `f64` lanes: what the weight pass needs of a vector type.
-trait Lanes: Copy {
-    /// The vector of four lanes.
-    type V: Copy;
-    fn splat(self, x: f64) -> Self::V;
-    fn load(self, x: [f64; 4]) -> Self::V;
-    fn store(self, v: Self::V) -> [f64; 4];
-    fn add(self, a: Self::V, b: Self::V) -> Self::V;
-    fn mul(self, a: Self::V, b: Self::V) -> Self::V;
-}
-
-/// Baseline x86-64 (and any other target): `wide::f64x4`, two SSE2 registers.
-#[derive(Clone, Copy)]
-struct Sse2;
-
-#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
-impl Lanes for Sse2 {
-    type V = f64x4;
-    #[inline(always)]
-    fn splat(self, x: f64) -> f64x4 {
-        f64x4::splat(x)
-    }
-    #[inline(always)]
-    fn load(self, x: [f64; 4]) -> f64x4 {
-        f64x4::from(x)
-    }
-    #[inline(always)]
-    fn store(self, v: f64x4) -> [f64; 4] {
-        v.to_array()
-    }
-    #[inline(always)]
-    fn add(self, a: f64x4, b: f64x4) -> f64x4 {
-        a + b
-    }
-    #[inline(always)]
-    fn mul(self, a: f64x4, b: f64x4) -> f64x4 {
-        a * b
-    }
-}
-
-/// AVX2: one 256-bit register (separate multiply and add, no fused multiply-add: the same rounding).
-#[cfg(all(feature = "std", target_arch = "x86_64"))]
-#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
-impl Lanes for pulp::x86::V3 {
-    type V = pulp::f64x4;
-    #[inline(always)]
-    fn splat(self, x: f64) -> pulp::f64x4 {
-        self.splat_f64x4(x)
-    }
-    #[inline(always)]
-    fn load(self, [a, b, c, d]: [f64; 4]) -> pulp::f64x4 {
-        pulp::f64x4(a, b, c, d)
-    }
-    #[inline(always)]
-    fn store(self, v: pulp::f64x4) -> [f64; 4] {
-        [v.0, v.1, v.2, v.3]
-    }
-    #[inline(always)]
-    fn add(self, a: pulp::f64x4, b: pulp::f64x4) -> pulp::f64x4 {
-        self.add_f64x4(a, b)
-    }
-    #[inline(always)]
-    fn mul(self, a: pulp::f64x4, b: pulp::f64x4) -> pulp::f64x4 {
-        self.mul_f64x4(a, b)
-    }
-}
-
 /// One pass over the three weight columns (the first `n` nodes) on the lanes `l`: returns `V_c . mu` for
 /// the values on entry and sets `V_c <- keep_c V_c + add_c mu` element-wise, every channel in the same
 /// loop so that `mu` is read once. With `keep_c = 1` the update is the plain `V_c + add_c mu` (the
@@ -618,7 +551,7 @@ impl Naismc {
         // The basis's four exponentials (eq 26) and the switching term's three tanh (paper §4.2) side by side.
         let args = self.basis.exp_args(&[u, w, r]);
         let y = e_x.component_mul(&self.inv_eps);
-        let (exps, th) = exp_tanh(args.args, [y.x, y.y, y.z]);
+        let (exps, th) = exp_tanh(l, args.args, [y.x, y.y, y.z]);
 
         // 3. Network Delta_hat = W_hat^T mu(X) (eq 26) with the current weights; the same pass takes the
         // learning step of eq 33 (it needs E_x only, so the order within the update is unchanged).

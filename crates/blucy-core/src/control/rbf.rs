@@ -16,6 +16,7 @@
 use serde::{Deserialize, Serialize};
 use wide::f64x4;
 
+use super::lanes::Sse2;
 use super::vexp::exp as exp4;
 use crate::error::{each, finite, positive, Error, Result};
 use crate::math::exp;
@@ -220,7 +221,7 @@ impl RbfBasis {
     #[inline]
     pub fn eval_norm2(&self, x: &[f64; 3], mu: &mut [f64; MAX_NODES]) -> (usize, f64) {
         let a = self.exp_args(x);
-        let e = exp4(f64x4::from(a.args)).to_array();
+        let e = exp4(Sse2, f64x4::from(a.args)).to_array();
         self.eval_exp(&a, e, mu)
     }
 

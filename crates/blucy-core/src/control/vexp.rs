@@ -1,4 +1,4 @@
-//! The exponential and the hyperbolic tangent on four lanes at a time (`wide::f64x4`), for the NAISMC's
+//! The exponential and the hyperbolic tangent on four lanes at a time ([`Lanes`]), for the NAISMC's
 //! Gaussian basis (eq 26) and its smoothed switching term (paper §4.2).
 //!
 //! The reduction and the kernel are those of fdlibm's `e_exp.c` (Sun Microsystems, 1993; musl's `exp.c` of
@@ -11,7 +11,8 @@
 //! `2^k` is built from the bits of `k + 1023` (two factors `2^k1 2^k2`, `k = k1 + k2`, so that the whole
 //! range from the subnormals to the overflow at `x > 709.78` needs no branch: the first product is exact,
 //! the second rounds once). Only additions, subtractions, multiplications, one division, bit operations and
-//! selects, no fused multiply-add: the same bits on every instruction set that runs the lanes.
+//! selects, no fused multiply-add: the same bits on every instruction set that runs the lanes (on
+//! x86-64 with AVX2, one 256-bit register instead of two SSE2 ones).
 //!
 //! Accuracy, tested against the platform's `exp` and `tanh` (`libm` without `std`): `exp` within 1 ulp,
 //! `tanh` within 3 ulps (the quotient adds two roundings to `expm1`'s, and the library's `tanh` is not
@@ -20,7 +21,7 @@
 // fdlibm's constants with the digits it publishes (each rounds to the double it means).
 #![allow(clippy::excessive_precision)]
 
-use wide::{f64x4, u64x4};
+use super::lanes::Lanes;
 
 /// `1 / ln 2`.
 const LOG2E: f64 = core::f64::consts::LOG2_E;
@@ -46,64 +47,73 @@ const X_MAX: f64 = 710.0;
 /// `exp(r) - 1` of the reduced argument and the two factors of `2^k`, for `x` in every lane.
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
 #[inline(always)]
-fn reduce(x: f64x4) -> (f64x4, f64x4, f64x4) {
-    let splat = f64x4::splat;
-    let x = x.fast_max(splat(X_MIN)).fast_min(splat(X_MAX));
-    let kf = (x * splat(LOG2E) + splat(SHIFT)) - splat(SHIFT);
-    let hi = x - kf * splat(LN2_HI);
-    let lo = kf * splat(LN2_LO);
-    let r = hi - lo;
-    let t = r * r;
-    let p = splat(P1) + t * (splat(P2) + t * (splat(P3) + t * (splat(P4) + t * splat(P5))));
-    let c = r - t * p;
+fn reduce<L: Lanes>(l: L, x: L::V) -> (L::V, L::V, L::V) {
+    let s = |c: f64| l.splat(c);
+    let (add, sub, mul) = (|a, b| l.add(a, b), |a, b| l.sub(a, b), |a, b| l.mul(a, b));
+    let x = l.min(l.max(x, s(X_MIN)), s(X_MAX));
+    let kf = sub(add(mul(x, s(LOG2E)), s(SHIFT)), s(SHIFT));
+    let hi = sub(x, mul(kf, s(LN2_HI)));
+    let lo = mul(kf, s(LN2_LO));
+    let r = sub(hi, lo);
+    let t = mul(r, r);
+    let p = add(s(P1), mul(t, add(s(P2), mul(t, add(s(P3), mul(t, add(s(P4), mul(t, s(P5)))))))));
+    let c = sub(r, mul(t, p));
     // exp(r) - 1 = r + r c / (2 - c), with r = hi - lo (fdlibm's `1 - ((lo - r c / (2 - c)) - hi)` less the 1).
-    let em = hi - (lo - (r * c) / (splat(2.0) - c));
-    let k1 = (kf * splat(0.5) + splat(SHIFT)) - splat(SHIFT);
-    let k2 = kf - k1;
-    let pow2 = |k: f64x4| f64x4::from_bits((k + splat(BIAS)).to_bits() << 52_u32);
+    let em = sub(hi, sub(lo, l.div(mul(r, c), sub(s(2.0), c))));
+    let k1 = sub(add(mul(kf, s(0.5)), s(SHIFT)), s(SHIFT));
+    let k2 = sub(kf, k1);
+    let pow2 = |k| l.shl52(add(k, s(BIAS)));
     (em, pow2(k1), pow2(k2))
 }
 
 /// `exp(x)` in every lane (NaN for NaN, 0 for `-inf`, `+inf` for `+inf` and beyond 709.78).
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
 #[inline(always)]
-pub(crate) fn exp(x: f64x4) -> f64x4 {
-    let (em, s1, s2) = reduce(x);
-    let y = ((f64x4::ONE + em) * s1) * s2;
-    x.is_nan().bitselect(x, y)
+pub(crate) fn exp<L: Lanes>(l: L, x: L::V) -> L::V {
+    let (em, s1, s2) = reduce(l, x);
+    let y = l.mul(l.mul(l.add(l.splat(1.0), em), s1), s2);
+    l.select(l.is_nan(x), x, y)
 }
 
 /// `tanh(y)` in every lane (NaN for NaN, `±1` for `±inf`, the sign of zero kept).
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
 #[inline(always)]
-pub(crate) fn tanh(y: f64x4) -> f64x4 {
-    let x = f64x4::splat(-2.0) * y.abs();
-    let (em_r, s1, s2) = reduce(x);
+pub(crate) fn tanh<L: Lanes>(l: L, y: L::V) -> L::V {
+    let x = l.mul(l.splat(-2.0), l.abs(y));
+    let (em_r, s1, s2) = reduce(l, x);
     // expm1(x) = 2^k (expm1(r) + 1) - 1 = 2^k expm1(r) + (2^k - 1); 2^k - 1 is exact for k > -54 and
     // the sum does not cancel (k != 0 only where |expm1(x)| > 0.29).
-    let s = s1 * s2;
-    let em = em_r * s + (s - f64x4::ONE);
-    let t = -em / (em + f64x4::splat(2.0));
-    let sign = u64x4::splat(0x8000_0000_0000_0000);
-    let t = f64x4::from_bits((t.to_bits() & !sign) | (y.to_bits() & sign));
-    x.is_nan().bitselect(y, t)
+    let s = l.mul(s1, s2);
+    let em = l.add(l.mul(em_r, s), l.sub(s, l.splat(1.0)));
+    let t = l.div(l.neg(em), l.add(em, l.splat(2.0)));
+    let t = l.copy_sign(t, y);
+    l.select(l.is_nan(x), y, t)
 }
 
-/// `exp` of four arguments and `tanh` of three, side by side (two vectors of four lanes). Compiled for
-/// whatever instruction set the caller is (the NAISMC's update dispatches to AVX2 at run time): the same
-/// results to the bit on every one (tested).
+/// `exp` of four arguments and `tanh` of three, side by side (two vectors of four lanes), on the lanes
+/// `l`: the same results to the bit on every instruction set (tested).
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
 #[inline(always)]
-pub(crate) fn exp_tanh(exp_args: [f64; 4], [t0, t1, t2]: [f64; 3]) -> ([f64; 4], [f64; 3]) {
+pub(crate) fn exp_tanh<L: Lanes>(l: L, exp_args: [f64; 4], [t0, t1, t2]: [f64; 3]) -> ([f64; 4], [f64; 3]) {
     // The fourth lane repeats the third (a constant there would have the upper half zeroed by a `vmovq`
     // that valgrind 3.19, which measures the instruction counts, cannot decode).
-    let [a, b, c, _] = tanh(f64x4::from([t0, t1, t2, t2])).to_array();
-    (exp(f64x4::from(exp_args)).to_array(), [a, b, c])
+    let [a, b, c, _] = l.store(tanh(l, l.load([t0, t1, t2, t2])));
+    (l.store(exp(l, l.load(exp_args))), [a, b, c])
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::lanes::Sse2;
     use super::*;
+    use wide::f64x4;
+
+    fn exp(x: f64x4) -> f64x4 {
+        super::exp(Sse2, x)
+    }
+
+    fn tanh(x: f64x4) -> f64x4 {
+        super::tanh(Sse2, x)
+    }
 
     /// Distance in units in the last place between two finite doubles of the same sign (or zeros).
     fn ulps(a: f64, b: f64) -> u64 {
@@ -186,11 +196,15 @@ mod tests {
     #[test]
     fn every_instruction_set_gives_the_same_bits() {
         let Some(v3) = pulp::x86::V3::try_new() else { return };
-        let xs: Vec<f64> = grid(-750.0, 750.0, 20_000).chain(grid(-3.0, 3.0, 20_000)).collect();
+        let special = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 0.0, -0.0, 5e-324, -1e-300, 0.5, -0.0, 3.0];
+        let xs: Vec<f64> = grid(-750.0, 750.0, 20_000).chain(grid(-3.0, 3.0, 20_000)).chain(special).collect();
         for w in xs.windows(7) {
             let (e, t) = ([w[0], w[1], w[2], w[3]], [w[4], w[5], w[6]]);
             let base = (exp(f64x4::from(e)).to_array(), tanh(f64x4::from([t[0], t[1], t[2], 0.0])).to_array());
-            let (ve, vt) = v3.vectorize(|| exp_tanh(e, t));
+            let (ve, vt) = v3.vectorize(|| exp_tanh(v3, e, t));
+            let (se, st) = exp_tanh(Sse2, e, t);
+            assert_eq!(se.map(f64::to_bits), base.0.map(f64::to_bits));
+            assert_eq!(st.map(f64::to_bits), [base.1[0], base.1[1], base.1[2]].map(f64::to_bits));
             assert_eq!(ve.map(f64::to_bits), base.0.map(f64::to_bits));
             assert_eq!(vt.map(f64::to_bits), [base.1[0], base.1[1], base.1[2]].map(f64::to_bits));
         }
