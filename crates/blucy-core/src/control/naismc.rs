@@ -324,7 +324,7 @@ impl Naismc {
         active: &Vector3<f64>,
         dt: f64,
     ) -> (Vector3<f64>, f64) {
-        let (n, mu2) = self.basis.eval_exp(args, exps, &mut self.mu);
+        let (n, mu2) = self.basis.eval_exp_on(l, args, exps, &mut self.mu);
         let mu = self.mu.get(..n).unwrap_or(&[]);
         let gamma = self.cfg.gamma;
         let rate = (e_x * (dt * gamma)).component_mul(active);
@@ -457,9 +457,32 @@ fn weight_pass_on<L: Lanes>(
     }
 }
 
-/// The loop of [`weight_pass_on`]: four nodes at a time as 4-lane vectors, lane `j` of each channel's
-/// accumulator summing the nodes `i = j mod 4` (the same order as a scalar loop with four partial sums),
-/// then the remainder.
+/// Four nodes of every channel of [`pass`]: `acc_c += V_c mu` and `V_c <- keep_c V_c + add_c mu` (or
+/// `V_c + add_c mu` without `SCALE`) on the lanes.
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+fn quad<L: Lanes, const SCALE: bool>(
+    l: L,
+    m: &[f64],
+    x: [&mut [f64]; 3],
+    keep: [L::V; 3],
+    add: [L::V; 3],
+    acc: &mut [L::V; 3],
+) {
+    let Ok(m) = <[f64; 4]>::try_from(m) else { return };
+    let m = l.load(m);
+    for (((v, k), a), s) in x.into_iter().zip(keep).zip(add).zip(acc.iter_mut()) {
+        if let Ok(v) = <&mut [f64; 4]>::try_from(v) {
+            let old = l.load(*v);
+            *s = l.add(*s, l.mul(old, m));
+            *v = l.store(if SCALE { l.add(l.mul(old, k), l.mul(a, m)) } else { l.add(old, l.mul(a, m)) });
+        }
+    }
+}
+
+/// The loop of [`weight_pass_on`]: four nodes at a time as 4-lane vectors (two such steps per iteration),
+/// lane `j` of each channel's accumulator summing the nodes `i = j mod 4` (the same order as a scalar loop
+/// with four partial sums), then the remainder.
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
 #[inline(always)]
 fn pass<L: Lanes, const SCALE: bool>(
@@ -472,25 +495,26 @@ fn pass<L: Lanes, const SCALE: bool>(
     let [k0, k1, k2] = keep;
     let [a0, a1, a2] = add;
     let (kv, av) = (keep.map(|k| l.splat(k)), add.map(|a| l.splat(a)));
-    let step4 = |v: &mut [f64], m: L::V, k: L::V, a: L::V, acc: &mut L::V| {
-        if let Ok(v) = <&mut [f64; 4]>::try_from(v) {
-            let old = l.load(*v);
-            *acc = l.add(*acc, l.mul(old, m));
-            *v = l.store(if SCALE { l.add(l.mul(old, k), l.mul(a, m)) } else { l.add(old, l.mul(a, m)) });
-        }
-    };
     let mut acc = [l.splat(0.0); 3];
-    let (mut c0, mut c1, mut c2) = (w0.chunks_exact_mut(4), w1.chunks_exact_mut(4), w2.chunks_exact_mut(4));
-    let cm = mu.chunks_exact(4);
+    // Eight nodes per iteration (two quads in order: the accumulators see the same sequence), then a
+    // last quad, then the nodes one by one.
+    let (mut c0, mut c1, mut c2) = (w0.chunks_exact_mut(8), w1.chunks_exact_mut(8), w2.chunks_exact_mut(8));
+    let cm = mu.chunks_exact(8);
+    let rest_mu = cm.remainder();
+    for (((m, x0), x1), x2) in cm.zip(c0.by_ref()).zip(c1.by_ref()).zip(c2.by_ref()) {
+        let (m, x0, x1, x2) = (m.split_at(4), x0.split_at_mut(4), x1.split_at_mut(4), x2.split_at_mut(4));
+        quad::<L, SCALE>(l, m.0, [x0.0, x1.0, x2.0], kv, av, &mut acc);
+        quad::<L, SCALE>(l, m.1, [x0.1, x1.1, x2.1], kv, av, &mut acc);
+    }
+    let (mut c0, mut c1, mut c2) = (
+        c0.into_remainder().chunks_exact_mut(4),
+        c1.into_remainder().chunks_exact_mut(4),
+        c2.into_remainder().chunks_exact_mut(4),
+    );
+    let cm = rest_mu.chunks_exact(4);
     let tail_mu = cm.remainder();
     for (((m, x0), x1), x2) in cm.zip(c0.by_ref()).zip(c1.by_ref()).zip(c2.by_ref()) {
-        let Ok(m) = <[f64; 4]>::try_from(m) else { continue };
-        let m = l.load(m);
-        let [s0, s1, s2] = &mut acc;
-        let ([kv0, kv1, kv2], [av0, av1, av2]) = (kv, av);
-        step4(x0, m, kv0, av0, s0);
-        step4(x1, m, kv1, av1, s1);
-        step4(x2, m, kv2, av2, s2);
+        quad::<L, SCALE>(l, m, [x0, x1, x2], kv, av, &mut acc);
     }
     let step = |v: &mut f64, m: f64, k: f64, a: f64| -> f64 {
         let old = *v;
@@ -596,9 +620,15 @@ impl Controller for Naismc {
     fn update(&mut self, input: &ControlInput) -> ControlOutput {
         #[cfg(all(feature = "std", target_arch = "x86_64"))]
         if let Some(simd) = pulp::x86::V3::try_new() {
+            // Moving the reference out makes the closure `FnOnce` only, so that its body is the
+            // `call_once` the dispatch inlines (an `FnMut` closure's `call_once` is a shim that the
+            // optimiser may keep out of line, outside the AVX2 context).
             return simd.vectorize(
                 #[inline(always)]
-                move || self.update_on(simd, input),
+                move || {
+                    let this = self;
+                    this.update_on(simd, input)
+                },
             );
         }
         self.update_on(Sse2, input)

@@ -16,7 +16,7 @@
 use serde::{Deserialize, Serialize};
 use wide::f64x4;
 
-use super::lanes::Sse2;
+use super::lanes::{Lanes, Sse2};
 use super::vexp::exp as exp4;
 use crate::error::{each, finite, positive, Error, Result};
 use crate::math::exp;
@@ -153,6 +153,34 @@ impl Axis {
             *o = g;
         }
     }
+
+    /// [`Axis::fill`] for an axis of exactly `N` nodes, with no loop whose length depends on `m`: both
+    /// recurrences are run the `N - 1` steps the farthest node needs, side by side (the same products in
+    /// the same order, so the same values), into a window `[.., g_(m-1), 1, g_(m+1), ..]` centred on the
+    /// nearest node, from which the `N` nodes are copied (`m + 1` of the steps are not needed and are
+    /// discarded). `None` when `m` is not below `N` (never for a validated axis of `N` nodes).
+    #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
+    #[inline(always)]
+    fn fill_fixed<const N: usize>(&self, m: usize, up: f64) -> Option<[f64; N]> {
+        const C: usize = MAX_NODES_PER_AXIS - 1;
+        let mut window = [0.0; 2 * MAX_NODES_PER_AXIS - 1];
+        let (below, above) = window.split_at_mut(C);
+        let (centre, above) = above.split_first_mut()?;
+        *centre = 1.0;
+        let (mut g_up, mut r_up) = (1.0, up);
+        let (mut g_dn, mut r_dn) = (1.0, self.q / up);
+        for (a, b) in above.iter_mut().zip(below.iter_mut().rev()).take(N.saturating_sub(1)) {
+            g_up *= r_up;
+            r_up *= self.q;
+            *a = g_up;
+            g_dn *= r_dn;
+            r_dn *= self.q;
+            *b = g_dn;
+        }
+        let start = C.checked_sub(m)?;
+        let nodes = window.get(start..start + N)?;
+        <[f64; N]>::try_from(nodes).ok()
+    }
 }
 
 /// The four exponentials the basis needs at one `X` ([`RbfBasis::exp_args`]): their arguments, and the
@@ -242,6 +270,32 @@ impl RbfBasis {
     #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
     #[inline(always)]
     pub fn eval_exp(&self, a: &ExpArgs, exps: [f64; 4], mu: &mut [f64; MAX_NODES]) -> (usize, f64) {
+        self.eval_exp_on(Sse2, a, exps, mu)
+    }
+
+    /// [`RbfBasis::eval_exp`] with the default grid's products on the lanes `l` (the same values on
+    /// every instruction set).
+    #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
+    #[inline(always)]
+    pub(crate) fn eval_exp_on<L: Lanes>(
+        &self,
+        l: L,
+        a: &ExpArgs,
+        exps: [f64; 4],
+        mu: &mut [f64; MAX_NODES],
+    ) -> (usize, f64) {
+        if self.axes.iter().all(|ax| ax.n == 5) {
+            if let Some(r) = self.eval_exp_5(l, a, exps, mu) {
+                return r;
+            }
+        }
+        self.eval_exp_general(a, exps, mu)
+    }
+
+    /// [`RbfBasis::eval_exp`] for any grid.
+    #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
+    #[inline(always)]
+    fn eval_exp_general(&self, a: &ExpArgs, exps: [f64; 4], mu: &mut [f64; MAX_NODES]) -> (usize, f64) {
         let mut gu = [0.0; MAX_NODES_PER_AXIS];
         let mut gw = [0.0; MAX_NODES_PER_AXIS];
         let mut gr = [0.0; MAX_NODES_PER_AXIS];
@@ -267,6 +321,70 @@ impl RbfBasis {
         }
         let sq = |g: &[f64], k: usize| g.iter().take(k).map(|v| v * v).sum::<f64>();
         (n, sq(gu, au.n) * sq(gw, aw.n) * sq(gr, ar.n))
+    }
+}
+
+impl RbfBasis {
+    /// [`RbfBasis::eval_exp`] for a grid of 5 nodes on every axis (the default), with every size known
+    /// to the compiler ([`Axis::fill_fixed`], [`products_5x5`], unrolled sums of squares): the same
+    /// operations on the same values, so the same results to the bit (tested). `None` if an axis's
+    /// nearest node is not below 5 or `mu` is too short (never for such a grid).
+    #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
+    #[inline(always)]
+    fn eval_exp_5<L: Lanes>(
+        &self,
+        l: L,
+        a: &ExpArgs,
+        exps: [f64; 4],
+        mu: &mut [f64; MAX_NODES],
+    ) -> Option<(usize, f64)> {
+        let [au, aw, ar] = &self.axes;
+        let [g, up_u, up_w, up_r] = exps;
+        let [m_u, m_w, m_r] = a.nearest;
+        let gu = au.fill_fixed::<5>(m_u, up_u)?.map(|v| v * g);
+        let gw = aw.fill_fixed::<5>(m_w, up_w)?;
+        let gr = ar.fill_fixed::<5>(m_r, up_r)?;
+        let n = 125;
+        products_5x5(l, &gu, &gw, &gr, mu.get_mut(..n)?);
+        // The sums of squares in node order, as `Iterator::sum` takes them.
+        let sq = |g: &[f64; 5]| g.iter().fold(0.0, |acc, v| acc + v * v);
+        Some((n, sq(&gu) * sq(&gw) * sq(&gr)))
+    }
+}
+
+/// [`products`] of a 5x5x5 grid on the lanes `l`: each row `g_w[j] g_r[..4]` of the plane as one vector
+/// (and `g_w[j] g_r[4]`), then each block `g_u[i] plane` as six vectors and the last node, the same
+/// products as the scalar loops.
+#[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
+#[inline(always)]
+fn products_5x5<L: Lanes>(l: L, gu: &[f64; 5], gw: &[f64; 5], gr: &[f64; 5], mu: &mut [f64]) {
+    let mut plane = [0.0; 25];
+    let [r0, r1, r2, r3, r4] = *gr;
+    let gr4 = l.load([r0, r1, r2, r3]);
+    for (&b, row) in gw.iter().zip(plane.chunks_exact_mut(5)) {
+        let (head, last) = row.split_at_mut(4);
+        if let Ok(head) = <&mut [f64; 4]>::try_from(head) {
+            *head = l.store(l.mul(l.splat(b), gr4));
+        }
+        if let Some(p) = last.first_mut() {
+            *p = b * r4;
+        }
+    }
+    let chunk =
+        |c: usize| l.load(plane.get(4 * c..4 * c + 4).and_then(|s| <[f64; 4]>::try_from(s).ok()).unwrap_or([0.0; 4]));
+    let quads: [L::V; 6] = core::array::from_fn(chunk);
+    let [.., p24] = plane;
+    for (&a, block) in gu.iter().zip(mu.chunks_exact_mut(25)) {
+        let av = l.splat(a);
+        let (head, last) = block.split_at_mut(24);
+        for (dst, &q) in head.chunks_exact_mut(4).zip(&quads) {
+            if let Ok(dst) = <&mut [f64; 4]>::try_from(dst) {
+                *dst = l.store(l.mul(av, q));
+            }
+        }
+        if let Some(m) = last.first_mut() {
+            *m = a * p24;
+        }
     }
 }
 
@@ -404,6 +522,36 @@ mod tests {
             products::<0, 0>(&gu, &gw, &gr, &mut general[..n]);
             assert!(fixed[..n].iter().all(|&m| m > 0.0));
             assert_eq!(fixed.map(f64::to_bits), general.map(f64::to_bits), "n_u = {n_u}");
+        }
+    }
+
+    /// The default grid's fixed-size evaluation (on the baseline lanes and on AVX2) gives the general one's
+    /// values and norm to the bit, inside the grid, at its edges, far outside it and for non-finite input.
+    #[test]
+    fn fixed_size_grid_equals_the_general_one() {
+        let b = basis(&RbfConfig::default());
+        let mut xs = vec![[f64::NAN, 0.0, 0.1], [0.3, f64::INFINITY, -0.2], [-1e3, 1e3, 0.0], [1.4, 0.4, -0.4]];
+        for i in 0..2000 {
+            let t = f64::from(i) * 0.618_033_988_749_894_9;
+            xs.push([-0.6 + 2.4 * t.fract(), -0.7 + 1.4 * (1.7 * t).fract(), -0.7 + 1.4 * (2.3 * t).fract()]);
+        }
+        for x in xs {
+            let a = b.exp_args(&x);
+            let e = exp4(Sse2, f64x4::from(a.args)).to_array();
+            let (mut fixed, mut general) = ([0.0; MAX_NODES], [0.0; MAX_NODES]);
+            let (n, norm2) = b.eval_exp_5(Sse2, &a, e, &mut fixed).unwrap();
+            let (n_g, norm2_g) = b.eval_exp_general(&a, e, &mut general);
+            // The same bits, or NaN in both (which NaN a product of NaNs gives depends on operand order).
+            let same = |p: &f64, q: &f64| p.to_bits() == q.to_bits() || (p.is_nan() && q.is_nan());
+            assert!(n == n_g && same(&norm2, &norm2_g), "{x:?}");
+            assert!(fixed.iter().zip(&general).all(|(p, q)| same(p, q)), "{x:?}");
+            #[cfg(all(feature = "std", target_arch = "x86_64"))]
+            if let Some(v3) = pulp::x86::V3::try_new() {
+                let mut lanes = [0.0; MAX_NODES];
+                let (n_v, norm2_v) = v3.vectorize(|| b.eval_exp_5(v3, &a, e, &mut lanes)).unwrap();
+                assert!(n_v == n_g && same(&norm2_v, &norm2_g), "{x:?}");
+                assert!(lanes.iter().zip(&general).all(|(p, q)| same(p, q)), "{x:?}");
+            }
         }
     }
 
