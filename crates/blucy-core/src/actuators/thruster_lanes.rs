@@ -57,6 +57,69 @@ fn horner_lanes<const L: usize>(c: &[Packed; L], j: &Packed) -> Packed {
     p
 }
 
+/// Which products of the inflow and the wrench [`ThrusterLanes`] evaluates, chosen in
+/// [`ThrusterLanes::new`] from the zeros the thrusters' axes actually have.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Layout {
+    /// All of them (any thruster arrangement).
+    General,
+    /// Blucy's arrangement (docs/vehicle.md): the pair `(0, 1)` thrusting along `x` from `z = 0`, `(2, 3)`
+    /// along `z` and `(4, 5)` along `y` from `y = z = 0`. Then the pairs' inflow axes `(1 - w) [e; l x e]`
+    /// are zero but in `(u, r)`, `(w, q)` and `(v, r)`, the unit wrenches `[e; l x e]` but in `(X, N)`,
+    /// `(Z, M)` and `(Y, N)`, and the shaft-torque reactions but in `K`, `N` and `M`: every product with
+    /// an entry outside these is left out (the entries are checked to be zero, not assumed).
+    Blucy,
+}
+
+impl Layout {
+    /// `INFLOW[k][p]`: whether entry `k` of the inflow axes may be non-zero in pack `p` (thrusters
+    /// `2p`, `2p + 1`) with [`Layout::Blucy`].
+    const INFLOW: [[bool; 3]; 6] = [
+        [true, false, false],
+        [false, false, true],
+        [false, true, false],
+        [false, false, false],
+        [false, true, false],
+        [true, false, true],
+    ];
+    /// `WRENCH[i][q]`: whether pack `q` of `tau` (entries `2q`, `2q + 1`) may be non-zero in the unit
+    /// wrench of thruster `i` with [`Layout::Blucy`]: `(X, N)` for the surge and lateral pairs' `X` or
+    /// `Y` and `N`, `(Z, M)` for the vertical pair's `Z`, `K` and `M`.
+    const WRENCH: [[bool; 3]; N_THRUSTERS] = [
+        [true, false, true],
+        [true, false, true],
+        [false, true, true],
+        [false, true, true],
+        [true, false, true],
+        [true, false, true],
+    ];
+    /// `REACTION[i][q]`: the same for the shaft-torque reaction of thruster `i` (`K`, `N`, `M` for the
+    /// surge, vertical and lateral pairs).
+    const REACTION: [[bool; 3]; N_THRUSTERS] = [
+        [false, true, false],
+        [false, true, false],
+        [false, false, true],
+        [false, false, true],
+        [false, false, true],
+        [false, false, true],
+    ];
+
+    /// [`Layout::Blucy`] when every entry outside its pattern is zero (either sign), else
+    /// [`Layout::General`].
+    fn of(inflow: &[Packed; 6], unit_wrench: &[Packed; N_THRUSTERS], reaction: &[Packed; N_THRUSTERS]) -> Self {
+        let zero = |v: &f64x2| v.to_array() == [0.0; 2];
+        let fits = |coefficients: &Packed, used: &[bool; 3]| coefficients.iter().zip(used).all(|(v, &u)| u || zero(v));
+        let inflow_fits = inflow.iter().zip(&Self::INFLOW).all(|(row, used)| fits(row, used));
+        let wrench_fits = unit_wrench.iter().zip(&Self::WRENCH).all(|(u, used)| fits(u, used))
+            && reaction.iter().zip(&Self::REACTION).all(|(r, used)| fits(r, used));
+        if inflow_fits && wrench_fits {
+            Self::Blucy
+        } else {
+            Self::General
+        }
+    }
+}
+
 /// The per-thruster coefficients of a [`super::thruster::ThrusterSet`], one packed array over the
 /// thrusters each.
 #[derive(Clone, Debug, PartialEq)]
@@ -81,6 +144,8 @@ pub struct ThrusterLanes {
     unit_wrench: [Packed; N_THRUSTERS],
     /// `reaction[i]`: `[0; spin_i e_i]` (the shaft-torque reaction per unit torque, eq 5), packed alike.
     reaction: [Packed; N_THRUSTERS],
+    /// Which of the inflow's and the wrench's products are evaluated.
+    layout: Layout,
 }
 
 // The per-stage passes are forced inline: the release profile (thin LTO) left them out of line, passing the
@@ -103,7 +168,13 @@ impl ThrusterLanes {
         let mut kq = [[f64x2::ZERO; 3]; KQ_LEN];
         rows(&|t, k| entry(t.kq_j(), k), &mut kq);
         let packed6 = |v: Vector6<f64>| pack(&[v.x, v.y, v.z, v.w, v.a, v.b]);
+        let unit_wrench = thrusters.each_ref().map(|t| packed6(t.unit_wrench()));
+        let reaction = thrusters.each_ref().map(|t| {
+            let a = t.reaction_axis();
+            packed6(Vector6::new(0.0, 0.0, 0.0, a.x, a.y, a.z))
+        });
         Self {
+            layout: Layout::of(&inflow, &unit_wrench, &reaction),
             inflow,
             diameter: lane(&Thruster::diameter),
             j_zero: lane(&Thruster::j_zero),
@@ -112,18 +183,28 @@ impl ThrusterLanes {
             torque_gain: lane(&|t| t.gains().2),
             kt,
             kq,
-            unit_wrench: thrusters.each_ref().map(|t| packed6(t.unit_wrench())),
-            reaction: thrusters.each_ref().map(|t| {
-                let a = t.reaction_axis();
-                packed6(Vector6::new(0.0, 0.0, 0.0, a.x, a.y, a.z))
-            }),
+            unit_wrench,
+            reaction,
         }
     }
 
     /// The axial inflow `V_a,i = (1 - w_i) [e_i; l_i × e_i] . nu_r` of every thruster
     /// ([`Thruster::inflow`], the dot product summed in the same order).
+    ///
+    /// With [`Layout::Blucy`] the products with the axes' zero entries are left out: a sum that starts
+    /// from `+0` is never `-0`, and adding `±0` to it changes nothing, so for a finite `nu_r` the result
+    /// is the full sum's to the last bit (tested). (A non-finite entry of `nu_r` reaches only the
+    /// thrusters whose axes have it, not every thruster through `0 x inf`; the state is not finite then
+    /// either way.)
     #[inline(always)]
     fn inflow(&self, nu_r: &[f64; 6]) -> Packed {
+        if self.layout == Layout::Blucy {
+            // Nonzero: (u, r) for the surge pair, (w, q) for the vertical pair, (v, r) for the lateral pair.
+            let [a0, a1, a2, _, a4, a5] = &self.inflow;
+            let [n0, n1, n2, _, n4, n5] = nu_r.map(f64x2::splat);
+            let z = f64x2::ZERO;
+            return [(z + a0[0] * n0) + a5[0] * n5, (z + a2[1] * n2) + a4[1] * n4, (z + a1[2] * n1) + a5[2] * n5];
+        }
         let mut va = [f64x2::ZERO; 3];
         for (axis, &nk) in self.inflow.iter().zip(nu_r) {
             let n = f64x2::splat(nk);
@@ -176,9 +257,27 @@ impl ThrusterLanes {
         self.wrench_packed(thrust, torque)
     }
 
-    /// [`ThrusterLanes::wrench`] with the six entries of `tau` as the packed accumulators.
+    /// [`ThrusterLanes::wrench`] with the six entries of `tau` as the packed accumulators; with
+    /// [`Layout::Blucy`] without the products with zero entries (the same bits for finite thrust and
+    /// torque, as in [`ThrusterLanes::inflow`]).
     #[inline(always)]
     fn wrench_packed(&self, thrust: &Lanes, torque: &Lanes) -> [f64; 6] {
+        if self.layout == Layout::Blucy {
+            let [u0, u1, u2, u3, u4, u5] = &self.unit_wrench;
+            let [r0, r1, r2, r3, r4, r5] = &self.reaction;
+            let [t0, t1, t2, t3, t4, t5] = thrust.map(f64x2::splat);
+            let [q0, q1, q2, q3, q4, q5] = torque.map(f64x2::splat);
+            let z = f64x2::ZERO;
+            // (X, Y) from the surge and lateral pairs, (Z, K) from the vertical pair, (M, N) from all.
+            let tau_xy = (((z + u0[0] * t0) + u1[0] * t1) + u4[0] * t4) + u5[0] * t5;
+            let tau_zk = (z + u2[1] * t2) + u3[1] * t3;
+            let tau_mn = (((((z + u0[2] * t0) + u1[2] * t1) + u2[2] * t2) + u3[2] * t3) + u4[2] * t4) + u5[2] * t5;
+            // The reactions: K from the surge pair, N from the vertical pair, M from the lateral pair.
+            let reaction_zk = (z + r0[1] * q0) + r1[1] * q1;
+            let reaction_mn = (((z + r2[2] * q2) + r3[2] * q3) + r4[2] * q4) + r5[2] * q5;
+            // No reaction in (X, Y): `tau_xy - 0` is `tau_xy` (never -0, summed from +0).
+            return unpack(&[tau_xy, tau_zk - reaction_zk, tau_mn - reaction_mn]);
+        }
         let mut tau = [f64x2::ZERO; 3];
         let mut reaction = [f64x2::ZERO; 3];
         for (((u, r), &t), &q) in self.unit_wrench.iter().zip(&self.reaction).zip(thrust).zip(torque) {
@@ -258,6 +357,37 @@ mod tests {
                 }
                 assert_eq!(set.tau_immersed(rpm, nu, &wet), got);
                 assert_eq!(set.wrench_immersed(rpm, &nu_v, &wet).tau, Vector6::from(got));
+            }
+        }
+    }
+
+    #[test]
+    fn the_blucy_layout_is_taken_where_it_holds_and_gives_the_general_bits() {
+        let p = VehicleParams::blucy_default();
+        let lanes = ThrusterLanes::new(ThrusterSet::new(&p).thrusters());
+        assert_eq!(lanes.layout, Layout::Blucy);
+        let general = ThrusterLanes { layout: Layout::General, ..lanes.clone() };
+        // A vertical thruster off the centre line (l_y != 0) adds a roll arm: the general products.
+        let mut moved = p.clone();
+        moved.thrusters[2].position[1] = 0.05;
+        assert_eq!(ThrusterLanes::new(ThrusterSet::new(&moved).thrusters()).layout, Layout::General);
+        // A surge thruster pitched down adds a heave component.
+        let mut pitched = p;
+        pitched.thrusters[0].direction = [1.0, 0.0, 0.1];
+        assert_eq!(ThrusterLanes::new(ThrusterSet::new(&pitched).thrusters()).layout, Layout::General);
+        let (nus, rpms) = cases();
+        let wet = [1.0, 0.5, 0.0, 1.0, 0.25, 1.0];
+        for nu in nus.iter().chain(&[[-0.0, 0.0, -0.0, 0.0, -0.0, -0.0], [1e-300, -2e5, 7.0, -1e-9, 0.3, -0.0]]) {
+            for rpm in &rpms {
+                let (a, b) = (lanes.thrust_torque(rpm, nu, &wet), general.thrust_torque(rpm, nu, &wet));
+                assert_eq!(
+                    (a.0.map(f64::to_bits), a.1.map(f64::to_bits)),
+                    (b.0.map(f64::to_bits), b.1.map(f64::to_bits))
+                );
+                let (x, y) = (lanes.wrench(&a.0, &a.1), general.wrench(&b.0, &b.1));
+                assert_eq!(x.map(f64::to_bits), y.map(f64::to_bits), "rpm {rpm:?}, nu {nu:?}");
+                let (x, y) = (lanes.tau(rpm, nu, &wet), general.tau(rpm, nu, &wet));
+                assert_eq!(x.map(f64::to_bits), y.map(f64::to_bits), "rpm {rpm:?}, nu {nu:?}");
             }
         }
     }

@@ -37,6 +37,8 @@ pub struct Plant {
     m: Matrix6<f64>,
     /// `M^-1` (from the Cholesky factorisation, computed once).
     m_inv: Matrix6<f64>,
+    /// Which entries of `M^-1` the per-step product visits (decided once from `m_inv`'s zeros).
+    m_inv_pattern: InversePattern,
     m_rb: Matrix6<f64>,
     m_a: Matrix6<f64>,
     mass: f64,
@@ -54,6 +56,35 @@ pub struct Plant {
     buoyancy: f64,
     /// `W r_g - B r_b`, the first moment of the gravity and buoyancy forces (Fossen 2021, eq 4.5).
     restoring_moment_arm: Vector3<f64>,
+}
+
+/// The entries of `M^-1` that [`Plant::accelerations_body_current`] multiplies, chosen in [`Plant::new`]
+/// from the zeros `M^-1` actually has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum InversePattern {
+    /// All 36 (any vehicle).
+    Full,
+    /// The diagonal and the surge-pitch and sway-roll couplings `(0, 4)`, `(4, 0)`, `(1, 3)`, `(3, 1)`,
+    /// every other entry being exactly zero: a centre of gravity on the body's z axis with diagonal
+    /// inertia and added mass (Blucy's default, `M_RB` of Fossen 2021, eq 3.44 with `r_g = [0, 0, z_g]`).
+    SurgePitchSwayRoll,
+}
+
+impl InversePattern {
+    /// The entries `(row, column)` off the diagonal this pattern multiplies.
+    const SURGE_PITCH_SWAY_ROLL: [(usize, usize); 4] = [(0, 4), (4, 0), (1, 3), (3, 1)];
+
+    /// The pattern of `m_inv`: [`InversePattern::SurgePitchSwayRoll`] when every entry outside it is
+    /// zero (either sign), else [`InversePattern::Full`].
+    fn of(m_inv: &Matrix6<f64>) -> Self {
+        let outside = |i: usize, j: usize| i != j && !Self::SURGE_PITCH_SWAY_ROLL.contains(&(i, j));
+        let sparse = (0..6).all(|i| (0..6).all(|j| !outside(i, j) || m_inv.get((i, j)) == Some(&0.0)));
+        if sparse {
+            Self::SurgePitchSwayRoll
+        } else {
+            Self::Full
+        }
+    }
 }
 
 /// Splits a 6-vector into its linear and angular parts.
@@ -116,6 +147,7 @@ impl Plant {
         Ok(Self {
             params: params.clone(),
             m,
+            m_inv_pattern: InversePattern::of(&m_inv),
             m_inv,
             m_rb,
             m_a,
@@ -357,14 +389,39 @@ impl Plant {
             (((t4 - (vxp[1] + wxh[1])) - (vrxa[1] + wxb[1])) - damp[4]) + mom[1],
             (((t5 - (vxp[2] + wxh[2])) - (vrxa[2] + wxb[2])) - damp[5]) + mom[2],
         ];
-        // M^-1 rhs, summed column by column (as nalgebra's matrix-vector product).
-        let mut out = [0.0; 6];
-        for (col, &x) in self.m_inv.column_iter().zip(&rhs) {
-            for (o, &c) in out.iter_mut().zip(col.iter()) {
-                *o += c * x;
+        self.m_inv_times(&rhs)
+    }
+
+    /// `M^-1 rhs`, each entry summed from `+0` over the columns in their order (as nalgebra's
+    /// matrix-vector product). With [`InversePattern::SurgePitchSwayRoll`] the products with the zero
+    /// entries are left out: a sum that starts from `+0` is never `-0`, and adding `±0` to it changes
+    /// nothing, so for a finite `rhs` the result is the full product's to the last bit (tested). (A
+    /// non-finite `rhs[j]` makes entry `j` non-finite through the diagonal either way.)
+    #[inline]
+    fn m_inv_times(&self, rhs: &[f64; 6]) -> [f64; 6] {
+        let m = &self.m_inv;
+        match self.m_inv_pattern {
+            InversePattern::SurgePitchSwayRoll => {
+                let [r0, r1, r2, r3, r4, r5] = *rhs;
+                [
+                    (0.0 + m.m11 * r0) + m.m15 * r4,
+                    (0.0 + m.m22 * r1) + m.m24 * r3,
+                    0.0 + m.m33 * r2,
+                    (0.0 + m.m42 * r1) + m.m44 * r3,
+                    (0.0 + m.m51 * r0) + m.m55 * r4,
+                    0.0 + m.m66 * r5,
+                ]
+            }
+            InversePattern::Full => {
+                let mut out = [0.0; 6];
+                for (col, &x) in m.column_iter().zip(rhs) {
+                    for (o, &c) in out.iter_mut().zip(col.iter()) {
+                        *o += c * x;
+                    }
+                }
+                out
             }
         }
-        out
     }
 
     /// The state derivative `x_dot = [J(eta) nu; nu_dot]` for `x = [eta; nu]` (eq 3; Fossen 2021, eqs 2.40, 6.1-6.2).
@@ -497,6 +554,28 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_inverse_inertia_pattern_is_taken_where_it_holds_and_gives_the_full_product() {
+        // Blucy's default (centre of gravity on the z axis) has M^-1's surge-pitch and sway-roll pattern;
+        // a centre of gravity off the axis couples more and takes the full product.
+        assert_eq!(plant().m_inv_pattern, InversePattern::SurgePitchSwayRoll);
+        assert_eq!(Plant::new(&coupled_params()).unwrap().m_inv_pattern, InversePattern::Full);
+        let mut full = plant();
+        full.m_inv_pattern = InversePattern::Full;
+        let sparse = plant();
+        let values = [0.0, -0.0, 1.0, -2.5e3, 3.7e-9, -1e-300, 4.2e7, 0.31, -7.0];
+        for k in 0..values.len().pow(3) {
+            let pick = |i: usize| values[(k / values.len().pow(u32::try_from(i % 3).unwrap())) % values.len()];
+            let rhs = [pick(0), pick(1), pick(2), pick(0) * 0.7, -pick(1), pick(2) + 1.0];
+            let (a, b) = (sparse.m_inv_times(&rhs), full.m_inv_times(&rhs));
+            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{rhs:?}");
+        }
+        assert_eq!(full.m_inv_times(&[1.0; 6]), {
+            let v = full.mass_matrix_inverse() * Vector6::repeat(1.0);
+            [v[0], v[1], v[2], v[3], v[4], v[5]]
+        });
     }
 
     #[test]
