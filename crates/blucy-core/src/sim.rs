@@ -217,7 +217,30 @@ impl ClosedLoopPlant {
 
     /// [`Self::body_derivative`], with the attitude's trigonometry and the thrusters' wrench taken from
     /// `kept` when given (the caller has checked that it was evaluated at this state and in this water).
+    ///
+    /// On x86-64 with AVX2 (detected at run time, with `std`) the same code is compiled for it (`pulp`'s
+    /// dispatch; no fused multiply-add, so the same results to the bit) in fewer instructions.
     pub(crate) fn body_derivative_kept(
+        &self,
+        t: f64,
+        x: &SVector<f64, 12>,
+        rpm: &[f64; N_THRUSTERS],
+        kept: Option<&FirstStage>,
+    ) -> SVector<f64, 12> {
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            return simd.vectorize(
+                #[inline(always)]
+                move || self.body_derivative_here(t, x, rpm, kept),
+            );
+        }
+        self.body_derivative_here(t, x, rpm, kept)
+    }
+
+    /// [`Self::body_derivative_kept`] for whatever instruction set the caller is compiled for.
+    #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+    #[inline(always)]
+    pub(crate) fn body_derivative_here(
         &self,
         t: f64,
         x: &SVector<f64, 12>,
@@ -228,23 +251,25 @@ impl ClosedLoopPlant {
         let nu = [u, v, w, p, q, r];
         // The attitude's sines and cosines, and R(Theta) (Fossen 2021, eq 2.18), once for the current, the
         // plant and J (kinematics).
-        let (trig, rot) = kept.map_or_else(
-            || {
-                let trig = EulerTrig::new(phi, theta, psi);
-                (trig, trig.rotation())
-            },
-            |k| (k.trig, k.rot),
-        );
+        // (`if let`, not `Option::map_or_else`: a closure handed to a function that is not inlined would
+        // leave the AVX2 dispatch.)
+        let (trig, rot) = if let Some(k) = kept {
+            (k.trig, k.rot)
+        } else {
+            let trig = EulerTrig::new(phi, theta, psi);
+            (trig, trig.rotation())
+        };
         let down = trig.down_in_body();
         // Body-frame current nu_c = [R^T v_c; 0] (Fossen 2021, eq 10.4, irrotational).
         let vc = self.current_in_body(&rot);
         let nu_r = [u - vc[0], v - vc[1], w - vc[2], p, q, r];
         // Depth below the (wave-displaced) free surface.
         let z = self.depth_below_surface(pz);
-        let thrust = kept.map_or_else(
-            || self.thrusters.tau_immersed(rpm, &nu_r, &self.surface.thruster_immersion(z, &down)),
-            |k| k.thrust,
-        );
+        let thrust = if let Some(k) = kept {
+            k.thrust
+        } else {
+            self.thrusters.tau_immersed(rpm, &nu_r, &self.surface.thruster_immersion(z, &down))
+        };
         // Buoyancy B (1 - f(z)) in g(eta) (Fossen 2021, eqs 4.5-4.6): the lost part as a generalised force.
         let external = self.external_tau(t);
         let lost = self.surface.buoyancy_loss(z, &down);
@@ -1003,6 +1028,38 @@ mod tests {
         let without = lag_step::step(&sim.world, sim.t, &sim.x, &cmd, dt);
         assert!(with.iter().zip(without.iter()).all(|(a, b)| a.to_bits() == b.to_bits()), "{with} vs {without}");
         assert!(with != sim.x, "the step moved the vehicle");
+    }
+
+    /// The derivative compiled for AVX2 (where the machine has it) gives the baseline build's bits: at
+    /// sea (waves, a current, the surface), with and without the kept first stage, at states along a run
+    /// and at states with zeros, large rates and shafts astern.
+    #[test]
+    fn the_dispatched_derivative_gives_the_baseline_bits() {
+        let (sim, _) = at_sea_after(120);
+        let kept = sim.kept.expect("a log row keeps the first stage");
+        let body: SVector<f64, 12> = sim.x.fixed_rows::<12>(0).into_owned();
+        let rpm = rpm_of(&sim.x);
+        let bits = |v: SVector<f64, 12>| v.map(f64::to_bits);
+        let same = |t: f64, x: &SVector<f64, 12>, rpm: &[f64; N_THRUSTERS], kept: Option<&FirstStage>| {
+            let a = sim.world.body_derivative_kept(t, x, rpm, kept);
+            let b = sim.world.body_derivative_here(t, x, rpm, kept);
+            assert_eq!(bits(a), bits(b), "at {x} with rpm {rpm:?}");
+        };
+        same(sim.t, &body, &rpm, Some(&kept));
+        same(sim.t, &body, &rpm, None);
+        for k in 0..40 {
+            let f = f64::from(k);
+            let mut x = body;
+            x[3] = 0.3 * (f * 0.7).sin();
+            x[4] = 0.2 * (f * 1.3).cos();
+            x[5] = 0.5 * f - 7.0;
+            x[2] = 0.5 - 0.05 * f;
+            for i in 6..12 {
+                x[i] = if k % 5 == 0 { 0.0 } else { 1.5 * (f * (1.0 + i as f64)).sin() };
+            }
+            let r = [1500.0, -1500.0, 800.0 * (f * 0.3).sin(), -20.0, 0.0, 2900.0 - 100.0 * f];
+            same(sim.t + 0.01 * f, &x, &r, None);
+        }
     }
 
     #[test]

@@ -573,7 +573,8 @@ impl ThrusterSet {
     /// [0; Σ spin_i Q_i e_i]` (eqs 4-5, the same sums as `F = Σ T_i e_i`, `M = Σ l_i × (T_i e_i) - spin_i
     /// Q_i e_i`, with the unit wrenches cached; all six thrusters side by side, [`ThrusterLanes`]), from
     /// `nu_r` as an array `[u_r, v_r, w_r, p, q, r]`: what the plant's derivative needs.
-    #[inline]
+    #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
+    #[inline(always)]
     pub fn tau_immersed(&self, rpm: &[f64; N_THRUSTERS], nu_r: &[f64; 6], immersion: &[f64; N_THRUSTERS]) -> [f64; 6] {
         self.lanes.tau(rpm, nu_r, immersion)
     }

@@ -330,7 +330,8 @@ impl Plant {
     /// order as [`Plant::c_rb_times`], [`Plant::c_a_times`], [`Plant::damping_times`] and the restoring
     /// vector, so the result is that of [`Plant::accelerations_trig`] to the last bit (tested); it only
     /// skips the 6-vector joins and the second evaluation of `R^T v_c`.
-    #[inline]
+    #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
+    #[inline(always)]
     pub fn accelerations_body_current(
         &self,
         trig: &EulerTrig,
@@ -397,7 +398,8 @@ impl Plant {
     /// entries are left out: a sum that starts from `+0` is never `-0`, and adding `±0` to it changes
     /// nothing, so for a finite `rhs` the result is the full product's to the last bit (tested). (A
     /// non-finite `rhs[j]` makes entry `j` non-finite through the diagonal either way.)
-    #[inline]
+    #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
+    #[inline(always)]
     fn m_inv_times(&self, rhs: &[f64; 6]) -> [f64; 6] {
         let m = &self.m_inv;
         match self.m_inv_pattern {
