@@ -127,7 +127,7 @@ macro_rules! log_struct {
 }
 
 /// Rows of a [`LogBlock`] (a power of two).
-const LOG_BLOCK_ROWS: usize = 32;
+const LOG_BLOCK_ROWS: usize = 64;
 
 log_struct! {
     /// Time [s].

@@ -9,7 +9,8 @@ pub mod path;
 /// value: `angle % 2 pi` is `angle` there) without the remainder's division.
 #[inline]
 pub(crate) fn wrap_angle(angle: f64) -> f64 {
-    if angle > -core::f64::consts::PI && angle <= core::f64::consts::PI {
+    // |angle| < pi: in (-pi, pi]; ssa gives pi for +-pi and passes NaN through, as for the rest.
+    if angle.abs() < core::f64::consts::PI {
         angle
     } else {
         crate::math::ssa(angle)
