@@ -15,7 +15,8 @@ These are measurements, not tests: they print numbers for the README and the iss
   calling the Rust plant step (``Vehicle.rk4_step``) from Python. Their µs per step against the Rust
   closed loop's (guidance, NAISMC, allocation, thrusters, RK4 and logging) and the ratios.
 - **Floors** (:mod:`blucy.bench_floors`): the closed-loop step, ``blucy simulate`` with and without its
-  figures and ``Vehicle.derivative`` (per call and batched), each beside its floor.
+  figures, ``Vehicle.derivative`` (per call and batched), and the NAISMC update and the allocation timed in
+  Rust on a recorded Case 1 window, each beside its floor.
 - **Monte Carlo** (``--montecarlo N``): N Case 2 runs on 1 thread and on all cores, the speed-up and the
   time of 1000 runs extrapolated from the all-core rate.
 """
