@@ -78,16 +78,6 @@ macro_rules! log_struct {
                 Box::new(Self { n: 0, $( $name: [[0.0; $width]; LOG_BLOCK_ROWS], )* })
             }
 
-            /// Rows gathered and not yet appended.
-            pub fn len(&self) -> usize {
-                self.n
-            }
-
-            /// Whether no row is waiting to be appended.
-            pub fn is_empty(&self) -> bool {
-                self.n == 0
-            }
-
             /// The index of a new row to fill in every column (the block's rows are appended to `log` first
             /// when it is full).
             #[inline]
