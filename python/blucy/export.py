@@ -24,9 +24,9 @@ import json
 import math
 import os
 from collections.abc import Sequence
+from html import escape as _html_escape
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
-from xml.sax.saxutils import escape
 
 import numpy as np
 import numpy.typing as npt
@@ -68,6 +68,15 @@ LINE_COLUMNS = (
     "depth_err_rms_m",
     "depth_err_max_m",
 )
+
+
+def _xml_escape(text: str) -> str:
+    """``text`` with ``&``, ``<`` and ``>`` as XML entities (what ``xml.sax.saxutils.escape`` does).
+
+    :func:`html.escape` without quotes replaces exactly these three; ``xml.sax.saxutils`` would import
+    ``urllib.request`` (a large part of the start-up of a run that writes its KML track).
+    """
+    return _html_escape(text, quote=False)
 
 
 def latlon(north: npt.ArrayLike, east: npt.ArrayLike, origin: Origin) -> tuple[np.ndarray, np.ndarray]:
@@ -196,7 +205,8 @@ def kml(
 
     def placemark(name: str, desc: str, style: str, ned: npt.NDArray[np.float64]) -> str:
         return (
-            f"  <Placemark>\n    <name>{escape(name)}</name>\n    <description>{escape(desc)}</description>\n"
+            f"  <Placemark>\n    <name>{_xml_escape(name)}</name>\n"
+            f"    <description>{_xml_escape(desc)}</description>\n"
             f"    <styleUrl>#{style}</styleUrl>\n    <LineString>\n      <tessellate>1</tessellate>\n"
             "      <altitudeMode>clampToGround</altitudeMode>\n"
             f"      <coordinates>\n{coords(ned)}\n      </coordinates>\n    </LineString>\n  </Placemark>\n"
@@ -221,7 +231,7 @@ def kml(
             )
     return (
         '<?xml version="1.0" encoding="UTF-8"?>\n<kml xmlns="http://www.opengis.net/kml/2.2">\n<Document>\n'
-        f"  <name>{escape(mission.name)}</name>\n"
+        f"  <name>{_xml_escape(mission.name)}</name>\n"
         '  <Style id="planned"><LineStyle><color>ff000000</color><width>1</width></LineStyle></Style>\n'
         '  <Style id="track"><LineStyle><color>ff0000ff</color><width>2</width></LineStyle></Style>\n'
         f"{body}</Document>\n</kml>\n"

@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import functools
 import gc
+import importlib
 import sys
 from collections.abc import Callable
 from typing import Any
@@ -52,13 +53,6 @@ from typing import Any
 import typer
 
 from blucy import _startup
-from blucy.cli import bench as _bench
-from blucy.cli import compare as _compare
-from blucy.cli import defaults as _defaults
-from blucy.cli import identify as _identify
-from blucy.cli import montecarlo as _montecarlo
-from blucy.cli import simulate as _simulate
-from blucy.cli.campaign import campaign_app
 from blucy.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_DIVERGED,
@@ -67,7 +61,6 @@ from blucy.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_TIME_LIMIT,
 )
-from blucy.cli.mission import mission_app
 
 __all__ = [
     "EXIT_BAD_INPUT",
@@ -80,23 +73,38 @@ __all__ = [
     "main",
 ]
 
-app = typer.Typer(
-    name="blucy",
-    help="Simulate and control Blucy, an underactuated hybrid ROV/AUV (LOS guidance + NAISMC).",
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
+#: The commands and command groups in the order ``blucy --help`` lists them: name, ``(module, attribute)``,
+#: whether it is a group. A module is imported only when its command runs (or the whole application is built),
+#: so that ``blucy simulate`` does not import what ``blucy bench`` or ``blucy campaign`` need.
+_COMMANDS: tuple[tuple[str, str, str, bool], ...] = (
+    ("simulate", "blucy.cli.simulate", "simulate", False),
+    ("compare", "blucy.cli.compare", "compare", False),
+    ("mission", "blucy.cli.mission", "mission_app", True),
+    ("params", "blucy.cli.defaults", "params", False),
+    ("config", "blucy.cli.defaults", "config_cmd", False),
+    ("montecarlo", "blucy.cli.montecarlo", "montecarlo", False),
+    ("bench", "blucy.cli.bench", "bench", False),
+    ("trials", "blucy.cli.identify", "trials_cmd", False),
+    ("identify", "blucy.cli.identify", "identify_cmd", False),
+    ("campaign", "blucy.cli.campaign", "campaign_app", True),
 )
-app.command("simulate")(_simulate.simulate)
-app.command("compare")(_compare.compare)
-app.add_typer(mission_app, name="mission")
-app.command("params")(_defaults.params)
-app.command("config")(_defaults.config_cmd)
-app.command("montecarlo")(_montecarlo.montecarlo)
-app.command("bench")(_bench.bench)
-app.command("trials")(_identify.trials_cmd)
-app.command("identify")(_identify.identify_cmd)
-app.add_typer(campaign_app, name="campaign")
+
+
+def _main() -> None:
+    """Simulate and control Blucy, an underactuated hybrid ROV/AUV."""
+
+
+def _new_app() -> typer.Typer:
+    """An empty application with the ``blucy`` settings and callback."""
+    new = typer.Typer(
+        name="blucy",
+        help="Simulate and control Blucy, an underactuated hybrid ROV/AUV (LOS guidance + NAISMC).",
+        no_args_is_help=True,
+        add_completion=False,
+        pretty_exceptions_enable=False,
+    )
+    new.callback()(_main)
+    return new
 
 
 def _started(command: Callable[..., Any]) -> Callable[..., Any]:
@@ -116,45 +124,59 @@ def _quiet_until_started(group: typer.Typer) -> None:
     Until then (the arguments are being parsed) Ctrl-C exits 130 with one line (``blucy._startup``).
     """
     for info in group.registered_commands:
-        if info.callback is not None:
+        if info.callback is not None and not hasattr(info.callback, "__wrapped__"):
             info.callback = _started(info.callback)
     for sub in group.registered_groups:
         if sub.typer_instance is not None:
             _quiet_until_started(sub.typer_instance)
 
 
-_quiet_until_started(app)
+def _add(target: typer.Typer, name: str, module: str, attribute: str, group: bool) -> None:
+    """Register command (or group) ``name`` of ``module`` on ``target``."""
+    obj = getattr(importlib.import_module(module), attribute)
+    if group:
+        target.add_typer(obj, name=name)
+    else:
+        target.command(name)(obj)
 
 
-@app.callback()
-def _main() -> None:
-    """Simulate and control Blucy, an underactuated hybrid ROV/AUV."""
+@functools.cache
+def _whole_app() -> typer.Typer:
+    """The application with every command and group (built once, on first use)."""
+    whole = _new_app()
+    for entry in _COMMANDS:
+        _add(whole, *entry)
+    _quiet_until_started(whole)
+    return whole
+
+
+def __getattr__(name: str) -> Any:
+    # ``app`` is built on first access (PEP 562), so that importing ``blucy.cli`` for its exit statuses, or
+    # running one command, does not import every command's module.
+    if name == "app":
+        return _whole_app()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _app_for(argv: list[str]) -> typer.Typer:
     """The application to run for ``argv``: ``app`` itself, or one with only the command ``argv`` names.
 
     typer inspects the signature of every command of an application as it starts (34 of them, their
-    annotations evaluated from strings), which is a large part of the start-up of a short command. When the
-    first argument is the name of a top-level command (``blucy simulate ...``), an application with the
-    same settings, callback and only that command parses the same options, prints the same help and the
-    same errors; anything else (no command, an option first, a group such as ``mission``, a misspelt
-    command, which ``app`` answers with its list of commands) runs on ``app``.
+    annotations evaluated from strings), and importing every command's module (Monte Carlo, campaigns on
+    Dask, identification, benchmarks) is most of the rest of the start-up of a short command. When the first
+    argument is the name of a top-level command (``blucy simulate ...``), an application with the same
+    settings, callback and only that command (its module alone imported) parses the same options, prints the
+    same help and the same errors; anything else (no command, an option first, a group such as ``mission``,
+    a misspelt command, which ``app`` answers with its list of commands) runs on ``app``.
     """
     name = argv[1] if len(argv) > 1 else None
-    for info in app.registered_commands:
-        if name is not None and info.name == name:
-            single = typer.Typer(
-                name=app.info.name,
-                help=app.info.help,
-                no_args_is_help=True,
-                add_completion=False,
-                pretty_exceptions_enable=False,
-            )
-            single.registered_callback = app.registered_callback
-            single.registered_commands = [info]
+    for entry in _COMMANDS:
+        if name is not None and entry[0] == name and not entry[3]:
+            single = _new_app()
+            _add(single, *entry)
+            _quiet_until_started(single)
             return single
-    return app
+    return _whole_app()
 
 
 def main() -> None:
