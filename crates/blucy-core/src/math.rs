@@ -1,8 +1,13 @@
 //! Small maths helpers shared by every module: the skew-symmetric matrix `S(a)` (Fossen 2021, eq 2.10,
 //! `Smtrx` in the MSS toolbox), angle wrapping (`ssa`), saturation, and floating-point functions that work
-//! with or without `std` (through `libm`).
+//! with or without `std` (through `libm`), and the sines and cosines of three angles side by side
+//! ([`sin_cos3`]).
 
 use nalgebra::{Matrix3, Vector3};
+
+mod sincos;
+pub use sincos::sin_cos3;
+pub(crate) use sincos::sin_cos3_on;
 
 macro_rules! float_fn {
     ($(#[$doc:meta] $name:ident),* $(,)?) => {$(

@@ -13,6 +13,7 @@ use crate::actuators::allocation::Allocator;
 use crate::actuators::thruster::ThrusterSet;
 use crate::autopilot::Autopilot;
 use crate::config::{FailureMode, RunConfig, SimConfig, ThrusterFailure};
+use crate::control::lanes::{Lanes, Sse2};
 use crate::control::AnyController;
 use crate::environment::{Flow, FluidInertia, Sea};
 use crate::error::{Error, Result};
@@ -174,7 +175,8 @@ impl ClosedLoopPlant {
     /// of a step from `x` in the same water can take from it instead of evaluating it again.
     fn first_stage(&self, x: &SVector<f64, STATE_DIM>) -> (crate::actuators::thruster::ThrusterWrench, FirstStage) {
         let [_, _, pz, phi, theta, psi, u, v, w, p, q, r, n0, n1, n2, n3, n4, n5] = x.data.0[0];
-        let trig = EulerTrig::new(phi, theta, psi);
+        // The same sines and cosines as the plant's derivative (side by side).
+        let trig = EulerTrig::side_by_side(phi, theta, psi);
         let rot = trig.rotation();
         let vc = self.current_in_body(&rot);
         let nu_r = Vector6::new(u - vc[0], v - vc[1], w - vc[2], p, q, r);
@@ -231,17 +233,19 @@ impl ClosedLoopPlant {
         if let Some(simd) = pulp::x86::V3::try_new() {
             return simd.vectorize(
                 #[inline(always)]
-                move || self.body_derivative_here(t, x, rpm, kept),
+                move || self.body_derivative_here(simd, t, x, rpm, kept),
             );
         }
-        self.body_derivative_here(t, x, rpm, kept)
+        self.body_derivative_here(Sse2, t, x, rpm, kept)
     }
 
-    /// [`Self::body_derivative_kept`] for whatever instruction set the caller is compiled for.
+    /// [`Self::body_derivative_kept`] on the lanes `l` (whatever instruction set the caller is compiled
+    /// for).
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
-    pub(crate) fn body_derivative_here(
+    pub(crate) fn body_derivative_here<L: Lanes>(
         &self,
+        l: L,
         t: f64,
         x: &SVector<f64, 12>,
         rpm: &[f64; N_THRUSTERS],
@@ -256,7 +260,7 @@ impl ClosedLoopPlant {
         let (trig, rot) = if let Some(k) = kept {
             (k.trig, k.rot)
         } else {
-            let trig = EulerTrig::new(phi, theta, psi);
+            let trig = EulerTrig::side_by_side_on(l, phi, theta, psi);
             (trig, trig.rotation())
         };
         let down = trig.down_in_body();
@@ -1042,7 +1046,7 @@ mod tests {
         let bits = |v: SVector<f64, 12>| v.map(f64::to_bits);
         let same = |t: f64, x: &SVector<f64, 12>, rpm: &[f64; N_THRUSTERS], kept: Option<&FirstStage>| {
             let a = sim.world.body_derivative_kept(t, x, rpm, kept);
-            let b = sim.world.body_derivative_here(t, x, rpm, kept);
+            let b = sim.world.body_derivative_here(crate::control::lanes::Sse2, t, x, rpm, kept);
             assert_eq!(bits(a), bits(b), "at {x} with rpm {rpm:?}");
         };
         same(sim.t, &body, &rpm, Some(&kept));

@@ -7,7 +7,8 @@
 
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
-use crate::math::{cos, sin};
+use crate::control::lanes::{Lanes, Sse2};
+use crate::math::{cos, sin, sin_cos3_on};
 
 /// The sines and cosines of the three Euler angles, computed once and shared by every quantity that needs
 /// them (`R`, `T`, the restoring forces) on the per-step path.
@@ -32,6 +33,28 @@ impl EulerTrig {
     #[inline]
     pub fn new(phi: f64, theta: f64, psi: f64) -> Self {
         Self { sphi: sin(phi), cphi: cos(phi), sth: sin(theta), cth: cos(theta), spsi: sin(psi), cpsi: cos(psi) }
+    }
+
+    /// [`EulerTrig::new`] with the three angles side by side ([`crate::math::sin_cos3`]: within one ulp of the scalar
+    /// `sin` and `cos`, the same bits on every instruction set): what the plant's per-step path uses.
+    pub fn side_by_side(phi: f64, theta: f64, psi: f64) -> Self {
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            return simd.vectorize(
+                #[inline(always)]
+                move || Self::side_by_side_on(simd, phi, theta, psi),
+            );
+        }
+        Self::side_by_side_on(Sse2, phi, theta, psi)
+    }
+
+    /// [`EulerTrig::side_by_side`] on the lanes `l` (for a caller already dispatched to an instruction
+    /// set).
+    #[allow(clippy::inline_always)] // the plant's AVX2 dispatch compiles only what is inlined into it.
+    #[inline(always)]
+    pub(crate) fn side_by_side_on<L: Lanes>(l: L, phi: f64, theta: f64, psi: f64) -> Self {
+        let ([sphi, sth, spsi], [cphi, cth, cpsi]) = sin_cos3_on(l, [phi, theta, psi]);
+        Self { sphi, cphi, sth, cth, spsi, cpsi }
     }
 
     /// The trigonometric functions of the attitude part `eta[3..6]` of `eta = [x, y, z, phi, theta, psi]`.
