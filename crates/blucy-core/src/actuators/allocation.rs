@@ -40,7 +40,8 @@
 //!
 //! When the heave + yaw part fits at full scale with some share of surge (the usual case), stage 1
 //! keeps it whole and stage 2 does not run, so the stages reduce to one interval test and stage 3: the
-//! same operations on the same values as the full stages, without their bisection.
+//! same operations on the same values as the full stages, without their bisection, on the allocated
+//! thrusters' lanes (`thrust_inverse`, which also clamps the thrust and sets the saturation flags).
 
 use nalgebra::{Matrix6, SMatrix, Vector3, Vector6};
 
@@ -48,7 +49,6 @@ use super::thrust_inverse::ThrustInverse;
 use super::thruster::{Thruster, ThrusterSet};
 use crate::control::lanes::{Lanes, Sse2};
 use crate::error::{each, positive, Error, Result};
-use crate::math::sat;
 use crate::model::params::{VehicleParams, N_THRUSTERS};
 
 /// Relative tolerance for "at the limit" and "command met".
@@ -104,11 +104,8 @@ pub struct Allocator {
     a_cols: [[f64; N_THRUSTERS]; 3],
     /// The thrust limits, with the tolerances of the stages' feasibility test.
     bounds: Bounds,
-    /// `hi (1 - TOL)`, `lo (1 - TOL)` and `max_rpm (1 - TOL)`: where a thruster counts as saturated.
-    hi_sat: [f64; N_THRUSTERS],
-    lo_sat: [f64; N_THRUSTERS],
-    rpm_sat: [f64; N_THRUSTERS],
-    /// The thrust-to-rpm inversion of the allocated thrusters, laid out by lane.
+    /// The thrust-to-rpm inversion and the saturation flags of the allocated thrusters, laid out by
+    /// lane.
     inverse: ThrustInverse,
     decoupled: bool,
 }
@@ -262,6 +259,13 @@ impl Allocator {
             col.iter_mut().filter(|v| v.abs() <= 1e-13 * big).for_each(|v| *v = 0.0);
         }
 
+        // The thrusters the allocation does not use get exactly nothing of any channel.
+        for (i, &on) in allocated.iter().enumerate() {
+            if !on {
+                a.row_mut(i).fill(0.0);
+            }
+        }
+
         let mut lo = [0.0; N_THRUSTERS];
         let mut hi = [0.0; N_THRUSTERS];
         for (((l, h), th), &on) in lo.iter_mut().zip(hi.iter_mut()).zip(&thrusters).zip(&allocated) {
@@ -270,25 +274,8 @@ impl Allocator {
             }
         }
         let a_cols = [0, 1, 2].map(|c| column_times(&a, c, 1.0));
-        let hi_sat = hi.map(|h| h * (1.0 - TOL));
-        let lo_sat = lo.map(|l| l * (1.0 - TOL));
-        let rpm_sat = thrusters.each_ref().map(|th| th.max_rpm() * (1.0 - TOL));
-        let inverse = ThrustInverse::new(&thrusters, allocated);
-        Ok(Self {
-            thrusters,
-            allocated,
-            b_full,
-            b,
-            b_c,
-            a,
-            a_cols,
-            bounds: Bounds::new(lo, hi),
-            hi_sat,
-            lo_sat,
-            rpm_sat,
-            inverse,
-            decoupled,
-        })
+        let inverse = ThrustInverse::new(&thrusters, allocated, &a_cols, TOL);
+        Ok(Self { thrusters, allocated, b_full, b, b_c, a, a_cols, bounds: Bounds::new(lo, hi), inverse, decoupled })
     }
 
     /// The allocator after a thruster failure: every thruster with `usable[i]` is allocated, including
@@ -372,12 +359,53 @@ impl Allocator {
     fn allocate_impl(&self, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>) -> Allocation {
         #[cfg(all(feature = "std", target_arch = "x86_64"))]
         if let Some(simd) = pulp::x86::V3::try_new() {
+            // A shared reference is `Copy`, so the allocator goes in by a wrapper that is not: moving it
+            // out makes the closure `FnOnce` only, so that its body is the `call_once` the dispatch
+            // inlines (an `Fn` closure's `call_once` is a shim that the optimiser may keep out of line,
+            // outside the AVX2 context).
+            struct Moved<'a>(&'a Allocator);
+            let moved = Moved(self);
             return simd.vectorize(
                 #[inline(always)]
-                move || self.allocate_here(simd, tau_cmd, nu),
+                move || {
+                    let Moved(this) = moved;
+                    this.allocate_here(simd, tau_cmd, nu)
+                },
             );
         }
         self.allocate_here(Sse2, tau_cmd, nu)
+    }
+
+    /// The priority stages in full (module docs) for a command whose heave and yaw part does not fit at full
+    /// scale with any share of surge: the thrust of every thruster, before the clamp to its limits.
+    fn stages(&self, tau_cmd: &Vector3<f64>) -> [f64; N_THRUSTERS] {
+        let [a_x, a_z, a_n] = &self.a_cols;
+        let times = |col: &[f64; N_THRUSTERS], v: f64| col.map(|a| a * v);
+        let (t_x, t_z, t_n) = (times(a_x, tau_cmd.x), times(a_z, tau_cmd.y), times(a_n, tau_cmd.z));
+        let bounds = &self.bounds;
+        // Stage 1: heave + yaw together, direction-preserving, as much as fits with surge free to take any
+        // share of its command (surge may be reduced to make room for yaw, never the other way round).
+        let mut t_zn = t_z;
+        add_scaled(&mut t_zn, &t_n, 1.0);
+        let mut t = [0.0; N_THRUSTERS];
+        let s = max_scale_with_free(&t, &t_zn, &t_x, bounds);
+        add_scaled(&mut t, &t_zn, s);
+        // Stage 2: where stage 1 had to scale, restore yaw, then heave, towards their full command, each as far
+        // as it fits with surge still free.
+        if s < 1.0 {
+            for part in [&t_n, &t_z] {
+                let mut rest = *part;
+                for v in &mut rest {
+                    *v *= 1.0 - s;
+                }
+                let k = max_scale_with_free(&t, &rest, &t_x, bounds);
+                add_scaled(&mut t, &rest, k);
+            }
+        }
+        // Stage 3: the largest share of the surge command that fits on top.
+        let alpha = step_interval(&t, &t_x, bounds).map_or(0.0, |(_, a_max)| a_max);
+        add_scaled(&mut t, &t_x, alpha);
+        t
     }
 
     /// The allocation (module docs) for whatever instruction set the caller is compiled for, the thrust
@@ -388,69 +416,18 @@ impl Allocator {
         if !tau_cmd.iter().all(|x| x.is_finite()) {
             return Allocation::idle();
         }
-        let [a_x, a_z, a_n] = &self.a_cols;
-        let times = |col: &[f64; N_THRUSTERS], v: f64| col.map(|a| a * v);
-        let (t_x, t_z, t_n) = (times(a_x, tau_cmd.x), times(a_z, tau_cmd.y), times(a_n, tau_cmd.z));
-        let bounds = &self.bounds;
-        let (lo, hi) = (&bounds.lo, &bounds.hi);
-
-        // Stage 1: heave + yaw together, direction-preserving, as much as fits with surge free to take any
-        // share of its command (surge may be reduced to make room for yaw, never the other way round).
-        let mut t_zn = t_z;
-        add_scaled(&mut t_zn, &t_n, 1.0);
-        // The heave + yaw part at full scale, `0 + 1 t_zn` as the stages compute it, and the interval of surge
-        // shares that fit on top of it: when it is not empty, stage 1 keeps the whole part (`s = 1`, no
-        // stage 2) and stage 3 takes the largest share of it, so the stages reduce to this one test.
-        let mut t = [0.0; N_THRUSTERS];
-        add_scaled(&mut t, &t_zn, 1.0);
-        let alpha = if let Some((_, a_max)) = step_interval(&t, &t_x, bounds) {
-            a_max
-        } else {
-            t = [0.0; N_THRUSTERS];
-            let s = max_scale_with_free(&t, &t_zn, &t_x, bounds);
-            add_scaled(&mut t, &t_zn, s);
-            // Stage 2: where stage 1 had to scale, restore yaw, then heave, towards their full command, each
-            // as far as it fits with surge still free.
-            if s < 1.0 {
-                for part in [&t_n, &t_z] {
-                    let mut rest = *part;
-                    for v in &mut rest {
-                        *v *= 1.0 - s;
-                    }
-                    let k = max_scale_with_free(&t, &rest, &t_x, bounds);
-                    add_scaled(&mut t, &rest, k);
-                }
-            }
-            // Stage 3: the largest share of the surge command that fits on top.
-            step_interval(&t, &t_x, bounds).map_or(0.0, |(_, a_max)| a_max)
+        // When the heave + yaw part fits at full scale with some share of surge (the usual command), stage 1
+        // keeps it whole (`s = 1`, no stage 2) and stage 3 takes the largest share of surge on top of it: the
+        // stages reduce to one interval test, done on the lanes.
+        let t = match self.inverse.full_scale_here(l, tau_cmd.x, tau_cmd.y, tau_cmd.z) {
+            Some(t) => t,
+            None => self.inverse.to_lanes(&self.stages(tau_cmd)),
         };
-        add_scaled(&mut t, &t_x, alpha);
-
+        // The allocated thrusters' thrust clamped to the limits (against the last-ulp overshoot of the
+        // stages), their rpm and saturation flags; the others stay idle.
         let mut out = Allocation::idle();
-        for (((to, ti), &on), (&l, &h)) in out.thrust.iter_mut().zip(&t).zip(&self.allocated).zip(lo.iter().zip(hi)) {
-            // Guard against the last-ulp overshoot of the step computation.
-            if on {
-                *to = sat(*ti, l, h);
-            }
-        }
-        match nu {
-            Some(nu) => self.inverse.rpm_here(l, &self.thrusters, &out.thrust, nu, &mut out.rpm),
-            None => {
-                for (((ro, &ti), th), &on) in
-                    out.rpm.iter_mut().zip(&out.thrust).zip(&self.thrusters).zip(&self.allocated)
-                {
-                    if on {
-                        *ro = th.rpm_for_thrust(ti);
-                    }
-                }
-            }
-        }
-        let limits = self.hi_sat.iter().zip(&self.lo_sat).zip(&self.rpm_sat);
-        for ((((so, &ti), &rpm), &on), ((&h, &l), &r)) in
-            out.saturated.iter_mut().zip(&out.thrust).zip(&out.rpm).zip(&self.allocated).zip(limits)
-        {
-            *so = on && (ti >= h || ti <= l || rpm.abs() >= r);
-        }
+        let parts = (&mut out.thrust, &mut out.rpm, &mut out.saturated);
+        self.inverse.finish_here(l, &self.thrusters, &t, nu, parts);
         out.tau = self.b_c * nalgebra::SVector::<f64, N_THRUSTERS>::from(out.thrust);
         let cmd_scale = tau_cmd.amax();
         for ((flag, &c), &a) in out.channel_saturated.iter_mut().zip(tau_cmd.iter()).zip(out.tau.iter()) {
@@ -463,6 +440,7 @@ impl Allocator {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::sat;
 
     fn alloc() -> Allocator {
         Allocator::new(&VehicleParams::blucy_default()).unwrap()
@@ -655,6 +633,53 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Every allocated thruster's rpm is its scalar inverse of the allocated thrust to the last bit (at the
+    /// inflow and at bollard), its saturation flag the scalar test of thrust and rpm against the limits, and
+    /// the others stay idle, on the nominal and reconfigured sets, saturating or not.
+    #[test]
+    fn rpm_and_flags_equal_the_scalar_ones() {
+        let nominal = alloc();
+        let sets = [
+            nominal.clone(),
+            nominal.reconfigured([true, false, true, true, true, true]).unwrap(),
+            nominal.reconfigured([true; 6]).unwrap(),
+        ];
+        let nus = [
+            Vector6::zeros(),
+            Vector6::new(0.6, 0.02, 0.1, 0.0, 0.01, 0.05),
+            Vector6::new(-0.3, 0.0, -0.4, 0.0, 0.0, -0.2),
+        ];
+        let mut flagged = 0;
+        for al in &sets {
+            let (lo, hi) = al.thrust_limits();
+            for i in -4..=4 {
+                for j in -4..=4 {
+                    for k in -4..=4 {
+                        let cmd = Vector3::new(21.0 * f64::from(i), 13.0 * f64::from(j), 3.5 * f64::from(k));
+                        for nu in nus.iter().map(Some).chain([None]) {
+                            let out = nu.map_or_else(|| al.allocate(&cmd), |nu| al.allocate_with_inflow(&cmd, nu));
+                            for (n, th) in al.thrusters().iter().enumerate() {
+                                let t = out.thrust[n];
+                                if !al.allocated()[n] {
+                                    assert_eq!((t, out.rpm[n], out.saturated[n]), (0.0, 0.0, false));
+                                    continue;
+                                }
+                                let rpm = nu
+                                    .map_or_else(|| th.rpm_for_thrust(t), |nu| th.rpm_for_thrust_at(t, th.inflow(nu)));
+                                assert_eq!(out.rpm[n].to_bits(), rpm.to_bits(), "{cmd:?}, {nu:?}, thruster {n}");
+                                let r = th.max_rpm() * (1.0 - TOL);
+                                let sat = t >= hi[n] * (1.0 - TOL) || t <= lo[n] * (1.0 - TOL) || rpm.abs() >= r;
+                                assert_eq!(out.saturated[n], sat, "{cmd:?}, {nu:?}, thruster {n}");
+                                flagged += usize::from(sat);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(flagged > 100, "{flagged}");
     }
 
     #[test]

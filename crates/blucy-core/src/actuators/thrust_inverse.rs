@@ -1,4 +1,5 @@
-//! The allocator's thrust-to-rpm inversion at the thrusters' inflow, four thrusters at a time.
+//! The allocator's thrust-to-rpm inversion at the thrusters' inflow, four thrusters at a time, and the
+//! allocation's other per-thruster steps on the same lanes.
 //!
 //! Each lane computes exactly what [`Thruster::rpm_for_thrust_at`] computes for its thruster (the cubic
 //! in the shaft speed `n` of `n^2 K_T(v / n) = T'`, docs/model.md, solved by three Halley steps from
@@ -7,6 +8,12 @@
 //! constants laid out by lane once, when the allocator is built. Lanes whose case the scalar inverse
 //! handles apart (no thrust, no inflow in the propeller's own sense, non-finite input: the bollard
 //! inverse) are handed to it.
+//!
+//! The same lanes carry the rest of the allocation's per-step work on the allocated thrusters: for the
+//! usual command, the interval test that the priority stages reduce to
+//! ([`ThrustInverse::full_scale_here`]), then the clamp of the thrust to its limits and the saturation
+//! flags ([`ThrustInverse::finish_here`]); the same operations on the same values as the allocator's
+//! scalar code, so the same bits.
 
 use nalgebra::Vector6;
 
@@ -42,6 +49,19 @@ struct Group {
     axis: [[f64; LANES]; 6],
     /// `max_rpm`, the limit of the result [rpm].
     max_rpm: [f64; LANES],
+    /// The thrust limits `lo <= T <= hi` [N] ([`Thruster::thrust_limits`]; zero in an empty lane).
+    lo: [f64; LANES],
+    hi: [f64; LANES],
+    /// `lo - 1e-12 max(|lo|, 1)`, `hi + 1e-12 max(|hi|, 1)`: how far a thruster the surge share does not
+    /// move may be off its limits and still count as within.
+    lo_tol: [f64; LANES],
+    hi_tol: [f64; LANES],
+    /// The allocation matrix's columns for `X`, `Z`, `N` (zero in an empty lane).
+    a: [[f64; LANES]; 3],
+    /// `hi (1 - tol)`, `lo (1 - tol)` and `max_rpm (1 - tol)`: where a thruster counts as saturated.
+    hi_sat: [f64; LANES],
+    lo_sat: [f64; LANES],
+    rpm_sat: [f64; LANES],
 }
 
 /// The inversion for a set of thrusters (those the allocator uses), lanes filled in thruster order.
@@ -53,8 +73,15 @@ pub(crate) struct ThrustInverse {
 }
 
 impl ThrustInverse {
-    /// The lanes of the thrusters with `on[i]`.
-    pub(crate) fn new(thrusters: &[Thruster; N_THRUSTERS], on: [bool; N_THRUSTERS]) -> Self {
+    /// The lanes of the thrusters with `on[i]`, with their rows of the allocation matrix (`a_cols`, by
+    /// column), a thruster counting as saturated within the relative tolerance `tol` of its thrust
+    /// limits or of `max_rpm`.
+    pub(crate) fn new(
+        thrusters: &[Thruster; N_THRUSTERS],
+        on: [bool; N_THRUSTERS],
+        a_cols: &[[f64; N_THRUSTERS]; 3],
+        tol: f64,
+    ) -> Self {
         let empty = Group {
             slot: [N_THRUSTERS; LANES],
             a0: [1.0; LANES],
@@ -67,6 +94,14 @@ impl ThrustInverse {
             den_astern: [1.0; LANES],
             axis: [[0.0; LANES]; 6],
             max_rpm: [0.0; LANES],
+            lo: [0.0; LANES],
+            hi: [0.0; LANES],
+            lo_tol: [-1e-12; LANES],
+            hi_tol: [1e-12; LANES],
+            a: [[0.0; LANES]; 3],
+            hi_sat: [0.0; LANES],
+            lo_sat: [0.0; LANES],
+            rpm_sat: [0.0; LANES],
         };
         let mut groups = [empty.clone(), empty];
         let mut k = 0;
@@ -95,6 +130,17 @@ impl ThrustInverse {
             lane(&mut g.den_ahead, den(1.0));
             lane(&mut g.den_astern, den(eff));
             lane(&mut g.max_rpm, th.max_rpm());
+            let (lo, hi) = th.thrust_limits();
+            lane(&mut g.lo, lo);
+            lane(&mut g.hi, hi);
+            lane(&mut g.lo_tol, lo - 1e-12 * lo.abs().max(1.0));
+            lane(&mut g.hi_tol, hi + 1e-12 * hi.abs().max(1.0));
+            for (row, col) in g.a.iter_mut().zip(a_cols) {
+                lane(row, col.get(i).copied().unwrap_or(0.0));
+            }
+            lane(&mut g.hi_sat, hi * (1.0 - tol));
+            lane(&mut g.lo_sat, lo * (1.0 - tol));
+            lane(&mut g.rpm_sat, th.max_rpm() * (1.0 - tol));
             for (row, &v) in g.axis.iter_mut().zip(axis.iter()) {
                 lane(row, v);
             }
@@ -128,8 +174,126 @@ impl ThrustInverse {
         self.rpm_here(Sse2, thrusters, thrust, nu, rpm);
     }
 
-    /// [`ThrustInverse::rpm`] for whatever instruction set the caller is compiled for (the allocator
-    /// dispatches its whole allocation at once).
+    /// The allocation's last part for every used thruster, on the lanes `l`: its thrust `t` (by lane,
+    /// [`ThrustInverse::to_lanes`]) clamped to
+    /// `[lo, hi]` (`sat`, against the last-ulp overshoot of the stages) into `thrust`; its rpm into
+    /// `rpm`, at the inflow of `nu` ([`Thruster::rpm_for_thrust_at`], the lanes as in
+    /// [`ThrustInverse::rpm`]) or without it ([`Thruster::rpm_for_thrust`]); and into `saturated` whether
+    /// the thrust is within `tol` of a limit or the rpm within `tol` of `max_rpm` (other entries
+    /// untouched).
+    #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+    #[inline(always)]
+    pub(crate) fn finish_here<L: Lanes>(
+        &self,
+        l: L,
+        thrusters: &[Thruster; N_THRUSTERS],
+        t: &[[f64; LANES]; GROUPS],
+        nu: Option<&Vector6<f64>>,
+        (thrust, rpm, saturated): (&mut [f64; N_THRUSTERS], &mut [f64; N_THRUSTERS], &mut [bool; N_THRUSTERS]),
+    ) {
+        for (g, &t) in self.groups.iter().zip(t).take(self.used) {
+            let tv = l.load(t);
+            // `sat(t, lo, hi)` in every lane.
+            let (lo, hi) = (l.load(g.lo), l.load(g.hi));
+            let tv = l.select(l.lt(tv, lo), lo, l.select(l.gt(tv, hi), hi, tv));
+            let ta = l.store(tv);
+            let n = match nu {
+                Some(nu) => {
+                    let n = lanes_rpm(l, g, tv, nu);
+                    let hi = l.load(g.max_rpm);
+                    let lo = l.neg(hi);
+                    l.select(l.lt(n, lo), lo, l.select(l.gt(n, hi), hi, n))
+                }
+                None => l.load(core::array::from_fn(|k| {
+                    let th = g.slot.get(k).and_then(|&i| thrusters.get(i));
+                    th.map_or(0.0, |th| th.rpm_for_thrust(ta.get(k).copied().unwrap_or(0.0)))
+                })),
+            };
+            // `T >= hi_sat || T <= lo_sat || |rpm| >= rpm_sat` (false for a NaN rpm), bit `k` for lane `k`.
+            let (hs, ls, rs) = (l.load(g.hi_sat), l.load(g.lo_sat), l.load(g.rpm_sat));
+            let flags = l.bits(l.or(l.or(l.le(hs, tv), l.le(tv, ls)), l.le(rs, l.abs(n))));
+            // The lanes the scalar inverse takes (NaN from `lanes_rpm`).
+            let special = if nu.is_some() { l.bits(l.is_nan(n)) } else { 0 };
+            let n = l.store(n);
+            for (k, &i) in g.slot.iter().enumerate() {
+                let (Some(to), Some(ro), Some(so), Some(&ti), Some(&ni)) =
+                    (thrust.get_mut(i), rpm.get_mut(i), saturated.get_mut(i), ta.get(k), n.get(k))
+                else {
+                    continue;
+                };
+                *to = ti;
+                *ro = ni;
+                *so = flags & (1 << k) != 0;
+                if special & (1 << k) != 0 {
+                    if let (Some(th), Some(nu)) = (thrusters.get(i), nu) {
+                        let r = th.rpm_for_thrust_at(ti, th.inflow(nu));
+                        let at = |a: &[f64; LANES]| a.get(k).copied().unwrap_or(0.0);
+                        *ro = r;
+                        *so = ti >= at(&g.hi_sat) || ti <= at(&g.lo_sat) || r.abs() >= at(&g.rpm_sat);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The thrust of every thruster by lane.
+    pub(crate) fn to_lanes(&self, t: &[f64; N_THRUSTERS]) -> [[f64; LANES]; GROUPS] {
+        self.groups.each_ref().map(|g| g.slot.map(|i| t.get(i).copied().unwrap_or(0.0)))
+    }
+
+    /// The allocation's stages for the usual command (`crate::actuators::allocation`), by lane: the
+    /// heave and yaw part at full scale, `0 + 1 (T_Z + 1 T_N)`, and the largest share `alpha` in `[0, 1]` of the
+    /// surge part `T_X` that keeps every thruster within its limits on top of it (the interval test of
+    /// the stages, its bounds folded over the lanes). Returns `0 + 1 T_ZN + alpha T_X` by lane, or `None`
+    /// when no share fits (the full stages must run). The same operations on the same values as the
+    /// stages on arrays (the thrusters the allocator does not use have zero rows of `A` and take no
+    /// part; the bounds' `min`/`max` are exact in any order; a zero bound's sign does not reach the
+    /// result, `t + 0 T_X` being `t` for a `t` that is never `-0`).
+    #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+    #[inline(always)]
+    pub(crate) fn full_scale_here<L: Lanes>(&self, l: L, x: f64, z: f64, n: f64) -> Option<[[f64; LANES]; GROUPS]> {
+        let zero = l.splat(0.0);
+        let (sx, sz, sn) = (l.splat(x), l.splat(z), l.splat(n));
+        let mut parts = [(zero, zero); GROUPS];
+        let mut big = 0.0_f64;
+        for (g, p) in self.groups.iter().zip(parts.iter_mut()).take(self.used) {
+            let [ax, az, an] = g.a.map(|c| l.load(c));
+            let t_x = l.mul(ax, sx);
+            let t = l.add(zero, l.add(l.mul(az, sz), l.mul(an, sn)));
+            big = l.store(l.abs(t_x)).iter().fold(big, |m, &d| m.max(d));
+            *p = (t, t_x);
+        }
+        let negligible = 1e-12 * big;
+        let (neg_v, pos_v) = (l.splat(-negligible), l.splat(negligible));
+        let (mut a_min, mut a_max) = (0.0_f64, 1.0_f64);
+        let mut out = [[0.0; LANES]; GROUPS];
+        for ((g, &(t, t_x)), o) in self.groups.iter().zip(&parts).zip(out.iter_mut()).take(self.used) {
+            let (lo, hi) = (l.load(g.lo), l.load(g.hi));
+            let (up, down) = (l.gt(t_x, pos_v), l.lt(t_x, neg_v));
+            let (to_lo, to_hi) = (l.div(l.sub(lo, t), t_x), l.div(l.sub(hi, t), t_x));
+            let low = l.store(l.select(up, to_lo, l.select(down, to_hi, zero)));
+            let high = l.store(l.select(up, to_hi, l.select(down, to_lo, l.splat(1.0))));
+            // A thruster the share does not move must already be within its limits.
+            let off = l.or(l.lt(t, l.load(g.lo_tol)), l.gt(t, l.load(g.hi_tol)));
+            if l.bits(l.and(l.le(l.abs(t_x), pos_v), off)) != 0 {
+                return None;
+            }
+            a_min = low.iter().fold(a_min, |m, &v| m.max(v));
+            a_max = high.iter().fold(a_max, |m, &v| m.min(v));
+            *o = l.store(t);
+        }
+        if a_min > a_max {
+            return None;
+        }
+        let alpha = l.splat(a_max);
+        for ((&(t, t_x), o), _) in parts.iter().zip(out.iter_mut()).zip(0..self.used) {
+            *o = l.store(l.add(t, l.mul(alpha, t_x)));
+        }
+        Some(out)
+    }
+
+    /// [`ThrustInverse::rpm`] for whatever instruction set the caller is compiled for.
+    #[cfg(test)]
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
     pub(crate) fn rpm_here<L: Lanes>(
@@ -222,7 +386,7 @@ mod tests {
         ];
         let thrusts = [0.0, -0.0, 1e-6, 0.3, 7.0, 25.0, 40.0, 1e3, -1e-6, -2.0, -19.0, -30.0, f64::INFINITY, f64::NAN];
         for on in [[true, true, true, true, false, false], [true; 6], [false, true, true, false, true, true]] {
-            let inv = ThrustInverse::new(th, on);
+            let inv = ThrustInverse::new(th, on, &[[0.0; N_THRUSTERS]; 3], 1e-9);
             for nu in &nus {
                 for (k, &t0) in thrusts.iter().enumerate() {
                     // A different thrust on every thruster, from the list, with the sign of the lane.

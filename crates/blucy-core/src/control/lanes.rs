@@ -56,6 +56,10 @@ pub(crate) trait Lanes: Copy {
     fn not_finite(self, a: Self::V) -> Self::M;
     /// `a | b`.
     fn or(self, a: Self::M, b: Self::M) -> Self::M;
+    /// `a & b`.
+    fn and(self, a: Self::M, b: Self::M) -> Self::M;
+    /// Bit `k` set where lane `k` of `m` is set.
+    fn bits(self, m: Self::M) -> u32;
     /// `m ? t : f` per lane.
     fn select(self, m: Self::M, t: Self::V, f: Self::V) -> Self::V;
     /// The bits of `a` shifted left by 52 (the biased exponent field of a double built from its low bits).
@@ -147,6 +151,14 @@ impl Lanes for Sse2 {
     #[inline(always)]
     fn or(self, a: f64x4, b: f64x4) -> f64x4 {
         a | b
+    }
+    #[inline(always)]
+    fn and(self, a: f64x4, b: f64x4) -> f64x4 {
+        a & b
+    }
+    #[inline(always)]
+    fn bits(self, m: f64x4) -> u32 {
+        m.to_bitmask()
     }
     #[inline(always)]
     fn select(self, m: f64x4, t: f64x4, f: f64x4) -> f64x4 {
@@ -245,6 +257,14 @@ impl Lanes for pulp::x86::V3 {
     #[inline(always)]
     fn or(self, a: pulp::m64x4, b: pulp::m64x4) -> pulp::m64x4 {
         self.or_m64x4(a, b)
+    }
+    #[inline(always)]
+    fn and(self, a: pulp::m64x4, b: pulp::m64x4) -> pulp::m64x4 {
+        self.and_m64x4(a, b)
+    }
+    #[inline(always)]
+    fn bits(self, m: pulp::m64x4) -> u32 {
+        self.avx._mm256_movemask_pd(pulp::cast(m)).unsigned_abs()
     }
     #[inline(always)]
     fn select(self, m: pulp::m64x4, t: pulp::f64x4, f: pulp::f64x4) -> pulp::f64x4 {
