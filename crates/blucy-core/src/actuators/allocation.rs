@@ -45,7 +45,7 @@
 
 use nalgebra::{Matrix6, SMatrix, Vector3, Vector6};
 
-use super::thrust_inverse::ThrustInverse;
+use super::thrust_inverse::{ThrustInverse, GROUPS};
 use super::thruster::{Thruster, ThrusterSet};
 use crate::control::lanes::{Lanes, Sse2};
 use crate::error::{each, positive, Error, Result};
@@ -98,6 +98,8 @@ pub struct Allocator {
     b: Matrix6<f64>,
     /// Rows `X, Z, N` of `b`.
     b_c: SMatrix<f64, 3, N_THRUSTERS>,
+    /// The columns of `b_c` as lanes (the fourth zero).
+    b_c_lanes: [[f64; 4]; N_THRUSTERS],
     /// Allocation matrix `A` (columns for `X, Z, N`).
     a: SMatrix<f64, N_THRUSTERS, 3>,
     /// The columns of `a` (the per-channel thrust of a unit `X`, `Z`, `N`) as arrays.
@@ -275,7 +277,23 @@ impl Allocator {
         }
         let a_cols = [0, 1, 2].map(|c| column_times(&a, c, 1.0));
         let inverse = ThrustInverse::new(&thrusters, allocated, &a_cols, TOL);
-        Ok(Self { thrusters, allocated, b_full, b, b_c, a, a_cols, bounds: Bounds::new(lo, hi), inverse, decoupled })
+        let b_c_lanes = core::array::from_fn(|c| {
+            let at = |r: usize| b_c.get((r, c)).copied().unwrap_or(0.0);
+            [at(0), at(1), at(2), 0.0]
+        });
+        Ok(Self {
+            thrusters,
+            allocated,
+            b_full,
+            b,
+            b_c,
+            b_c_lanes,
+            a,
+            a_cols,
+            bounds: Bounds::new(lo, hi),
+            inverse,
+            decoupled,
+        })
     }
 
     /// The allocator after a thruster failure: every thruster with `usable[i]` is allocated, including
@@ -359,15 +377,16 @@ impl Allocator {
     fn allocate_impl(&self, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>) -> Allocation {
         #[cfg(all(feature = "std", target_arch = "x86_64"))]
         if let Some(simd) = pulp::x86::V3::try_new() {
-            // A shared reference is `Copy`, so the allocator goes in by a wrapper that is not: moving it
-            // out makes the closure `FnOnce` only, so that its body is the `call_once` the dispatch
-            // inlines (an `Fn` closure's `call_once` is a shim that the optimiser may keep out of line,
-            // outside the AVX2 context).
+            // A shared reference is `Copy`, so the allocator goes in by a wrapper that is not: moving the
+            // wrapper (not just copying its field out) makes the closure `FnOnce` only, so that its body
+            // is the `call_once` the dispatch inlines (an `Fn` closure's `call_once` is a shim that the
+            // optimiser may keep out of line, outside the AVX2 context, with every intrinsic a call).
             struct Moved<'a>(&'a Allocator);
             let moved = Moved(self);
             return simd.vectorize(
                 #[inline(always)]
                 move || {
+                    let moved = moved;
                     let Moved(this) = moved;
                     this.allocate_here(simd, tau_cmd, nu)
                 },
@@ -416,10 +435,28 @@ impl Allocator {
         if !tau_cmd.iter().all(|x| x.is_finite()) {
             return Allocation::idle();
         }
+        // The number of lane groups known to the compiler: one for up to four allocated thrusters.
+        if self.inverse.used() <= 1 {
+            self.allocate_groups::<L, 1>(l, tau_cmd, nu)
+        } else {
+            self.allocate_groups::<L, GROUPS>(l, tau_cmd, nu)
+        }
+    }
+
+    /// [`Allocator::allocate_here`] for a finite command, on the first `U` lane groups of the allocated
+    /// thrusters (those that hold all of them).
+    #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+    #[inline(always)]
+    fn allocate_groups<L: Lanes, const U: usize>(
+        &self,
+        l: L,
+        tau_cmd: &Vector3<f64>,
+        nu: Option<&Vector6<f64>>,
+    ) -> Allocation {
         // When the heave + yaw part fits at full scale with some share of surge (the usual command), stage 1
         // keeps it whole (`s = 1`, no stage 2) and stage 3 takes the largest share of surge on top of it: the
         // stages reduce to one interval test, done on the lanes.
-        let t = match self.inverse.full_scale_here(l, tau_cmd.x, tau_cmd.y, tau_cmd.z) {
+        let t = match self.inverse.full_scale_here::<L, U>(l, tau_cmd.x, tau_cmd.y, tau_cmd.z) {
             Some(t) => t,
             None => self.inverse.to_lanes(&self.stages(tau_cmd)),
         };
@@ -427,12 +464,26 @@ impl Allocator {
         // stages), their rpm and saturation flags; the others stay idle.
         let mut out = Allocation::idle();
         let parts = (&mut out.thrust, &mut out.rpm, &mut out.saturated);
-        self.inverse.finish_here(l, &self.thrusters, &t, nu, parts);
-        out.tau = self.b_c * nalgebra::SVector::<f64, N_THRUSTERS>::from(out.thrust);
-        let cmd_scale = tau_cmd.amax();
-        for ((flag, &c), &a) in out.channel_saturated.iter_mut().zip(tau_cmd.iter()).zip(out.tau.iter()) {
-            *flag = (a - c).abs() > TOL * c.abs() + 1e-12 * cmd_scale;
+        self.inverse.finish_here::<L, U>(l, &self.thrusters, &t, nu, parts);
+        // The achieved `[X, Z, N] = B_c T`, the rows side by side (lanes 0 to 2), summed over the thrusters
+        // in order as nalgebra's product sums them, and which channel is more than `TOL` off its command.
+        // (Loops, not closures: a closure the optimiser leaves out of line loses the AVX2 context.)
+        let ([t0, t1, rest @ ..], [c0, c1, cols @ ..]) = (&out.thrust, &self.b_c_lanes);
+        let mut tau = l.add(l.mul(l.load(*c0), l.splat(*t0)), l.mul(l.load(*c1), l.splat(*t1)));
+        for (&t, &c) in rest.iter().zip(cols) {
+            tau = l.add(tau, l.mul(l.load(c), l.splat(t)));
         }
+        let cmd = l.load([tau_cmd.x, tau_cmd.y, tau_cmd.z, 0.0]);
+        let cmd_abs = l.abs(cmd);
+        // `max(|X|, |Z|, |N|)` of a finite command.
+        let [ax, az, an] = [tau_cmd.x.abs(), tau_cmd.y.abs(), tau_cmd.z.abs()];
+        let xz = if az > ax { az } else { ax };
+        let cmd_scale = if an > xz { an } else { xz };
+        let allowed = l.add(l.mul(l.splat(TOL), cmd_abs), l.splat(1e-12 * cmd_scale));
+        let off = l.bits(l.gt(l.abs(l.sub(tau, cmd)), allowed));
+        let [x, z, n, _] = l.store(tau);
+        out.tau = Vector3::new(x, z, n);
+        out.channel_saturated = [off & 1 != 0, off & 2 != 0, off & 4 != 0];
         out
     }
 }
@@ -637,7 +688,8 @@ mod tests {
 
     /// Every allocated thruster's rpm is its scalar inverse of the allocated thrust to the last bit (at the
     /// inflow and at bollard), its saturation flag the scalar test of thrust and rpm against the limits, and
-    /// the others stay idle, on the nominal and reconfigured sets, saturating or not.
+    /// the others stay idle; the achieved wrench and the channel flags are those of the scalar code; on the
+    /// nominal and reconfigured sets, saturating or not.
     #[test]
     fn rpm_and_flags_equal_the_scalar_ones() {
         let nominal = alloc();
@@ -660,6 +712,14 @@ mod tests {
                         let cmd = Vector3::new(21.0 * f64::from(i), 13.0 * f64::from(j), 3.5 * f64::from(k));
                         for nu in nus.iter().map(Some).chain([None]) {
                             let out = nu.map_or_else(|| al.allocate(&cmd), |nu| al.allocate_with_inflow(&cmd, nu));
+                            // The achieved wrench is nalgebra's product to the bit, the channel flags the
+                            // scalar test.
+                            let tau = al.b_c * nalgebra::SVector::<f64, N_THRUSTERS>::from(out.thrust);
+                            assert_eq!(out.tau.map(f64::to_bits), tau.map(f64::to_bits), "{cmd:?}");
+                            for c in 0..3 {
+                                let off = (tau[c] - cmd[c]).abs() > TOL * cmd[c].abs() + 1e-12 * cmd.amax();
+                                assert_eq!(out.channel_saturated[c], off, "{cmd:?}, channel {c}");
+                            }
                             for (n, th) in al.thrusters().iter().enumerate() {
                                 let t = out.thrust[n];
                                 if !al.allocated()[n] {

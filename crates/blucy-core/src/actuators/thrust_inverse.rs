@@ -26,7 +26,7 @@ use crate::model::params::N_THRUSTERS;
 /// Lanes per group.
 const LANES: usize = 4;
 /// Groups needed for every thruster.
-const GROUPS: usize = N_THRUSTERS.div_ceil(LANES);
+pub(crate) const GROUPS: usize = N_THRUSTERS.div_ceil(LANES);
 
 /// Four thrusters' constants of the inversion, one per lane.
 #[derive(Clone, Debug, PartialEq)]
@@ -70,6 +70,8 @@ pub(crate) struct ThrustInverse {
     groups: [Group; GROUPS],
     /// Groups with at least one thruster.
     used: usize,
+    /// `max_i |A_X,i|`: the surge column's largest entry in magnitude.
+    a_x_max: f64,
 }
 
 impl ThrustInverse {
@@ -146,7 +148,8 @@ impl ThrustInverse {
             }
             k += 1;
         }
-        Self { groups, used: k.div_ceil(LANES) }
+        let a_x_max = a_cols.first().map_or(0.0, |c| c.iter().fold(0.0_f64, |m, a| m.max(a.abs())));
+        Self { groups, used: k.div_ceil(LANES), a_x_max }
     }
 
     /// The rpm of each lane's thruster for `thrust` [N] at the inflow the body velocity `nu` gives it:
@@ -174,7 +177,7 @@ impl ThrustInverse {
         self.rpm_here(Sse2, thrusters, thrust, nu, rpm);
     }
 
-    /// The allocation's last part for every used thruster, on the lanes `l`: its thrust `t` (by lane,
+    /// The allocation's last part for every thruster of the first `U` groups, on the lanes `l`: its thrust `t` (by lane,
     /// [`ThrustInverse::to_lanes`]) clamped to
     /// `[lo, hi]` (`sat`, against the last-ulp overshoot of the stages) into `thrust`; its rpm into
     /// `rpm`, at the inflow of `nu` ([`Thruster::rpm_for_thrust_at`], the lanes as in
@@ -183,7 +186,7 @@ impl ThrustInverse {
     /// untouched).
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
-    pub(crate) fn finish_here<L: Lanes>(
+    pub(crate) fn finish_here<L: Lanes, const U: usize>(
         &self,
         l: L,
         thrusters: &[Thruster; N_THRUSTERS],
@@ -191,7 +194,7 @@ impl ThrustInverse {
         nu: Option<&Vector6<f64>>,
         (thrust, rpm, saturated): (&mut [f64; N_THRUSTERS], &mut [f64; N_THRUSTERS], &mut [bool; N_THRUSTERS]),
     ) {
-        for (g, &t) in self.groups.iter().zip(t).take(self.used) {
+        for (g, &t) in self.groups.iter().zip(t).take(U) {
             let tv = l.load(t);
             // `sat(t, lo, hi)` in every lane.
             let (lo, hi) = (l.load(g.lo), l.load(g.hi));
@@ -236,6 +239,12 @@ impl ThrustInverse {
         }
     }
 
+    /// Groups with at least one thruster (the `U` the lane steps take: at least one, at most [`GROUPS`];
+    /// a group beyond the used ones has no thruster, and its lanes change nothing).
+    pub(crate) fn used(&self) -> usize {
+        self.used
+    }
+
     /// The thrust of every thruster by lane.
     pub(crate) fn to_lanes(&self, t: &[f64; N_THRUSTERS]) -> [[f64; LANES]; GROUPS] {
         self.groups.each_ref().map(|g| g.slot.map(|i| t.get(i).copied().unwrap_or(0.0)))
@@ -246,28 +255,34 @@ impl ThrustInverse {
     /// surge part `T_X` that keeps every thruster within its limits on top of it (the interval test of
     /// the stages, its bounds folded over the lanes). Returns `0 + 1 T_ZN + alpha T_X` by lane, or `None`
     /// when no share fits (the full stages must run). The same operations on the same values as the
-    /// stages on arrays (the thrusters the allocator does not use have zero rows of `A` and take no
+    /// stages on arrays (over the first `U` groups; the thrusters the allocator does not use have zero rows of `A` and take no
     /// part; the bounds' `min`/`max` are exact in any order; a zero bound's sign does not reach the
     /// result, `t + 0 T_X` being `t` for a `t` that is never `-0`).
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
-    pub(crate) fn full_scale_here<L: Lanes>(&self, l: L, x: f64, z: f64, n: f64) -> Option<[[f64; LANES]; GROUPS]> {
+    pub(crate) fn full_scale_here<L: Lanes, const U: usize>(
+        &self,
+        l: L,
+        x: f64,
+        z: f64,
+        n: f64,
+    ) -> Option<[[f64; LANES]; GROUPS]> {
         let zero = l.splat(0.0);
         let (sx, sz, sn) = (l.splat(x), l.splat(z), l.splat(n));
         let mut parts = [(zero, zero); GROUPS];
-        let mut big = 0.0_f64;
-        for (g, p) in self.groups.iter().zip(parts.iter_mut()).take(self.used) {
-            let [ax, az, an] = g.a.map(|c| l.load(c));
+        for (g, p) in self.groups.iter().zip(parts.iter_mut()).take(U) {
+            let [ax, az, an] = &g.a;
+            let (ax, az, an) = (l.load(*ax), l.load(*az), l.load(*an));
             let t_x = l.mul(ax, sx);
             let t = l.add(zero, l.add(l.mul(az, sz), l.mul(an, sn)));
-            big = l.store(l.abs(t_x)).iter().fold(big, |m, &d| m.max(d));
             *p = (t, t_x);
         }
-        let negligible = 1e-12 * big;
+        // `1e-12 max_i |A_X,i X|`, with `max_i |A_X,i X| = max_i |A_X,i| |X|` exactly (rounding is monotone).
+        let negligible = 1e-12 * (self.a_x_max * x.abs());
         let (neg_v, pos_v) = (l.splat(-negligible), l.splat(negligible));
         let (mut a_min, mut a_max) = (0.0_f64, 1.0_f64);
         let mut out = [[0.0; LANES]; GROUPS];
-        for ((g, &(t, t_x)), o) in self.groups.iter().zip(&parts).zip(out.iter_mut()).take(self.used) {
+        for ((g, &(t, t_x)), o) in self.groups.iter().zip(&parts).zip(out.iter_mut()).take(U) {
             let (lo, hi) = (l.load(g.lo), l.load(g.hi));
             let (up, down) = (l.gt(t_x, pos_v), l.lt(t_x, neg_v));
             let (to_lo, to_hi) = (l.div(l.sub(lo, t), t_x), l.div(l.sub(hi, t), t_x));
@@ -286,7 +301,7 @@ impl ThrustInverse {
             return None;
         }
         let alpha = l.splat(a_max);
-        for ((&(t, t_x), o), _) in parts.iter().zip(out.iter_mut()).zip(0..self.used) {
+        for (&(t, t_x), o) in parts.iter().zip(out.iter_mut()).take(U) {
             *o = l.store(l.add(t, l.mul(alpha, t_x)));
         }
         Some(out)
