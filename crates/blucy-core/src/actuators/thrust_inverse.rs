@@ -33,6 +33,8 @@ pub(crate) const GROUPS: usize = N_THRUSTERS.div_ceil(LANES);
 struct Group {
     /// Thruster index of each lane (`N_THRUSTERS` for an empty lane).
     slot: [usize; LANES],
+    /// `Some(f)` when the lanes hold the thrusters `f` to `f + 3`, in order.
+    first: Option<usize>,
     /// `K_T(J) = a_0 + a_1 J + a_2 J^2 + a_3 J^3` at each thruster's pitch ratio.
     a0: [f64; LANES],
     a1: [f64; LANES],
@@ -86,6 +88,7 @@ impl ThrustInverse {
     ) -> Self {
         let empty = Group {
             slot: [N_THRUSTERS; LANES],
+            first: None,
             a0: [1.0; LANES],
             a1: [0.0; LANES],
             a2: [0.0; LANES],
@@ -147,6 +150,10 @@ impl ThrustInverse {
                 lane(row, v);
             }
             k += 1;
+        }
+        for g in &mut groups {
+            let f = g.slot[0];
+            g.first = (g.slot == [f, f + 1, f + 2, f + 3]).then_some(f);
         }
         let a_x_max = a_cols.first().map_or(0.0, |c| c.iter().fold(0.0_f64, |m, a| m.max(a.abs())));
         Self { groups, used: k.div_ceil(LANES), a_x_max }
@@ -218,6 +225,22 @@ impl ThrustInverse {
             // The lanes the scalar inverse takes (NaN from `lanes_rpm`).
             let special = if nu.is_some() { l.bits(l.is_nan(n)) } else { 0 };
             let n = l.store(n);
+            // A group of four consecutive thrusters (the first four on the usual layout) is written as a
+            // block; the others lane by lane.
+            let block = g.first.and_then(|f| {
+                let r = f..f + LANES;
+                Some((thrust.get_mut(r.clone())?, rpm.get_mut(r.clone())?, saturated.get_mut(r)?))
+            });
+            if let Some((to, ro, so)) = block {
+                to.copy_from_slice(&ta);
+                ro.copy_from_slice(&n);
+                for (k, s) in so.iter_mut().enumerate() {
+                    *s = flags & (1 << k) != 0;
+                }
+                if special == 0 {
+                    continue;
+                }
+            }
             for (k, &i) in g.slot.iter().enumerate() {
                 let (Some(to), Some(ro), Some(so), Some(&ti), Some(&ni)) =
                     (thrust.get_mut(i), rpm.get_mut(i), saturated.get_mut(i), ta.get(k), n.get(k))
