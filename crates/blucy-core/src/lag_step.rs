@@ -71,10 +71,12 @@ pub(crate) fn step_kept(
     let rpm_end = rpm_after(thrusters, &rpm0, cmd, &decay_end);
     let body: SVector<f64, 12> = x.fixed_rows::<12>(0).into_owned();
     // Fossen 2021, Appendix B.2 (as `integrate::rk4_step`), stages at t, t + dt/2, t + dt/2, t + dt.
-    let k1 = world.body_derivative_kept(t, &body, &rpm0, kept);
-    let k2 = world.body_derivative(t + h2, &(body + k1 * h2), &rpm_half);
-    let k3 = world.body_derivative(t + h2, &(body + k2 * h2), &rpm_half);
-    let k4 = world.body_derivative(t + dt, &(body + k3 * dt), &rpm_end);
+    // The two middle stages share their time, hence the disturbance.
+    let external_mid = world.external_tau(t + h2);
+    let k1 = world.body_derivative_kept(&world.external_tau(t), &body, &rpm0, kept);
+    let k2 = world.body_derivative_kept(&external_mid, &(body + k1 * h2), &rpm_half, None);
+    let k3 = world.body_derivative_kept(&external_mid, &(body + k2 * h2), &rpm_half, None);
+    let k4 = world.body_derivative_kept(&world.external_tau(t + dt), &(body + k3 * dt), &rpm_end, None);
     let next = body + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
     let mut out = SVector::<f64, STATE_DIM>::zeros();
     out.fixed_rows_mut::<12>(0).copy_from(&next);

@@ -214,17 +214,19 @@ impl ClosedLoopPlant {
     /// the current and waves (the water's velocity, and the force of its acceleration), and the buoyancy
     /// lost at the free surface (`model::surface`, the surface displaced by the waves).
     pub fn body_derivative(&self, t: f64, x: &SVector<f64, 12>, rpm: &[f64; N_THRUSTERS]) -> SVector<f64, 12> {
-        self.body_derivative_kept(t, x, rpm, None)
+        self.body_derivative_kept(&self.external_tau(t), x, rpm, None)
     }
 
-    /// [`Self::body_derivative`], with the attitude's trigonometry and the thrusters' wrench taken from
-    /// `kept` when given (the caller has checked that it was evaluated at this state and in this water).
+    /// [`Self::body_derivative`] with the external disturbance `external` ([`Self::external_tau`] at the
+    /// stage's time, which RK4's two middle stages share) and the attitude's trigonometry and the
+    /// thrusters' wrench taken from `kept` when given (the caller has checked that it was evaluated at
+    /// this state and in this water).
     ///
     /// On x86-64 with AVX2 (detected at run time, with `std`) the same code is compiled for it (`pulp`'s
     /// dispatch; no fused multiply-add, so the same results to the bit) in fewer instructions.
     pub(crate) fn body_derivative_kept(
         &self,
-        t: f64,
+        external: &Vector6<f64>,
         x: &SVector<f64, 12>,
         rpm: &[f64; N_THRUSTERS],
         kept: Option<&FirstStage>,
@@ -233,10 +235,10 @@ impl ClosedLoopPlant {
         if let Some(simd) = pulp::x86::V3::try_new() {
             return simd.vectorize(
                 #[inline(always)]
-                move || self.body_derivative_here(simd, t, x, rpm, kept),
+                move || self.body_derivative_here(simd, external, x, rpm, kept),
             );
         }
-        self.body_derivative_here(Sse2, t, x, rpm, kept)
+        self.body_derivative_here(Sse2, external, x, rpm, kept)
     }
 
     /// [`Self::body_derivative_kept`] on the lanes `l` (whatever instruction set the caller is compiled
@@ -246,7 +248,7 @@ impl ClosedLoopPlant {
     pub(crate) fn body_derivative_here<L: Lanes>(
         &self,
         l: L,
-        t: f64,
+        external: &Vector6<f64>,
         x: &SVector<f64, 12>,
         rpm: &[f64; N_THRUSTERS],
         kept: Option<&FirstStage>,
@@ -271,11 +273,12 @@ impl ClosedLoopPlant {
         let z = self.depth_below_surface(pz);
         let thrust = if let Some(k) = kept {
             k.thrust
+        } else if self.surface.every_thruster_wet(z) {
+            self.thrusters.tau_submerged(rpm, &nu_r)
         } else {
             self.thrusters.tau_immersed(rpm, &nu_r, &self.surface.thruster_immersion(z, &down))
         };
         // Buoyancy B (1 - f(z)) in g(eta) (Fossen 2021, eqs 4.5-4.6): the lost part as a generalised force.
-        let external = self.external_tau(t);
         let lost = self.surface.buoyancy_loss(z, &down);
         let mut tau = [0.0; 6];
         for (((o, &th), &e), &l) in tau.iter_mut().zip(&thrust).zip(external.iter()).zip(lost.iter()) {
@@ -1045,8 +1048,10 @@ mod tests {
         let rpm = rpm_of(&sim.x);
         let bits = |v: SVector<f64, 12>| v.map(f64::to_bits);
         let same = |t: f64, x: &SVector<f64, 12>, rpm: &[f64; N_THRUSTERS], kept: Option<&FirstStage>| {
-            let a = sim.world.body_derivative_kept(t, x, rpm, kept);
-            let b = sim.world.body_derivative_here(crate::control::lanes::Sse2, t, x, rpm, kept);
+            let external = sim.world.external_tau(t);
+            let a = sim.world.body_derivative_kept(&external, x, rpm, kept);
+            let b = sim.world.body_derivative_here(Sse2, &external, x, rpm, kept);
+            assert_eq!(bits(a), bits(sim.world.body_derivative(t, x, rpm)), "at {x} with rpm {rpm:?}");
             assert_eq!(bits(a), bits(b), "at {x} with rpm {rpm:?}");
         };
         same(sim.t, &body, &rpm, Some(&kept));

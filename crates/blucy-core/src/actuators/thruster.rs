@@ -579,6 +579,14 @@ impl ThrusterSet {
         self.lanes.tau(rpm, nu_r, immersion)
     }
 
+    /// [`ThrusterSet::tau_immersed`] with every thruster fully under water (immersion exactly 1 for all:
+    /// the same bits without the products with it).
+    #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
+    #[inline(always)]
+    pub fn tau_submerged(&self, rpm: &[f64; N_THRUSTERS], nu_r: &[f64; 6]) -> [f64; 6] {
+        self.lanes.tau_submerged(rpm, nu_r)
+    }
+
     /// First-order rpm dynamics of every thruster (see [`Thruster::rpm_rate`]) [rpm/s].
     pub fn rpm_rates(&self, rpm: &[f64; N_THRUSTERS], rpm_cmd: &[f64; N_THRUSTERS]) -> [f64; N_THRUSTERS] {
         let mut out = [0.0; N_THRUSTERS];

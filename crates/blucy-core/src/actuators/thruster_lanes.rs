@@ -217,13 +217,14 @@ impl ThrusterLanes {
     /// velocity `nu_r`, each scaled by its submerged fraction `wet_i` ([`Thruster::thrust_torque`]).
     #[inline]
     pub fn thrust_torque(&self, rpm: &Lanes, nu_r: &[f64; 6], wet: &Lanes) -> (Lanes, Lanes) {
-        let (thrust, torque) = self.thrust_torque_packed(rpm, nu_r, wet);
+        let (thrust, torque) = self.thrust_torque_packed(rpm, nu_r, Some(wet));
         (unpack(&thrust), unpack(&torque))
     }
 
-    /// [`ThrusterLanes::thrust_torque`] in packed form.
+    /// [`ThrusterLanes::thrust_torque`] in packed form; `wet` `None` when every disc is under water (the
+    /// products with a submerged fraction of exactly 1 left out: `x 1 = x` to the bit, NaN included).
     #[inline(always)]
-    fn thrust_torque_packed(&self, rpm: &Lanes, nu_r: &[f64; 6], wet: &Lanes) -> (Packed, Packed) {
+    fn thrust_torque_packed(&self, rpm: &Lanes, nu_r: &[f64; 6], wet: Option<&Lanes>) -> (Packed, Packed) {
         let va = self.inflow(nu_r);
         let n = pack(rpm).map(|r| r / f64x2::splat(60.0));
         let nd = zip_with(&n, &self.diameter, |n, d| n * d);
@@ -241,13 +242,14 @@ impl ThrusterLanes {
         ];
         let kt = horner_lanes(&self.kt, &j);
         let kq = horner_lanes(&self.kq, &j);
-        let wet = pack(wet);
-        let thrust = zip_with(&zip_with(&zip_with(&gain, &nn, |g, nn| g * nn), &kt, |a, k| a * k), &wet, |t, w| t * w);
-        let torque =
-            zip_with(&zip_with(&zip_with(&self.torque_gain, &nn, |g, nn| g * nn), &kq, |a, k| a * k), &wet, |q, w| {
-                q * w
-            });
-        (thrust, torque)
+        let thrust = zip_with(&zip_with(&gain, &nn, |g, nn| g * nn), &kt, |a, k| a * k);
+        let torque = zip_with(&zip_with(&self.torque_gain, &nn, |g, nn| g * nn), &kq, |a, k| a * k);
+        if let Some(wet) = wet {
+            let wet = pack(wet);
+            (zip_with(&thrust, &wet, |t, w| t * w), zip_with(&torque, &wet, |q, w| q * w))
+        } else {
+            (thrust, torque)
+        }
     }
 
     /// `tau = Σ T_i [e_i; l_i × e_i] - [0; Σ spin_i Q_i e_i]` (eqs 4-5), the sums over the thrusters in
@@ -292,7 +294,15 @@ impl ThrusterLanes {
     /// [`ThrusterLanes::thrust_torque`].
     #[inline(always)]
     pub fn tau(&self, rpm: &Lanes, nu_r: &[f64; 6], wet: &Lanes) -> [f64; 6] {
-        let (t, q) = self.thrust_torque_packed(rpm, nu_r, wet);
+        let (t, q) = self.thrust_torque_packed(rpm, nu_r, Some(wet));
+        self.wrench_packed(&unpack(&t), &unpack(&q))
+    }
+
+    /// [`ThrusterLanes::tau`] with every thruster fully submerged (`wet` all ones, without the products
+    /// with them: the same bits).
+    #[inline(always)]
+    pub fn tau_submerged(&self, rpm: &Lanes, nu_r: &[f64; 6]) -> [f64; 6] {
+        let (t, q) = self.thrust_torque_packed(rpm, nu_r, None);
         self.wrench_packed(&unpack(&t), &unpack(&q))
     }
 }
@@ -387,6 +397,8 @@ mod tests {
                 let (x, y) = (lanes.wrench(&a.0, &a.1), general.wrench(&b.0, &b.1));
                 assert_eq!(x.map(f64::to_bits), y.map(f64::to_bits), "rpm {rpm:?}, nu {nu:?}");
                 let (x, y) = (lanes.tau(rpm, nu, &wet), general.tau(rpm, nu, &wet));
+                assert_eq!(x.map(f64::to_bits), y.map(f64::to_bits), "rpm {rpm:?}, nu {nu:?}");
+                let (x, y) = (lanes.tau_submerged(rpm, nu), general.tau(rpm, nu, &[1.0; 6]));
                 assert_eq!(x.map(f64::to_bits), y.map(f64::to_bits), "rpm {rpm:?}, nu {nu:?}");
             }
         }

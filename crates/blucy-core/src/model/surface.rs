@@ -96,13 +96,19 @@ impl FreeSurface {
         Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z)
     }
 
+    /// Whether the body origin at depth `z` is deep enough for every thruster disc to be under water at
+    /// any attitude: then every fraction of [`FreeSurface::thruster_immersion`] is exactly 1.
+    #[inline]
+    pub fn every_thruster_wet(&self, z: f64) -> bool {
+        z > self.all_wet_below
+    }
+
     /// Submerged fraction of each thruster's disc, in `[0, 1]` (module docs), with the body origin at depth
     /// `z` and `down = R^T e_z`.
     #[inline]
     pub fn thruster_immersion(&self, z: f64, down: &Vector3<f64>) -> [f64; N_THRUSTERS] {
         let mut out = [1.0; N_THRUSTERS];
-        // Deep enough for every disc to be under water at any attitude: all fractions are exactly 1.
-        if z > self.all_wet_below {
+        if self.every_thruster_wet(z) {
             return out;
         }
         for ((o, l), &d) in out.iter_mut().zip(&self.thruster_position).zip(&self.thruster_diameter) {
