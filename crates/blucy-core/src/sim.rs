@@ -233,9 +233,22 @@ impl ClosedLoopPlant {
     ) -> SVector<f64, 12> {
         #[cfg(all(feature = "std", target_arch = "x86_64"))]
         if let Some(simd) = pulp::x86::V3::try_new() {
+            // Consuming a value that is not `Copy` makes the closure `FnOnce` only, so that its body is the
+            // `call_once` the dispatch inlines (the `call_once` shim of an `Fn` closure may be kept out of
+            // line, outside the AVX2 context).
+            struct Once;
+            impl Once {
+                #[allow(clippy::unused_self)] // taking `self` is the point: the closure consumes it.
+                #[inline(always)]
+                fn consume(self) {}
+            }
+            let once = Once;
             return simd.vectorize(
                 #[inline(always)]
-                move || self.body_derivative_here(simd, external, x, rpm, kept),
+                move || {
+                    once.consume();
+                    self.body_derivative_here(simd, external, x, rpm, kept)
+                },
             );
         }
         self.body_derivative_here(Sse2, external, x, rpm, kept)
@@ -292,7 +305,7 @@ impl ClosedLoopPlant {
                 *o += fi;
             }
         }
-        let nu_dot = self.plant.accelerations_body_current(&trig, &nu, &vc, &tau);
+        let nu_dot = self.plant.accelerations_on(l, &trig, &nu, &vc, &tau);
         // Fossen 2021, eq 2.40: eta_dot = J_Theta(eta) nu, block-wise.
         let eta_dot = kinematics_eta_dot_rotated(&trig, &rot, &nu);
         let [e0, e1, e2, e3, e4, e5] = eta_dot;

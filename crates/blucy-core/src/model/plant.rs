@@ -14,6 +14,7 @@
 
 use nalgebra::{Matrix3, Matrix6, SVector, Vector3, Vector6};
 
+use crate::control::lanes::Lanes;
 use crate::error::{Error, Result};
 use crate::integrate::System;
 use crate::math::smtrx;
@@ -56,6 +57,59 @@ pub struct Plant {
     buoyancy: f64,
     /// `W r_g - B r_b`, the first moment of the gravity and buoyancy forces (Fossen 2021, eq 4.5).
     restoring_moment_arm: Vector3<f64>,
+    /// The per-step coefficients as four-lane rows (`[x, y, z, 0]`) for
+    /// [`Plant::accelerations_on`].
+    #[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
+    rows: LaneRows,
+}
+
+/// The plant's coefficients as rows of four lanes, the fourth `+0` (what [`Plant::accelerations_on`]
+/// loads).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LaneRows {
+    r_g: [f64; 4],
+    /// The columns of `I_b`.
+    i_b: [[f64; 4]; 3],
+    a11: [f64; 4],
+    a22: [f64; 4],
+    d_lin: [[f64; 4]; 2],
+    d_quad: [[f64; 4]; 2],
+    arm: [f64; 4],
+    /// `M^-1`'s diagonal in two rows, and the surge-pitch and sway-roll couplings `[m15, m24, 0]`,
+    /// `[m42, m51, 0]` (used with [`InversePattern::SurgePitchSwayRoll`]).
+    m_inv_diag: [[f64; 4]; 2],
+    m_inv_lin_ang: [f64; 4],
+    m_inv_ang_lin: [f64; 4],
+}
+
+impl LaneRows {
+    /// The rows of the plant's cached quantities.
+    fn new(
+        params: &VehicleParams,
+        i_b: &Matrix3<f64>,
+        a11: &Vector3<f64>,
+        a22: &Vector3<f64>,
+        arm: &Vector3<f64>,
+        m_inv: &Matrix6<f64>,
+    ) -> Self {
+        let row = |v: &Vector3<f64>| [v.x, v.y, v.z, 0.0];
+        let [g0, g1, g2] = params.r_g;
+        let [l0, l1, l2, l3, l4, l5] = params.linear_damping;
+        let [q0, q1, q2, q3, q4, q5] = params.quadratic_damping;
+        let m = m_inv;
+        Self {
+            r_g: [g0, g1, g2, 0.0],
+            i_b: [[i_b.m11, i_b.m21, i_b.m31, 0.0], [i_b.m12, i_b.m22, i_b.m32, 0.0], [i_b.m13, i_b.m23, i_b.m33, 0.0]],
+            a11: row(a11),
+            a22: row(a22),
+            d_lin: [[l0, l1, l2, 0.0], [l3, l4, l5, 0.0]],
+            d_quad: [[q0, q1, q2, 0.0], [q3, q4, q5, 0.0]],
+            arm: row(arm),
+            m_inv_diag: [[m.m11, m.m22, m.m33, 0.0], [m.m44, m.m55, m.m66, 0.0]],
+            m_inv_lin_ang: [m.m15, m.m24, 0.0, 0.0],
+            m_inv_ang_lin: [m.m42, m.m51, 0.0, 0.0],
+        }
+    }
 }
 
 /// The entries of `M^-1` that [`Plant::accelerations_body_current`] multiplies, chosen in [`Plant::new`]
@@ -107,6 +161,28 @@ fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
     [ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx]
 }
 
+/// `a x b` of two four-lane vectors `[x, y, z, _]` as `a_yzx b_zxy - a_zxy b_yzx`: lane by lane the
+/// operations of [`cross`] (the fourth lane `a_w b_w - a_w b_w`).
+#[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
+#[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
+#[inline(always)]
+fn cross_lanes<L: Lanes>(l: L, a: L::V, b: L::V) -> L::V {
+    let [ax, ay, az, aw] = l.store(a);
+    let [bx, by, bz, bw] = l.store(b);
+    l.sub(
+        l.mul(l.load([ay, az, ax, aw]), l.load([bz, bx, by, bw])),
+        l.mul(l.load([az, ax, ay, aw]), l.load([by, bz, bx, bw])),
+    )
+}
+
+/// `D(nu_r) nu_r` element-wise on four lanes, `(d_lin + d_quad |x|) x` (Fossen 2021, §6.4).
+#[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
+#[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
+#[inline(always)]
+fn damping_lanes<L: Lanes>(l: L, d_lin: [f64; 4], d_quad: [f64; 4], x: L::V) -> L::V {
+    l.mul(l.add(l.load(d_lin), l.mul(l.load(d_quad), l.abs(x))), x)
+}
+
 /// The 3 x 3 block of `m` at `(r, c)`.
 fn block(m: &Matrix6<f64>, r: usize, c: usize) -> Matrix3<f64> {
     m.fixed_view::<3, 3>(r, c).into_owned()
@@ -144,7 +220,13 @@ impl Plant {
         let r_b = Vector3::from(params.r_b);
         let weight = params.weight();
         let buoyancy = params.buoyancy;
+        let i_b = block(&m_rb, 3, 3);
+        let a11 = block(&m_a, 0, 0).diagonal();
+        let a22 = block(&m_a, 3, 3).diagonal();
+        let restoring_moment_arm = r_g * weight - r_b * buoyancy;
+        let rows = LaneRows::new(params, &i_b, &a11, &a22, &restoring_moment_arm, &m_inv);
         Ok(Self {
+            rows,
             params: params.clone(),
             m,
             m_inv_pattern: InversePattern::of(&m_inv),
@@ -153,14 +235,14 @@ impl Plant {
             m_a,
             mass: params.mass,
             r_g,
-            i_b: block(&m_rb, 3, 3),
-            a11: block(&m_a, 0, 0).diagonal(),
-            a22: block(&m_a, 3, 3).diagonal(),
+            i_b,
+            a11,
+            a22,
             d_lin: Vector6::from(params.linear_damping),
             d_quad: Vector6::from(params.quadratic_damping),
             weight,
             buoyancy,
-            restoring_moment_arm: r_g * weight - r_b * buoyancy,
+            restoring_moment_arm,
         })
     }
 
@@ -393,6 +475,85 @@ impl Plant {
         self.m_inv_times(&rhs)
     }
 
+    /// [`Plant::accelerations_body_current`] on four-lane registers `l`: the linear and angular halves of
+    /// every term as one vector `[x, y, z, 0]` each, each cross product `a x b` as `a_yzx b_zxy - a_zxy
+    /// b_yzx` (the operations of [`cross`] lane by lane), `M^-1` as the two diagonal rows plus the
+    /// surge-pitch and sway-roll couplings with [`InversePattern::SurgePitchSwayRoll`]. The same
+    /// operations in the same order on every lane, so the same bits as
+    /// [`Plant::accelerations_body_current`] for a finite state (tested).
+    #[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
+    #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
+    #[inline(always)]
+    pub(crate) fn accelerations_on<L: Lanes>(
+        &self,
+        l: L,
+        trig: &EulerTrig,
+        nu: &[f64; 6],
+        vc_b: &[f64; 3],
+        tau: &[f64; 6],
+    ) -> [f64; 6] {
+        if self.m_inv_pattern == InversePattern::Full {
+            return self.accelerations_body_current(trig, nu, vc_b, tau);
+        }
+        let rows = &self.rows;
+        let [u, v, w, p, q, r] = *nu;
+        let vel = l.load([u, v, w, w]);
+        let om = l.load([p, q, r, r]);
+        let vc = l.load([vc_b[0], vc_b[1], vc_b[2], vc_b[2]]);
+        let vr = l.sub(vel, vc);
+        let m = l.splat(self.mass);
+        let rg = l.load(rows.r_g);
+        // C_RB(nu) nu = [omega x p; v x p + omega x h], p = m (v + omega x r_g), h = m r_g x v + I_b omega.
+        let pm = l.mul(l.add(vel, cross_lanes(l, om, rg)), m);
+        let [c0, c1, c2] = [l.load(rows.i_b[0]), l.load(rows.i_b[1]), l.load(rows.i_b[2])];
+        let ibw = l.add(l.add(l.mul(c0, l.splat(p)), l.mul(c1, l.splat(q))), l.mul(c2, l.splat(r)));
+        let h = l.add(l.mul(cross_lanes(l, rg, vel), m), ibw);
+        let crb_lin = cross_lanes(l, om, pm);
+        let crb_ang = l.add(cross_lanes(l, vel, pm), cross_lanes(l, om, h));
+        // C_A(nu_r) nu_r = [omega x a; v_r x a + omega x b], a = A11 v_r, b = A22 omega.
+        let a = l.mul(l.load(rows.a11), vr);
+        let b = l.mul(l.load(rows.a22), om);
+        let ca_lin = cross_lanes(l, om, a);
+        let ca_ang = l.add(cross_lanes(l, vr, a), cross_lanes(l, om, b));
+        // g(eta) = -[(W - B) k; (W r_g - B r_b) x k], k = R^T e_z.
+        let cc = trig.cth * trig.cphi;
+        let k = l.load([-trig.sth, trig.cth * trig.sphi, cc, cc]);
+        let wb = l.splat(self.weight - self.buoyancy);
+        let mom = cross_lanes(l, l.load(rows.arm), k);
+        // The current's term A11 (omega x v_c^b) (see accelerations_trig).
+        let current = l.mul(l.load(rows.a11), cross_lanes(l, om, vc));
+        let t_lin = l.load([tau[0], tau[1], tau[2], tau[2]]);
+        let t_ang = l.load([tau[3], tau[4], tau[5], tau[5]]);
+        // D(nu_r) nu_r element-wise in the sums.
+        let rhs_lin = l.sub(
+            l.add(
+                l.sub(l.sub(l.sub(t_lin, crb_lin), ca_lin), damping_lanes(l, rows.d_lin[0], rows.d_quad[0], vr)),
+                l.mul(k, wb),
+            ),
+            current,
+        );
+        let rhs_ang = l
+            .add(l.sub(l.sub(l.sub(t_ang, crb_ang), ca_ang), damping_lanes(l, rows.d_lin[1], rows.d_quad[1], om)), mom);
+        // M^-1 rhs with the pattern's entries, each sum from +0 in the columns' order (as m_inv_times):
+        // [(m11 r0 + m15 r4), (m22 r1 + m24 r3), m33 r2] and [(m42 r1 + m44 r3), (m51 r0 + m55 r4), m66 r5];
+        // the padding products +0 * r2 and +0 * r5 are zeros for a finite state, which leave the sums
+        // (never -0, from +0) as they are. The fourth lanes carry copies of the third (idle, any value).
+        let zero = l.splat(0.0);
+        let [r0, r1, r2, _] = l.store(rhs_lin);
+        let [r3, r4, r5, _] = l.store(rhs_ang);
+        let lin = l.add(
+            l.add(zero, l.mul(l.load(rows.m_inv_diag[0]), rhs_lin)),
+            l.mul(l.load(rows.m_inv_lin_ang), l.load([r4, r3, r2, r2])),
+        );
+        let ang = l.add(
+            l.add(zero, l.mul(l.load(rows.m_inv_ang_lin), l.load([r1, r0, r5, r5]))),
+            l.mul(l.load(rows.m_inv_diag[1]), rhs_ang),
+        );
+        let [a0, a1, a2, _] = l.store(lin);
+        let [a3, a4, a5, _] = l.store(ang);
+        [a0, a1, a2, a3, a4, a5]
+    }
+
     /// `M^-1 rhs`, each entry summed from `+0` over the columns in their order (as nalgebra's
     /// matrix-vector product). With [`InversePattern::SurgePitchSwayRoll`] the products with the zero
     /// entries are left out: a sum that starts from `+0` is never `-0`, and adding `±0` to it changes
@@ -553,6 +714,36 @@ mod tests {
                 let slow = plant.accelerations_trig(&trig, nu, &tau, &v_c);
                 for i in 0..6 {
                     assert_eq!(fast[i].to_bits(), slow[i].to_bits(), "nu_dot[{i}] at {nu}");
+                }
+            }
+        }
+    }
+
+    /// The four-lane accelerations (baseline lanes and, where the machine has it, AVX2) give the bits of
+    /// the scalar per-step form, with the sparse `M^-1` and the full one, over velocities, attitudes,
+    /// currents and forces with zeros of either sign.
+    #[test]
+    fn the_four_lane_accelerations_equal_the_scalar_form_to_the_last_bit() {
+        use crate::control::lanes::Sse2;
+        let values = [0.0, -0.0, 0.31, -1.7, 2.5e3, -3.7e-9, 1e-300, 0.05];
+        let mut case = 0usize;
+        let mut pick = move || {
+            case = case.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            values[(case >> 33) % values.len()]
+        };
+        for plant in [plant(), Plant::new(&coupled_params()).unwrap()] {
+            for k in 0..2000 {
+                let nu: [f64; 6] = core::array::from_fn(|_| pick());
+                let vc = [pick(), pick(), pick()];
+                let tau: [f64; 6] = core::array::from_fn(|_| pick() * 40.0);
+                let f = f64::from(k);
+                let trig = EulerTrig::new(0.3 * (f * 0.7).sin(), 0.2 * (f * 1.3).cos(), 0.1 * f - 3.0);
+                let scalar = plant.accelerations_body_current(&trig, &nu, &vc, &tau).map(f64::to_bits);
+                assert_eq!(plant.accelerations_on(Sse2, &trig, &nu, &vc, &tau).map(f64::to_bits), scalar);
+                #[cfg(all(feature = "std", target_arch = "x86_64"))]
+                if let Some(v3) = pulp::x86::V3::try_new() {
+                    let lanes = v3.vectorize(|| plant.accelerations_on(v3, &trig, &nu, &vc, &tau));
+                    assert_eq!(lanes.map(f64::to_bits), scalar, "{nu:?} {vc:?} {tau:?}");
                 }
             }
         }
