@@ -13,7 +13,6 @@
 
 use super::thruster::{lag_decays, Thruster};
 use crate::error::{positive, Result};
-use crate::math::sat;
 use crate::model::N_THRUSTERS;
 
 /// When a thruster counts as failed.
@@ -50,17 +49,36 @@ pub struct ThrusterMonitor {
     expected: [f64; N_THRUSTERS],
     deviating_for: [f64; N_THRUSTERS],
     failed_at: [Option<f64>; N_THRUSTERS],
-    /// The motor-lag decays ([`lag_decays`]) for the period and the time constants they were last evaluated
-    /// at, as bits (the autopilot checks at a fixed period: one evaluation per run, not per check).
-    decays: Option<Decays>,
+    /// What a check takes from the thrusters and the period: their lag decays ([`lag_decays`]), limits
+    /// and thresholds, with the bits they were evaluated from (the autopilot checks at a fixed period on
+    /// the same thrusters: one evaluation per run, not per check).
+    constants: Constants,
 }
 
-/// The lag decays of one check period `dt` and the thrusters' time constants, with the bits of both.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Decays {
+/// The lag decays of one check period `dt`, the thrusters' rpm limits and deviation thresholds
+/// (`threshold * max_rpm`), with the bits of `dt` and of the thrusters' time constants and limits.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Constants {
+    /// Whether the rest was evaluated at all (not yet at the first check).
+    valid: bool,
     dt: u64,
-    time_constants: [u64; N_THRUSTERS],
-    values: [f64; N_THRUSTERS],
+    time_constant_bits: [u64; N_THRUSTERS],
+    max_rpm_bits: [u64; N_THRUSTERS],
+    decays: [f64; N_THRUSTERS],
+    max: [f64; N_THRUSTERS],
+    limit: [f64; N_THRUSTERS],
+}
+
+/// `sat(x, -max, max)` ([`crate::math::sat`], NaN passing through) in a form the compiler turns into two
+/// selects instead of branches: for `max >= 0` the same value.
+#[inline]
+fn clamp_sym(x: f64, max: f64) -> f64 {
+    let y = if x < -max { -max } else { x };
+    if y > max {
+        max
+    } else {
+        y
+    }
 }
 
 impl ThrusterMonitor {
@@ -71,7 +89,7 @@ impl ThrusterMonitor {
             expected: [0.0; N_THRUSTERS],
             deviating_for: [0.0; N_THRUSTERS],
             failed_at: [None; N_THRUSTERS],
-            decays: None,
+            constants: Constants::default(),
         }
     }
 
@@ -91,51 +109,37 @@ impl ThrusterMonitor {
         reported: &[f64; N_THRUSTERS],
     ) -> [bool; N_THRUSTERS] {
         let mut newly = [false; N_THRUSTERS];
-        let decays = self.decays_for(thrusters, dt);
-        let threshold = self.config.threshold;
+        let k = constants_for(&mut self.constants, self.config.threshold, thrusters, dt);
         let detection = self.config.detection_time * (1.0 - 1e-9);
-        for ((((((e, dev), failed), new), th), (&c, &r)), decay) in self
+        for ((((((e, dev), failed), new), (&c, &r)), (&max, &limit)), &decay) in self
             .expected
             .iter_mut()
             .zip(&mut self.deviating_for)
             .zip(&mut self.failed_at)
             .zip(&mut newly)
-            .zip(thrusters)
             .zip(commanded.iter().zip(reported))
-            .zip(decays)
+            .zip(k.max.iter().zip(&k.limit))
+            .zip(&k.decays)
         {
             if failed.is_some() {
                 continue;
             }
-            let max = th.max_rpm();
-            // The lag's exact response over dt (`Thruster::rpm_after`, its decay shared by equal motors).
-            let expected = th.rpm_decayed(*e, c, decay);
-            // A non-finite report is a failed sensor or motor controller: it counts as deviating.
+            // The lag's exact response over dt (`Thruster::rpm_decayed`, its decay shared by equal motors).
+            let c = clamp_sym(c, max);
+            let expected = c + (*e - c) * decay;
+            // A non-finite report is a failed sensor or motor controller: it counts as deviating (a NaN
+            // difference is never within the threshold, an infinite one beyond it).
             let d = r - expected;
-            let off = !d.is_finite() || d.abs() > threshold * max;
+            let off = d.is_nan() || d.abs() > limit;
             *dev = if off { *dev + dt } else { 0.0 };
             if *dev >= detection {
                 *failed = Some(t);
                 *new = true;
             }
             // Keep the expectation bounded by what the motor can do.
-            *e = sat(expected, -max, max);
+            *e = clamp_sym(expected, max);
         }
         newly
-    }
-
-    /// [`lag_decays`] of `thrusters` over `dt`, evaluated again only when `dt` or a time constant differs
-    /// from the last call's.
-    fn decays_for(&mut self, thrusters: &[Thruster; N_THRUSTERS], dt: f64) -> [f64; N_THRUSTERS] {
-        let time_constants = thrusters.each_ref().map(|th| th.time_constant().to_bits());
-        match self.decays {
-            Some(k) if k.dt == dt.to_bits() && k.time_constants == time_constants => k.values,
-            _ => {
-                let decays = lag_decays(thrusters, dt);
-                self.decays = Some(Decays { dt: dt.to_bits(), time_constants, values: decays });
-                decays
-            }
-        }
     }
 
     /// Which thrusters are healthy (not declared failed).
@@ -152,6 +156,37 @@ impl ThrusterMonitor {
     pub fn reset(&mut self) {
         *self = Self::new(self.config);
     }
+}
+
+/// The decays ([`lag_decays`]) of `thrusters` over `dt`, their limits and thresholds (`threshold` of the
+/// limit), kept in `cache` and evaluated again only when `dt`, a time constant or a limit differs from the
+/// last call's.
+fn constants_for<'a>(
+    cache: &'a mut Constants,
+    threshold: f64,
+    thrusters: &[Thruster; N_THRUSTERS],
+    dt: f64,
+) -> &'a Constants {
+    // Every bit compared, without an early exit (a few instructions per thruster).
+    let mut same = cache.valid & (cache.dt == dt.to_bits());
+    for ((th, &tc), &max) in thrusters.iter().zip(&cache.time_constant_bits).zip(&cache.max_rpm_bits) {
+        same &= (th.time_constant().to_bits() == tc) & (th.max_rpm().to_bits() == max);
+    }
+    if !same {
+        let time_constant_bits = thrusters.each_ref().map(|th| th.time_constant().to_bits());
+        let max_rpm_bits = thrusters.each_ref().map(|th| th.max_rpm().to_bits());
+        let max = thrusters.each_ref().map(Thruster::max_rpm);
+        *cache = Constants {
+            valid: true,
+            dt: dt.to_bits(),
+            time_constant_bits,
+            max_rpm_bits,
+            decays: lag_decays(thrusters, dt),
+            max,
+            limit: max.map(|m| threshold * m),
+        };
+    }
+    cache
 }
 
 #[cfg(test)]
@@ -228,6 +263,58 @@ mod tests {
             }
             assert_eq!(m.healthy()[0], !fails, "glitch of {glitch} checks");
             assert_eq!(&m.healthy()[1..], &[true; 5]);
+        }
+    }
+
+    /// The check as it was written on `Thruster::rpm_decayed` and `sat`: the same expectations, deviation
+    /// times and failures to the bit, with reports that are NaN, infinite, beyond the limits and astern.
+    #[test]
+    fn the_check_gives_the_reference_formulas_bits() {
+        // Halfway through, other thrusters (slower motors, lower limits): the monitor's constants follow.
+        let mut other = VehicleParams::blucy_default();
+        for t in &mut other.thrusters {
+            t.time_constant *= 2.0;
+            t.max_rpm *= 0.9;
+        }
+        let other = ThrusterSet::new(&other).thrusters().clone();
+        let cfg = HealthConfig::default();
+        let mut m = ThrusterMonitor::new(cfg);
+        let (mut e, mut dev, mut failed) = ([0.0f64; 6], [0.0f64; 6], [None; 6]);
+        let dt = 0.05;
+        for k in 0..400usize {
+            let th = if k < 200 { thrusters() } else { other.clone() };
+            let decays = lag_decays(&th, dt);
+            let f = k as f64;
+            let cmd: [f64; 6] = core::array::from_fn(|i| 4000.0 * (0.07 * f + i as f64).sin());
+            let mut rep: [f64; 6] = core::array::from_fn(|i| e[i] + 600.0 * (0.3 * f * (i as f64 + 1.0)).cos());
+            if k % 37 == 5 {
+                rep[k % 6] = f64::NAN;
+            }
+            if k % 53 == 7 {
+                rep[(k + 2) % 6] = f64::INFINITY;
+            }
+            let t = f * dt;
+            let newly = m.update(t, dt, &th, &cmd, &rep);
+            for i in 0..6 {
+                if failed[i].is_some() {
+                    assert!(!newly[i]);
+                    continue;
+                }
+                let max = th[i].max_rpm();
+                let x = th[i].rpm_decayed(e[i], cmd[i], decays[i]);
+                let d = rep[i] - x;
+                let off = !d.is_finite() || d.abs() > cfg.threshold * max;
+                dev[i] = if off { dev[i] + dt } else { 0.0 };
+                let now = dev[i] >= cfg.detection_time * (1.0 - 1e-9);
+                if now {
+                    failed[i] = Some(t);
+                }
+                assert_eq!(newly[i], now, "check {k}, thruster {i}");
+                e[i] = crate::math::sat(x, -max, max);
+            }
+            assert_eq!(m.expected.map(f64::to_bits), e.map(f64::to_bits), "check {k}");
+            assert_eq!(m.deviating_for.map(f64::to_bits), dev.map(f64::to_bits), "check {k}");
+            assert_eq!(m.failed_at, failed);
         }
     }
 
