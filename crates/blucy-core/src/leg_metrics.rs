@@ -30,6 +30,30 @@ impl TurnWindows {
     /// so the cost does not grow with the number of waypoints.
     pub fn contains(&self, s: f64) -> bool {
         let k = self.corners.partition_point(|&c| c < s);
+        self.near(s, k)
+    }
+
+    /// [`TurnWindows::contains`] for path coordinates taken in order: `cursor` (0 at the first call) is
+    /// moved from the previous coordinate's corner to this one's, a step or two along the log instead of a
+    /// bisection. The same answer for any `s` and any starting `cursor`.
+    #[inline]
+    pub fn contains_from(&self, s: f64, cursor: &mut usize) -> bool {
+        // The first corner not below s (`partition_point` of the corners, non-decreasing): forward past
+        // those below s, back over those not below it. (A NaN s stops both at once: no corner is near it.)
+        let mut k = (*cursor).min(self.corners.len());
+        while self.corners.get(k).is_some_and(|&c| c < s) {
+            k += 1;
+        }
+        while k > 0 && self.corners.get(k - 1).is_some_and(|&c| c >= s) {
+            k -= 1;
+        }
+        *cursor = k;
+        self.near(s, k)
+    }
+
+    /// Whether `s` is within the half window of corner `k` or `k - 1`.
+    #[inline]
+    fn near(&self, s: f64, k: usize) -> bool {
         let near = |i: usize| self.corners.get(i).is_some_and(|&c| (s - c).abs() <= self.half);
         near(k) || (k > 0 && near(k - 1))
     }
@@ -117,10 +141,11 @@ impl LegMetrics {
         let turns = TurnWindows::new(path, config);
         let mut sums = LegSums::new(path.num_segments());
         let at = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(f64::NAN);
+        let mut cursor = 0;
         for i in 0..log.n {
             let (t, seg, s) = (at(&log.t, i), at(&log.segment, i), at(&log.s, i));
             let settled = t >= config.settle_time; // false for a NaN time too
-            if !settled || turns.contains(s) {
+            if !settled || turns.contains_from(s, &mut cursor) {
                 continue;
             }
             sums.add(seg, at(&log.z_e, i), at(&log.y_e, i));
@@ -132,5 +157,28 @@ impl LegMetrics {
     /// samples).
     pub fn worst_depth_rms(legs: &[Self]) -> f64 {
         legs.iter().map(|l| l.depth_rms).filter(|x| x.is_finite()).fold(f64::NAN, f64::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cursor gives the bisection's answer whatever the order of the coordinates and wherever it
+    /// starts: forwards, backwards, jumps, repeated corners, NaN and infinities.
+    #[test]
+    fn the_cursor_agrees_with_the_bisection() {
+        let wps = [[0.0, 0.0, 5.0], [20.0, 0.0, 5.0], [20.0, 3.0, 5.0], [0.0, 3.0, 5.0], [0.0, 40.0, 5.0]];
+        let path = Path::new(&wps).unwrap();
+        let turns = TurnWindows::new(&path, &MetricsConfig::default());
+        let mut coords: Vec<f64> = (-100..1200).map(|k| f64::from(k) * 0.05).collect();
+        coords.extend((0..600).map(|k| 60.0 - f64::from(k) * 0.11));
+        coords.extend([f64::NAN, 3.0, f64::INFINITY, 17.5, f64::NEG_INFINITY, 43.0, 20.0, 23.0, 25.0, 43.0]);
+        for start in [0, 2, 4, 99] {
+            let mut cursor = start;
+            for &s in &coords {
+                assert_eq!(turns.contains_from(s, &mut cursor), turns.contains(s), "s = {s}");
+            }
+        }
     }
 }

@@ -335,6 +335,7 @@ impl Metrics {
         let mut cmd_1 = [f64::NAN; 6];
         let mut cmd_2 = [f64::NAN; 6];
         let (mut t_1, mut power_1) = (f64::NAN, f64::NAN);
+        let mut cursor = 0;
         for i in 0..n {
             let Some(r) = Row::of(log, i) else { break };
             let seg = r.segment;
@@ -350,7 +351,7 @@ impl Metrics {
             let t = r.t;
             let s = r.s;
             smax = fmax(smax, s);
-            let turn = turns.contains(s);
+            let turn = turns.contains_from(s, &mut cursor);
             let y = r.y_e;
             if turn {
                 xt.add(y);
