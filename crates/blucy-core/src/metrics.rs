@@ -195,6 +195,29 @@ impl Acc {
     }
 }
 
+/// An RMS accumulator without the maximum (for the metrics that report only the RMS): the same sum of
+/// squares and count as [`Acc`].
+#[derive(Default, Clone, Copy)]
+struct Rms {
+    sum2: f64,
+    n: usize,
+}
+
+impl Rms {
+    #[inline]
+    fn add(&mut self, x: f64) {
+        self.sum2 += x * x;
+        self.n += 1;
+    }
+    fn rms(&self) -> f64 {
+        if self.n == 0 {
+            f64::NAN
+        } else {
+            (self.sum2 / self.n as f64).sqrt()
+        }
+    }
+}
+
 /// One logged row, the columns [`Metrics::from_log`] reads.
 struct Row<'a> {
     t: f64,
@@ -268,16 +291,60 @@ fn norm3(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
-/// Folds the horizontal distance `hypot(dx, dy)` into the running minimum `closest`. The distance is not
-/// evaluated when its square is clearly above the minimum's (by a relative margin far beyond the
-/// round-off of either), where it could not lower it: the minimum is that of every distance.
-#[inline]
-fn fold_closest(closest: &mut f64, dx: f64, dy: f64) {
-    let c = *closest;
-    if c > 1e-100 && dx * dx + dy * dy > c * c * (1.0 + 1e-9) {
-        return;
+/// The smallest horizontal distance `hypot(dx, dy)` over a sequence of offsets, with `hypot` evaluated
+/// only where it could decide the minimum. The offset with the smallest square so far is kept pending;
+/// a new one whose square is above the pending one's by a relative margin far beyond the round-off of
+/// both (`1e-9`) cannot be the minimum and is dropped, one below it by that margin replaces it (the
+/// pending one cannot be the minimum then), and only a close call evaluates the pending distance. Squares
+/// that could overflow or lose their relative precision (above `1e300`, below `1e-200`, NaN) are
+/// evaluated at once. The minimum is that of every distance, to the bit: the vehicle's distance to a
+/// waypoint falls or rises by far more than the margin from row to row, so `hypot` runs about once per
+/// waypoint instead of at every row of the approach.
+#[derive(Clone, Copy)]
+struct Closest {
+    /// The minimum of the distances evaluated.
+    min: f64,
+    /// The pending offset and its square (NaN square: none).
+    pending: (f64, f64, f64),
+}
+
+impl Default for Closest {
+    fn default() -> Self {
+        Self { min: f64::INFINITY, pending: (0.0, 0.0, f64::NAN) }
     }
-    *closest = c.min(dx.hypot(dy));
+}
+
+impl Closest {
+    /// Relative margin between two squares beyond which their distances compare the same way.
+    const MARGIN: f64 = 1e-9;
+
+    #[inline]
+    fn add(&mut self, dx: f64, dy: f64) {
+        let d2 = dx * dx + dy * dy;
+        if d2.is_nan() || d2 <= 1e-200 || d2 >= 1e300 {
+            self.min = self.min.min(dx.hypot(dy));
+            return;
+        }
+        let (px, py, p2) = self.pending;
+        if d2 > p2 * (1.0 + Self::MARGIN) {
+            return;
+        }
+        if !p2.is_nan() && d2 >= p2 * (1.0 - Self::MARGIN) {
+            // A close call (or a tie): the pending distance is evaluated.
+            self.min = self.min.min(px.hypot(py));
+        }
+        self.pending = (dx, dy, d2);
+    }
+
+    /// The minimum of every distance added (infinite without any finite one).
+    fn get(&self) -> f64 {
+        let (px, py, p2) = self.pending;
+        if p2.is_nan() {
+            self.min
+        } else {
+            self.min.min(px.hypot(py))
+        }
+    }
 }
 
 impl Metrics {
@@ -319,18 +386,18 @@ impl Metrics {
         }
         let turns = TurnWindows::new(path, config);
 
-        let (mut xs, mut xt, mut depth, mut head) = (Acc::default(), Acc::default(), Acc::default(), Acc::default());
+        let (mut xs, mut xt, mut depth, mut head) = (Acc::default(), Acc::default(), Rms::default(), Rms::default());
         let mut depth_straight = Acc::default();
-        let mut err = [Acc::default(); 3];
-        let mut err_straight = [Acc::default(); 3];
+        let mut err = [Rms::default(); 3];
+        let mut err_straight = [Rms::default(); 3];
         let (mut peak_rpm, mut peak_thrust, mut sat, mut energy, mut drpm) = (0.0f64, 0.0f64, 0usize, 0.0, 0.0);
         let (mut wmax, mut dmax, mut vmax, mut rollmax, mut pitchmax, mut smax) =
             (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
         // Closest approach to each waypoint, from the rows on the segments that start or end there.
         let wps = path.waypoints();
-        let mut closest = vec![f64::INFINITY; wps.len()];
+        let mut closest = vec![Closest::default(); wps.len()];
         let (mut nav_p, mut nav_v, mut nav_psi, mut chatter) =
-            (Acc::default(), Acc::default(), Acc::default(), Acc::default());
+            (Rms::default(), Rms::default(), Rms::default(), Rms::default());
         // The previous two rows' commands, and the previous row's time and power.
         let mut cmd_1 = [f64::NAN; 6];
         let mut cmd_2 = [f64::NAN; 6];
@@ -344,7 +411,7 @@ impl Metrics {
                 let (x, y) = (r.eta[0], r.eta[1]);
                 for j in [k, k + 1] {
                     if let (Some(w), Some(c)) = (wps.get(j), closest.get_mut(j)) {
-                        fold_closest(c, x - w[0], y - w[1]);
+                        c.add(x - w[0], y - w[1]);
                     }
                 }
             }
@@ -413,7 +480,7 @@ impl Metrics {
         m.xte_rms_turn = xt.rms();
         m.xte_max_turn = xt.max();
         let interior = closest.get(1..wps.len().saturating_sub(1)).unwrap_or(&[]);
-        m.corner_cut_max = interior.iter().copied().filter(|c| c.is_finite()).fold(f64::NAN, f64::max);
+        m.corner_cut_max = interior.iter().map(Closest::get).filter(|c| c.is_finite()).fold(f64::NAN, f64::max);
         m.depth_rms = depth.rms();
         m.depth_rms_straight = depth_straight.rms();
         m.depth_max_straight = depth_straight.max();
@@ -637,6 +704,46 @@ mod tests {
         let mut config = config.clone();
         config.sim.duration = Some(duration);
         simulate(&PAPER_SURVEY, &VehicleParams::blucy_default(), &config, &mut |_| true).expect("a valid run")
+    }
+
+    /// The deferred minimum of [`Closest`] is the minimum of every `hypot`, to the bit: approaches and
+    /// departures, exact and one-ulp ties, offsets that are zero, tiny, huge, infinite or NaN.
+    #[test]
+    fn the_closest_distance_is_the_minimum_of_every_distance() {
+        let mut cases: Vec<Vec<(f64, f64)>> = Vec::new();
+        // A pass by a waypoint at various offsets and speeds, sampled finely.
+        for (off, step) in [(2.0, 0.025), (0.0, 0.025), (1e-3, 1e-4), (7.5, 0.3), (3e-101, 1e-101), (1e150, 1e148)] {
+            cases.push((-400..400).map(|k| (f64::from(k) * step, off)).collect());
+        }
+        // Ties: the same offset again, one ulp apart, the two axes swapped.
+        let a = 1.234_567_f64;
+        let up = f64::from_bits(a.to_bits() + 1);
+        cases.push(vec![(a, 0.5), (a, 0.5), (up, 0.5), (0.5, a), (a, 0.5)]);
+        cases.push(vec![(up, 0.5), (a, 0.5), (0.5, up), (a, 0.5 + 1e-17)]);
+        // Specials among ordinary ones.
+        cases.push(vec![(3.0, 4.0), (f64::NAN, 1.0), (f64::INFINITY, 0.0), (2.9, 4.0), (1e-160, 0.0), (0.0, 0.0)]);
+        cases.push(vec![(f64::NAN, f64::NAN), (1e200, 1e200), (-1e-190, 1e-190), (5.0, -12.0)]);
+        cases.push(vec![(f64::NAN, 0.0)]);
+        cases.push(Vec::new());
+        // A pseudo-random walk.
+        let mut v = Vec::new();
+        let (mut x, mut y) = (30.0f64, -2.0f64);
+        for k in 0..5000 {
+            let f = f64::from(k);
+            x -= 0.02 * (1.0 + 0.5 * (0.37 * f).sin());
+            y += 0.01 * (0.11 * f).cos();
+            v.push((x, y));
+        }
+        cases.push(v);
+        for c in &cases {
+            let mut acc = Closest::default();
+            let mut reference = f64::INFINITY;
+            for &(dx, dy) in c {
+                acc.add(dx, dy);
+                reference = reference.min(dx.hypot(dy));
+            }
+            assert_eq!(acc.get().to_bits(), reference.to_bits(), "{c:?}");
+        }
     }
 
     #[test]
