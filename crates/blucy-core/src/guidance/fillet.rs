@@ -60,9 +60,40 @@ pub const MIN_TURN: f64 = 1e-6;
 /// finite tangent length; the guidance turns on the spot there, as without fillets.
 pub const MAX_TURN: f64 = core::f64::consts::PI - 1e-3;
 
-/// Newton iterations of the projection on a spiral at most (from the along-track coordinate; converged
-/// to round-off in three or four on any turn a vehicle flies; they stop when the step is below 1e-12 m).
+/// Newton iterations of the projection on a spiral at most (from the along-track coordinate, or from the
+/// previous step's projection moved on at its rate: converged to round-off in one to three on any turn a
+/// vehicle flies).
 const NEWTON_STEPS: usize = 6;
+
+/// A Newton step on the spiral shorter than this [m] is the last: the error after it is of the order of
+/// the step squared times the curvature, below round-off, and the point is moved to it by its Taylor
+/// expansion (second order in position, first in tangent and curvature: errors of order `1e-16` times
+/// the curvature rate) instead of one more evaluation of the table.
+const TAYLOR_STEP: f64 = 1e-8;
+
+/// Where the projections on a turn's spirals were at the previous step and how fast they moved
+/// ([`Fillet::locate_warm`]): each spiral's arclength `sigma` [m] (in its own frame) and its rate
+/// [m/s], NaN before the first projection on it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WarmStart {
+    entry: (f64, f64),
+    exit: (f64, f64),
+}
+
+impl Default for WarmStart {
+    fn default() -> Self {
+        Self { entry: (f64::NAN, f64::NAN), exit: (f64::NAN, f64::NAN) }
+    }
+}
+
+impl WarmStart {
+    /// The start of the next projection on a spiral projected on at `sigma` with rate `rate` `dt` seconds
+    /// ago (NaN: none, the along-track coordinate is taken).
+    #[inline]
+    fn predict((sigma, rate): (f64, f64), dt: f64) -> f64 {
+        sigma + rate * dt
+    }
+}
 
 /// The turn that rounds one corner of a [`Path`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -248,6 +279,25 @@ struct SpiralPoint {
     d2: (f64, f64),
     phi: f64,
     kappa: f64,
+    /// The curvature's rate `d kappa / d sigma` of the interpolant.
+    kappa_rate: f64,
+}
+
+impl SpiralPoint {
+    /// The point `delta` further along (a step below [`TAYLOR_STEP`]) by its Taylor expansion: position to
+    /// second order, tangent, angle and curvature to the first order their table gives.
+    #[inline]
+    fn moved(&self, delta: f64) -> Self {
+        let (d1, d2) = (self.d1, self.d2);
+        Self {
+            p: (self.p.0 + delta * (d1.0 + 0.5 * delta * d2.0), self.p.1 + delta * (d1.1 + 0.5 * delta * d2.1)),
+            d1: (d1.0 + delta * d2.0, d1.1 + delta * d2.1),
+            d2,
+            phi: self.phi + delta * (self.kappa + 0.5 * delta * self.kappa_rate),
+            kappa: self.kappa + delta * self.kappa_rate,
+            kappa_rate: self.kappa_rate,
+        }
+    }
 }
 
 impl Spiral {
@@ -284,7 +334,14 @@ impl Spiral {
         let j = ((sigma / h) as usize).min(TABLE_INTERVALS - 1);
         let (Some(a), Some(b)) = (self.nodes.get(j), self.nodes.get(j + 1)) else {
             // Unreachable: j + 1 <= TABLE_INTERVALS.
-            return SpiralPoint { p: (sigma, 0.0), d1: (1.0, 0.0), d2: (0.0, 0.0), phi: 0.0, kappa: 0.0 };
+            return SpiralPoint {
+                p: (sigma, 0.0),
+                d1: (1.0, 0.0),
+                d2: (0.0, 0.0),
+                phi: 0.0,
+                kappa: 0.0,
+                kappa_rate: 0.0,
+            };
         };
         let u = sigma / h - j as f64;
         let (u2, u3) = (u * u, u * u * u);
@@ -328,6 +385,7 @@ impl Spiral {
             d2: (dot(&w2, &xs) / hh, dot(&w2, &ys) / hh),
             phi: dot(&w, &ps),
             kappa: dot(&w1, &ps) / h,
+            kappa_rate: dot(&w2, &ps) / hh,
         }
     }
 
@@ -354,16 +412,17 @@ struct Projection {
 }
 
 /// The projection of `q` (the spiral's frame) on the spiral and the line before it (the entry spiral in
-/// the entry frame, the exit spiral in the exit frame).
-fn project_on_spiral(spiral: &Spiral, q: (f64, f64)) -> Projection {
+/// the entry frame, the exit spiral in the exit frame), Newton's method started at `start` (clamped to the
+/// spiral; NaN: at the along-track coordinate).
+fn project_on_spiral(spiral: &Spiral, q: (f64, f64), start: f64) -> Projection {
     let length = spiral.length;
     if !spiral.exists() || q.0 <= 0.0 {
         return Projection { sigma: q.0, phi: 0.0, kappa: 0.0, y_in: q.1, tangent: (1.0, 0.0) };
     }
     // Newton on g(sigma) = (q - p) . p' = 0, g' = -|p'|^2 + (q - p) . p'' (the nearest point of the
-    // interpolated curve), from the along-track coordinate; clamped to the spiral (the arc and the line
-    // continue it with the same tangent).
-    let mut sigma = q.0.min(length);
+    // interpolated curve), from the start or the along-track coordinate; clamped to the spiral (the arc
+    // and the line continue it with the same tangent).
+    let mut sigma = if start.is_nan() { q.0.min(length) } else { start.clamp(0.0, length) };
     let mut at = spiral.eval(sigma);
     for _ in 0..NEWTON_STEPS {
         let (dx, dy) = (q.0 - at.p.0, q.1 - at.p.1);
@@ -375,10 +434,11 @@ fn project_on_spiral(spiral: &Spiral, q: (f64, f64)) -> Projection {
         let next = (sigma - g / slope).clamp(0.0, length);
         let step = next - sigma;
         sigma = next;
-        at = spiral.eval(sigma);
-        if step.abs() < 1e-12 {
+        if step.abs() < TAYLOR_STEP {
+            at = at.moved(step);
             break;
         }
+        at = spiral.eval(sigma);
     }
     let norm = sqrt(at.d1.0 * at.d1.0 + at.d1.1 * at.d1.1);
     let t = (at.d1.0 / norm, at.d1.1 / norm);
@@ -524,6 +584,13 @@ impl Fillet {
     /// turn (see the module documentation). At the centre itself (no defined projection) the tangent is
     /// the incoming one.
     pub fn locate(&self, x: f64, y: f64, x_dot: f64, y_dot: f64) -> ArcLocal {
+        self.locate_warm(x, y, x_dot, y_dot, &mut WarmStart::default(), 0.0)
+    }
+
+    /// [`Fillet::locate`] for a vehicle followed step by step: the projection on a spiral starts where the
+    /// previous one, `dt` seconds earlier and kept in `warm`, has moved at its rate (one or two Newton
+    /// steps instead of three or four), and `warm` is updated. The same projection to round-off.
+    pub fn locate_warm(&self, x: f64, y: f64, x_dot: f64, y_dot: f64, warm: &mut WarmStart, dt: f64) -> ArcLocal {
         let side = self.turn.signum();
         let abs_turn = self.turn.abs();
         let (ci, si) = self.dir_in;
@@ -542,6 +609,8 @@ impl Fillet {
         let arc_half = 0.5 * (abs_turn - p1 - p2).max(0.0);
         // (arclength from the first tangent point, tangent angle, curvature, inward offset, unit tangent
         // (cos, sin) of the tangent angle), entry frame.
+        // (Which spiral the projection is on, if one: for the warm start.)
+        let mut spiral = None;
         let (s, heading, kappa, y_in, (ct, st)) = if d <= 0.0 {
             (0.0, 0.0, 0.0, 0.0, (1.0, 0.0))
         } else if from_mid.abs() <= arc_half || (from_mid < 0.0 && self.shared.0) || (from_mid > 0.0 && self.shared.1) {
@@ -551,14 +620,16 @@ impl Fillet {
             let s = self.transition + self.radius * (heading - p1);
             (s, heading, 1.0 / self.radius, self.radius - d, (-ry / d, rx / d))
         } else if from_mid < 0.0 {
-            let e = project_on_spiral(&self.entry, q);
+            let e = project_on_spiral(&self.entry, q, WarmStart::predict(warm.entry, dt));
+            spiral = Some((false, e.sigma));
             (e.sigma, e.phi, e.kappa, e.y_in, e.tangent)
         } else {
             // The exit frame: x back along the outgoing leg, y towards the inside of the turn.
             let (ex, ey) = (q.0 - self.exit_origin.0, q.1 - self.exit_origin.1);
             let (ox, oy) = self.exit_dir;
             let back = (-(ex * ox + ey * oy), -ex * oy + ey * ox);
-            let e = project_on_spiral(&self.exit, back);
+            let e = project_on_spiral(&self.exit, back, WarmStart::predict(warm.exit, dt));
+            spiral = Some((true, e.sigma));
             // The forward tangent is minus the backward one mapped back: t_b.x t_out - t_b.y n_out.
             let (tx, ty) = e.tangent;
             let t = (tx * ox + ty * oy, tx * oy - ty * ox);
@@ -569,6 +640,12 @@ impl Fillet {
         let y_in_dot = -q_dot.0 * st + q_dot.1 * ct;
         let den = 1.0 - kappa * y_in;
         let heading_dot = if den > 0.0 { kappa * along / den } else { 0.0 };
+        // The projection's own rate along the spiral it is on (the exit spiral's arclength runs back).
+        match spiral {
+            Some((false, sigma)) => warm.entry = (sigma, if den > 0.0 { along / den } else { 0.0 }),
+            Some((true, sigma)) => warm.exit = (sigma, if den > 0.0 { -along / den } else { 0.0 }),
+            None => {}
+        }
         ArcLocal {
             fraction: if total > 0.0 { s / total } else { 0.0 },
             psi_p: wrap_angle(self.psi_in + side * heading),

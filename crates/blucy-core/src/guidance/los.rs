@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{non_negative, positive, Error, Result};
 use crate::guidance::drift::{Drift, DriftInput, DriftParams, DriftState};
-use crate::guidance::fillet::{ArcLocal, Fillet};
+use crate::guidance::fillet::{ArcLocal, Fillet, WarmStart};
 use crate::guidance::path::{Path, Segment};
 use crate::guidance::wrap_angle;
 use crate::math::{atan, cos, exp, sat, sin, sqrt};
@@ -392,6 +392,8 @@ pub struct LosGuidance<W> {
     fillet: Option<Fillet>,
     /// Whether the vehicle is on that fillet's turn (spirals and arc).
     on_arc: bool,
+    /// The previous step's projections on that fillet's spirals, where the next ones start.
+    warm: WarmStart,
 }
 
 /// Vehicle position relative to one segment, in that segment's path frame.
@@ -509,6 +511,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
             x_r_dot: Vector3::zeros(),
             fillet: None,
             on_arc: false,
+            warm: WarmStart::default(),
         })
     }
 
@@ -530,6 +533,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
         self.x_r_dot = Vector3::zeros();
         self.fillet = None;
         self.on_arc = false;
+        self.warm = WarmStart::default();
     }
 
     /// The fillet at waypoint `corner` when the legs are joined by fillet turns.
@@ -638,6 +642,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
                 if first {
                     self.on_arc = false;
                     self.fillet = self.fillet_at(self.segment + 1);
+                    self.warm = WarmStart::default();
                 }
                 // Switch on the vehicle's along-track progress or its entering the circle of acceptance; with
                 // a fillet at the segment's end, enter the arc at its first tangent point and leave it for
@@ -649,7 +654,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
                             self.on_arc = false;
                             continue;
                         };
-                        let a = f.locate(x, y, x_dot, y_dot);
+                        let a = f.locate_warm(x, y, x_dot, y_dot, &mut self.warm, if dt_ok { dt } else { 0.0 });
                         if a.fraction < 1.0 {
                             arc = Some(a);
                             break;
@@ -676,6 +681,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
                     seg = next;
                     loc = local(&seg, x, y);
                     self.fillet = self.fillet_at(self.segment + 1);
+                    self.warm = WarmStart::default();
                     switched = true;
                 }
                 if let (Some(a), Some(f)) = (arc, self.fillet.as_ref()) {
