@@ -34,7 +34,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::math::{asin, atan2, cos, exp, sin, sqrt, tan};
+use crate::guidance::atan::atan2;
+use crate::math::{asin, cos, exp, sin, sqrt, tan};
 
 /// Which drift compensation the LOS guidance uses (see the module documentation).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

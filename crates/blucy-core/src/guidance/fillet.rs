@@ -49,9 +49,10 @@
 //! sigma_dot`, `y_in_dot = p_dot . n`, with `y_in` the offset towards the inside and `n` the inward
 //! normal.
 
+use crate::guidance::atan::atan2;
 use crate::guidance::path::Path;
 use crate::guidance::wrap_angle;
-use crate::math::{atan2, cos, sin, sqrt, ssa};
+use crate::math::{cos, sin, sqrt, ssa};
 
 /// Course changes smaller than this [rad] get no fillet (the legs are collinear).
 pub const MIN_TURN: f64 = 1e-6;

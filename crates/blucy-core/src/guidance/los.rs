@@ -22,11 +22,12 @@ use nalgebra::{Vector3, Vector6};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{non_negative, positive, Error, Result};
+use crate::guidance::atan::atan;
 use crate::guidance::drift::{Drift, DriftInput, DriftParams, DriftState};
 use crate::guidance::fillet::{ArcLocal, Fillet, WarmStart};
 use crate::guidance::path::{Path, Segment};
 use crate::guidance::wrap_angle;
-use crate::math::{atan, cos, exp, sat, sin, sqrt};
+use crate::math::{cos, exp, sat, sin, sqrt};
 
 /// The shortest look-ahead distance `Delta` accepted [m] (eqs 16 and 20 divide by `Delta^2 + y_e^2`).
 pub const MIN_LOOKAHEAD: f64 = 1e-3;

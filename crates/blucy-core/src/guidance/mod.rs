@@ -1,5 +1,6 @@
 //! Guidance: the waypoint path and line-of-sight look-ahead guidance (eqs 8-20).
 
+pub(crate) mod atan;
 pub mod drift;
 pub mod fillet;
 pub mod los;
