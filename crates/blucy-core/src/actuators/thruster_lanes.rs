@@ -57,66 +57,52 @@ fn horner_lanes<const L: usize>(c: &[Packed; L], j: &Packed) -> Packed {
     p
 }
 
-/// Which products of the inflow and the wrench [`ThrusterLanes`] evaluates, chosen in
-/// [`ThrusterLanes::new`] from the zeros the thrusters' axes actually have.
+/// Which products of the inflow and the wrench [`ThrusterLanes`] evaluates: per pack, the coefficients
+/// that are not exactly zero, found in [`ThrusterLanes::new`] from the thrusters' parameters (any
+/// vehicle). Bit `3 k + p` of `inflow`: entry `k` of the inflow axes is non-zero in pack `p` (thrusters
+/// `2p`, `2p + 1`); bit `3 i + q` of `wrench` and `reaction`: thruster `i`'s unit wrench and shaft-torque
+/// reaction are non-zero in pack `q` of `tau` (entries `2q`, `2q + 1`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Layout {
-    /// All of them (any thruster arrangement).
-    General,
-    /// Blucy's arrangement (docs/vehicle.md): the pair `(0, 1)` thrusting along `x` from `z = 0`, `(2, 3)`
-    /// along `z` and `(4, 5)` along `y` from `y = z = 0`. Then the pairs' inflow axes `(1 - w) [e; l x e]`
-    /// are zero but in `(u, r)`, `(w, q)` and `(v, r)`, the unit wrenches `[e; l x e]` but in `(X, N)`,
-    /// `(Z, M)` and `(Y, N)`, and the shaft-torque reactions but in `K`, `N` and `M`: every product with
-    /// an entry outside these is left out (the entries are checked to be zero, not assumed).
-    Blucy,
+struct Sparsity {
+    inflow: u32,
+    wrench: u32,
+    reaction: u32,
 }
 
-impl Layout {
-    /// `INFLOW[k][p]`: whether entry `k` of the inflow axes may be non-zero in pack `p` (thrusters
-    /// `2p`, `2p + 1`) with [`Layout::Blucy`].
-    const INFLOW: [[bool; 3]; 6] = [
-        [true, false, false],
-        [false, false, true],
-        [false, true, false],
-        [false, false, false],
-        [false, true, false],
-        [true, false, true],
-    ];
-    /// `WRENCH[i][q]`: whether pack `q` of `tau` (entries `2q`, `2q + 1`) may be non-zero in the unit
-    /// wrench of thruster `i` with [`Layout::Blucy`]: `(X, N)` for the surge and lateral pairs' `X` or
-    /// `Y` and `N`, `(Z, M)` for the vertical pair's `Z`, `K` and `M`.
-    const WRENCH: [[bool; 3]; N_THRUSTERS] = [
-        [true, false, true],
-        [true, false, true],
-        [false, true, true],
-        [false, true, true],
-        [true, false, true],
-        [true, false, true],
-    ];
-    /// `REACTION[i][q]`: the same for the shaft-torque reaction of thruster `i` (`K`, `N`, `M` for the
-    /// surge, vertical and lateral pairs).
-    const REACTION: [[bool; 3]; N_THRUSTERS] = [
-        [false, true, false],
-        [false, true, false],
-        [false, false, true],
-        [false, false, true],
-        [false, false, true],
-        [false, false, true],
-    ];
+impl Sparsity {
+    /// Every product (no zero skipped): what the tests compare against.
+    #[cfg(test)]
+    const FULL: Self = Self { inflow: (1 << 18) - 1, wrench: (1 << 18) - 1, reaction: (1 << 18) - 1 };
+    /// Blucy's arrangement (docs/vehicle.md): the pair `(0, 1)` thrusting along `x` from `z = 0`, `(2, 3)`
+    /// along `z` and `(4, 5)` along `y` from `y = z = 0`. Its inflow axes `(1 - w) [e; l x e]` are
+    /// non-zero in `(u, r)`, `(w, q)` and `(v, r)` only, the unit wrenches `[e; l x e]` in `(X, N)`,
+    /// `(Z, M)` and `(Y, N)`, the reactions in `K`, `N` and `M`. The evaluation is compiled for this
+    /// pattern as a constant (straight-line code without the skipped products); any other pattern is
+    /// evaluated with a test per product.
+    const BLUCY: Self = Self {
+        // (k, p): (u, 0), (v, 2), (w, 1), (q, 1), (r, 0), (r, 2).
+        inflow: 1 << 0 | 1 << 5 | 1 << 7 | 1 << 13 | 1 << 15 | 1 << 17,
+        // (i, q): the surge and lateral thrusters in packs 0 and 2, the vertical ones in 1 and 2.
+        wrench: 0b101 | 0b101 << 3 | 0b110 << 6 | 0b110 << 9 | 0b101 << 12 | 0b101 << 15,
+        // K (pack 1) for the surge pair, N (pack 2) for the vertical pair, M (pack 2) for the lateral one.
+        reaction: 0b010 | 0b010 << 3 | 0b100 << 6 | 0b100 << 9 | 0b100 << 12 | 0b100 << 15,
+    };
 
-    /// [`Layout::Blucy`] when every entry outside its pattern is zero (either sign), else
-    /// [`Layout::General`].
+    /// The pattern of the packed coefficients: a bit for every pack with a lane that is not zero (either
+    /// sign).
     fn of(inflow: &[Packed; 6], unit_wrench: &[Packed; N_THRUSTERS], reaction: &[Packed; N_THRUSTERS]) -> Self {
-        let zero = |v: &f64x2| v.to_array() == [0.0; 2];
-        let fits = |coefficients: &Packed, used: &[bool; 3]| coefficients.iter().zip(used).all(|(v, &u)| u || zero(v));
-        let inflow_fits = inflow.iter().zip(&Self::INFLOW).all(|(row, used)| fits(row, used));
-        let wrench_fits = unit_wrench.iter().zip(&Self::WRENCH).all(|(u, used)| fits(u, used))
-            && reaction.iter().zip(&Self::REACTION).all(|(r, used)| fits(r, used));
-        if inflow_fits && wrench_fits {
-            Self::Blucy
-        } else {
-            Self::General
-        }
+        let bits = |rows: &[Packed]| {
+            let mut mask = 0;
+            for (r, row) in rows.iter().enumerate() {
+                for (p, v) in row.iter().enumerate() {
+                    if v.to_array() != [0.0; 2] {
+                        mask |= 1 << (3 * r + p);
+                    }
+                }
+            }
+            mask
+        };
+        Self { inflow: bits(inflow), wrench: bits(unit_wrench), reaction: bits(reaction) }
     }
 }
 
@@ -145,7 +131,7 @@ pub struct ThrusterLanes {
     /// `reaction[i]`: `[0; spin_i e_i]` (the shaft-torque reaction per unit torque, eq 5), packed alike.
     reaction: [Packed; N_THRUSTERS],
     /// Which of the inflow's and the wrench's products are evaluated.
-    layout: Layout,
+    sparsity: Sparsity,
 }
 
 // The per-stage passes are forced inline: the release profile (thin LTO) left them out of line, passing the
@@ -174,7 +160,7 @@ impl ThrusterLanes {
             packed6(Vector6::new(0.0, 0.0, 0.0, a.x, a.y, a.z))
         });
         Self {
-            layout: Layout::of(&inflow, &unit_wrench, &reaction),
+            sparsity: Sparsity::of(&inflow, &unit_wrench, &reaction),
             inflow,
             diameter: lane(&Thruster::diameter),
             j_zero: lane(&Thruster::j_zero),
@@ -191,24 +177,30 @@ impl ThrusterLanes {
     /// The axial inflow `V_a,i = (1 - w_i) [e_i; l_i × e_i] . nu_r` of every thruster
     /// ([`Thruster::inflow`], the dot product summed in the same order).
     ///
-    /// With [`Layout::Blucy`] the products with the axes' zero entries are left out: a sum that starts
-    /// from `+0` is never `-0`, and adding `±0` to it changes nothing, so for a finite `nu_r` the result
-    /// is the full sum's to the last bit (tested). (A non-finite entry of `nu_r` reaches only the
-    /// thrusters whose axes have it, not every thruster through `0 x inf`; the state is not finite then
-    /// either way.)
+    /// The products with the axes' zero entries ([`Sparsity`]) are left out: a sum that starts from `+0`
+    /// is never `-0`, and adding `±0` to it changes nothing, so for a finite `nu_r` the result is the full
+    /// sum's to the last bit (tested). (A non-finite entry of `nu_r` reaches only the thrusters whose axes
+    /// have it, not every thruster through `0 x inf`; the state is not finite then either way.)
     #[inline(always)]
     fn inflow(&self, nu_r: &[f64; 6]) -> Packed {
-        if self.layout == Layout::Blucy {
-            // Nonzero: (u, r) for the surge pair, (w, q) for the vertical pair, (v, r) for the lateral pair.
-            let [a0, a1, a2, _, a4, a5] = &self.inflow;
-            let [n0, n1, n2, _, n4, n5] = nu_r.map(f64x2::splat);
-            let z = f64x2::ZERO;
-            return [(z + a0[0] * n0) + a5[0] * n5, (z + a2[1] * n2) + a4[1] * n4, (z + a1[2] * n1) + a5[2] * n5];
+        if self.sparsity.inflow == Sparsity::BLUCY.inflow {
+            return self.inflow_masked(Sparsity::BLUCY.inflow, nu_r);
         }
+        self.inflow_masked(self.sparsity.inflow, nu_r)
+    }
+
+    /// [`ThrusterLanes::inflow`] with the products of the bits of `mask` ([`Sparsity::inflow`]); a
+    /// constant `mask` compiles to the products it keeps.
+    #[inline(always)]
+    fn inflow_masked(&self, mask: u32, nu_r: &[f64; 6]) -> Packed {
         let mut va = [f64x2::ZERO; 3];
-        for (axis, &nk) in self.inflow.iter().zip(nu_r) {
+        for (k, (axis, &nk)) in self.inflow.iter().zip(nu_r).enumerate() {
             let n = f64x2::splat(nk);
-            va = zip_with(&va, axis, |v, a| v + a * n);
+            for (p, (v, &a)) in va.iter_mut().zip(axis).enumerate() {
+                if mask >> (3 * k + p) & 1 != 0 {
+                    *v += a * n;
+                }
+            }
         }
         va
     }
@@ -259,35 +251,44 @@ impl ThrusterLanes {
         self.wrench_packed(thrust, torque)
     }
 
-    /// [`ThrusterLanes::wrench`] with the six entries of `tau` as the packed accumulators; with
-    /// [`Layout::Blucy`] without the products with zero entries (the same bits for finite thrust and
-    /// torque, as in [`ThrusterLanes::inflow`]).
+    /// [`ThrusterLanes::wrench`] with the six entries of `tau` as the packed accumulators, without the
+    /// products with zero entries ([`Sparsity`]; the same bits for finite thrust and torque, as in
+    /// [`ThrusterLanes::inflow`]).
     #[inline(always)]
     fn wrench_packed(&self, thrust: &Lanes, torque: &Lanes) -> [f64; 6] {
-        if self.layout == Layout::Blucy {
-            let [u0, u1, u2, u3, u4, u5] = &self.unit_wrench;
-            let [r0, r1, r2, r3, r4, r5] = &self.reaction;
-            let [t0, t1, t2, t3, t4, t5] = thrust.map(f64x2::splat);
-            let [q0, q1, q2, q3, q4, q5] = torque.map(f64x2::splat);
-            let z = f64x2::ZERO;
-            // (X, Y) from the surge and lateral pairs, (Z, K) from the vertical pair, (M, N) from all.
-            let tau_xy = (((z + u0[0] * t0) + u1[0] * t1) + u4[0] * t4) + u5[0] * t5;
-            let tau_zk = (z + u2[1] * t2) + u3[1] * t3;
-            let tau_mn = (((((z + u0[2] * t0) + u1[2] * t1) + u2[2] * t2) + u3[2] * t3) + u4[2] * t4) + u5[2] * t5;
-            // The reactions: K from the surge pair, N from the vertical pair, M from the lateral pair.
-            let reaction_zk = (z + r0[1] * q0) + r1[1] * q1;
-            let reaction_mn = (((z + r2[2] * q2) + r3[2] * q3) + r4[2] * q4) + r5[2] * q5;
-            // No reaction in (X, Y): `tau_xy - 0` is `tau_xy` (never -0, summed from +0).
-            return unpack(&[tau_xy, tau_zk - reaction_zk, tau_mn - reaction_mn]);
+        let Sparsity { wrench, reaction, .. } = self.sparsity;
+        if (wrench, reaction) == (Sparsity::BLUCY.wrench, Sparsity::BLUCY.reaction) {
+            return self.wrench_masked(Sparsity::BLUCY.wrench, Sparsity::BLUCY.reaction, thrust, torque);
         }
+        self.wrench_masked(wrench, reaction, thrust, torque)
+    }
+
+    /// [`ThrusterLanes::wrench_packed`] with the products of the bits of `wrench` and `reaction`
+    /// ([`Sparsity`]); constant masks compile to the products they keep. A pack without any reaction is
+    /// `tau` as summed (`tau - 0` is `tau`: never `-0`, summed from `+0`).
+    #[inline(always)]
+    fn wrench_masked(&self, wrench: u32, reaction: u32, thrust: &Lanes, torque: &Lanes) -> [f64; 6] {
         let mut tau = [f64x2::ZERO; 3];
-        let mut reaction = [f64x2::ZERO; 3];
-        for (((u, r), &t), &q) in self.unit_wrench.iter().zip(&self.reaction).zip(thrust).zip(torque) {
+        let mut react = [f64x2::ZERO; 3];
+        for (i, (((u, r), &t), &q)) in self.unit_wrench.iter().zip(&self.reaction).zip(thrust).zip(torque).enumerate() {
             let (t, q) = (f64x2::splat(t), f64x2::splat(q));
-            tau = zip_with(&tau, u, |acc, u| acc + u * t);
-            reaction = zip_with(&reaction, r, |acc, r| acc + r * q);
+            for (p, (acc, &u)) in tau.iter_mut().zip(u).enumerate() {
+                if wrench >> (3 * i + p) & 1 != 0 {
+                    *acc += u * t;
+                }
+            }
+            for (p, (acc, &r)) in react.iter_mut().zip(r).enumerate() {
+                if reaction >> (3 * i + p) & 1 != 0 {
+                    *acc += r * q;
+                }
+            }
         }
-        unpack(&zip_with(&tau, &reaction, |t, r| t - r))
+        let mut out = [f64x2::ZERO; 3];
+        for (p, ((o, &t), &r)) in out.iter_mut().zip(&tau).zip(&react).enumerate() {
+            // The thrusters' bits of pack p: 0o111111 << p.
+            *o = if reaction & (0o111_111 << p) == 0 { t } else { t - r };
+        }
+        unpack(&out)
     }
 
     /// The generalised force alone, `tau` of [`ThrusterLanes::wrench`] at the thrust and torque of
@@ -372,23 +373,37 @@ mod tests {
     }
 
     #[test]
-    fn the_blucy_layout_is_taken_where_it_holds_and_gives_the_general_bits() {
+    fn the_sparsity_follows_the_layout_and_gives_the_full_bits() {
         let p = VehicleParams::blucy_default();
-        let lanes = ThrusterLanes::new(ThrusterSet::new(&p).thrusters());
-        assert_eq!(lanes.layout, Layout::Blucy);
-        let general = ThrusterLanes { layout: Layout::General, ..lanes.clone() };
-        // A vertical thruster off the centre line (l_y != 0) adds a roll arm: the general products.
+        let blucy = ThrusterLanes::new(ThrusterSet::new(&p).thrusters());
+        assert_eq!(blucy.sparsity, Sparsity::BLUCY);
+        // A vertical thruster off the centre line (l_y != 0) adds a roll-rate inflow (one more product, the
+        // rest still skipped) and a roll arm (in the pack it already had).
         let mut moved = p.clone();
         moved.thrusters[2].position[1] = 0.05;
-        assert_eq!(ThrusterLanes::new(ThrusterSet::new(&moved).thrusters()).layout, Layout::General);
+        let moved = ThrusterLanes::new(ThrusterSet::new(&moved).thrusters());
+        assert_eq!(moved.sparsity.wrench, Sparsity::BLUCY.wrench);
+        assert_eq!(moved.sparsity.inflow, Sparsity::BLUCY.inflow | 1 << 10);
+        assert_eq!(moved.sparsity.reaction, Sparsity::BLUCY.reaction);
         // A surge thruster pitched down adds a heave component.
         let mut pitched = p;
         pitched.thrusters[0].direction = [1.0, 0.0, 0.1];
-        assert_eq!(ThrusterLanes::new(ThrusterSet::new(&pitched).thrusters()).layout, Layout::General);
+        let pitched = ThrusterLanes::new(ThrusterSet::new(&pitched).thrusters());
+        assert_ne!(pitched.sparsity, Sparsity::BLUCY);
+        assert_ne!(pitched.sparsity, Sparsity::FULL);
         let (nus, rpms) = cases();
         let wet = [1.0, 0.5, 0.0, 1.0, 0.25, 1.0];
+        for lanes in [blucy, moved, pitched] {
+            let general = ThrusterLanes { sparsity: Sparsity::FULL, ..lanes.clone() };
+            check_against(&lanes, &general, &nus, &rpms, &wet);
+        }
+    }
+
+    /// `lanes` gives the bits of `general` (the same coefficients with every product).
+    fn check_against(lanes: &ThrusterLanes, general: &ThrusterLanes, nus: &[[f64; 6]], rpms: &[Lanes], wet: &Lanes) {
+        let wet = *wet;
         for nu in nus.iter().chain(&[[-0.0, 0.0, -0.0, 0.0, -0.0, -0.0], [1e-300, -2e5, 7.0, -1e-9, 0.3, -0.0]]) {
-            for rpm in &rpms {
+            for rpm in rpms {
                 let (a, b) = (lanes.thrust_torque(rpm, nu, &wet), general.thrust_torque(rpm, nu, &wet));
                 assert_eq!(
                     (a.0.map(f64::to_bits), a.1.map(f64::to_bits)),
