@@ -432,7 +432,8 @@ impl Allocator {
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
     fn allocate_here<L: Lanes>(&self, l: L, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>) -> Allocation {
-        if !tau_cmd.iter().all(|x| x.is_finite()) {
+        // Any of `X`, `Z`, `N` infinite or NaN, the three tested side by side.
+        if l.bits(l.not_finite(l.load([tau_cmd.x, tau_cmd.y, tau_cmd.z, 0.0]))) != 0 {
             return Allocation::idle();
         }
         // The number of lane groups known to the compiler: one for up to four allocated thrusters.
