@@ -78,4 +78,7 @@ pub mod toml_shape;
 #[cfg(feature = "std")]
 pub mod trials;
 
+#[cfg(test)]
+mod test_util;
+
 pub use error::{Error, Result};

@@ -105,6 +105,7 @@ pub(crate) fn exp_tanh<L: Lanes>(l: L, exp_args: [f64; 4], [t0, t1, t2]: [f64; 3
 mod tests {
     use super::super::lanes::Sse2;
     use super::*;
+    use crate::test_util::ulps;
     use wide::f64x4;
 
     fn exp(x: f64x4) -> f64x4 {
@@ -113,20 +114,6 @@ mod tests {
 
     fn tanh(x: f64x4) -> f64x4 {
         super::tanh(Sse2, x)
-    }
-
-    /// Distance in units in the last place between two finite doubles of the same sign (or zeros).
-    fn ulps(a: f64, b: f64) -> u64 {
-        // The doubles in order, mapped onto the unsigned integers (both zeros to the same one).
-        let key = |x: f64| {
-            let (b, top) = (x.to_bits(), 1_u64 << 63);
-            if b & top == 0 {
-                top + b
-            } else {
-                top - (b & !top)
-            }
-        };
-        key(a).abs_diff(key(b))
     }
 
     fn lanes(f: fn(f64x4) -> f64x4, x: f64) -> f64 {

@@ -127,24 +127,7 @@ pub(crate) fn sin_cos3_on<L: Lanes>(l: L, x: [f64; 3]) -> ([f64; 3], [f64; 3]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The distance in units in the last place between two doubles (0 for equal values, both NaN
-    /// included).
-    fn ulps(a: f64, b: f64) -> u64 {
-        if a == b || (a.is_nan() && b.is_nan()) {
-            return 0;
-        }
-        // The bits as an order-preserving unsigned key (negatives reversed below the positives).
-        let key = |x: f64| {
-            let bits = x.to_bits();
-            if bits >> 63 == 1 {
-                !bits
-            } else {
-                bits | (1 << 63)
-            }
-        };
-        key(a).abs_diff(key(b))
-    }
+    use crate::test_util::{ulps, unit, xorshift};
 
     fn check(x: [f64; 3]) {
         let (s, c) = sin_cos3(x);
@@ -190,14 +173,7 @@ mod tests {
 
     #[test]
     fn wide_ranges_stay_within_one_ulp() {
-        let mut state = 0x2545_F491_4F6C_DD1D_u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        let unit = |u: u64| (u >> 11) as f64 / (1u64 << 53) as f64;
+        let mut next = xorshift(0x2545_F491_4F6C_DD1D);
         for _ in 0..20_000 {
             let (a, b, c) = (next(), next(), next());
             // An attitude, a medium argument up to 2^20 and beyond it, a magnitude from 2^-60 to 2^40.
@@ -213,14 +189,7 @@ mod tests {
     fn avx2_gives_the_bits_of_sse2() {
         let Some(v3) = pulp::x86::V3::try_new() else { return };
         let bits = |(s, c): ([f64; 3], [f64; 3])| (s.map(f64::to_bits), c.map(f64::to_bits));
-        let mut state = 0x9E37_79B9_7F4A_7C15_u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        let unit = |u: u64| (u >> 11) as f64 / (1u64 << 53) as f64;
+        let mut next = xorshift(0x9E37_79B9_7F4A_7C15);
         for k in 0..20_000 {
             let (a, b, c) = (next(), next(), next());
             let x = match k % 4 {
