@@ -155,11 +155,11 @@ metrics_struct! {
     rpm_chatter: "rpm",
 }
 
+/// An RMS accumulator with the running maximum of `|x|`.
 #[derive(Default, Clone, Copy)]
 struct Acc {
-    sum2: f64,
+    rms: Rms,
     max: f64,
-    n: usize,
 }
 
 /// The larger of a running maximum `m` (never NaN: every maximum here starts at 0) and `x`, `m` when `x`
@@ -175,19 +175,14 @@ fn fmax(m: f64, x: f64) -> f64 {
 
 impl Acc {
     fn add(&mut self, x: f64) {
-        self.sum2 += x * x;
+        self.rms.add(x);
         self.max = fmax(self.max, x.abs());
-        self.n += 1;
     }
     fn rms(&self) -> f64 {
-        if self.n == 0 {
-            f64::NAN
-        } else {
-            (self.sum2 / self.n as f64).sqrt()
-        }
+        self.rms.rms()
     }
     fn max(&self) -> f64 {
-        if self.n == 0 {
+        if self.rms.n == 0 {
             f64::NAN
         } else {
             self.max
@@ -195,8 +190,8 @@ impl Acc {
     }
 }
 
-/// An RMS accumulator without the maximum (for the metrics that report only the RMS): the same sum of
-/// squares and count as [`Acc`].
+/// An RMS accumulator: the sum of squares and the count (alone for the metrics that report only the RMS,
+/// inside [`Acc`] for those that report the maximum too).
 #[derive(Default, Clone, Copy)]
 struct Rms {
     sum2: f64,
