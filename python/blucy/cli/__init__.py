@@ -115,6 +115,7 @@ def _started(command: Callable[..., Any]) -> Callable[..., Any]:
         _startup.command_started()
         return command(*args, **kwargs)
 
+    run._blucy_started = True  # type: ignore[attr-defined]
     return run
 
 
@@ -124,7 +125,8 @@ def _quiet_until_started(group: typer.Typer) -> None:
     Until then (the arguments are being parsed) Ctrl-C exits 130 with one line (``blucy._startup``).
     """
     for info in group.registered_commands:
-        if info.callback is not None and not hasattr(info.callback, "__wrapped__"):
+        # A group's commands are the module's own objects: wrapped once, whichever application reaches them.
+        if info.callback is not None and not getattr(info.callback, "_blucy_started", False):
             info.callback = _started(info.callback)
     for sub in group.registered_groups:
         if sub.typer_instance is not None:
