@@ -18,6 +18,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from blucy.plot_events import describe, mark_plan, mark_times
+from blucy.plot_layout import GridLayout
 
 if TYPE_CHECKING:
     from blucy.mission import Mission
@@ -108,7 +109,8 @@ def _thin_runs(fn: Callable[..., Figure]) -> Callable[..., Figure]:
 
 
 def _figure(width: float, height: float) -> Figure:
-    fig = Figure(figsize=(width, height), layout="constrained")
+    """A figure on an Agg canvas, laid out by :class:`blucy.plot_layout.GridLayout` when it is drawn."""
+    fig = Figure(figsize=(width, height), layout=GridLayout())
     FigureCanvasAgg(fig)
     return fig
 
