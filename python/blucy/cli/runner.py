@@ -235,11 +235,14 @@ def _write_outputs(
     The figures are rendered by worker processes (:func:`blucy.figure_files.write_figures`) while this
     process writes the logs (the CSV formatting runs without the GIL).
     """
-    from blucy.figure_files import FigureWriter
-
     logs: list[Path] = []
-    # The figure workers are forked first, before the progress display starts its refresh thread.
-    writer = FigureWriter([(out_dir / f"{name}.png", make) for name, make in plots]) if plots else None
+    # The figure workers are forked first, before the progress display starts its refresh thread (their
+    # module, with multiprocessing's, is imported only when there are figures to draw).
+    writer = None
+    if plots:
+        from blucy.figure_files import FigureWriter
+
+        writer = FigureWriter([(out_dir / f"{name}.png", make) for name, make in plots])
     try:
         figures = _write_with_progress(out_dir, results, mission, vehicle, writer, logs, quiet, len(plots))
     except BaseException:

@@ -1,0 +1,50 @@
+"""A command imports what it uses: ``blucy simulate --no-plots`` loads neither matplotlib nor the figure
+workers' multiprocessing, nor another command's module; with figures it loads matplotlib."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+_PROBE = """
+import json, sys
+from blucy.cli import main
+sys.argv = ["blucy", *sys.argv[1:]]
+try:
+    main()
+except SystemExit as stop:
+    code = stop.code
+else:
+    code = 0
+print(json.dumps({"code": code, "modules": sorted(sys.modules)}), file=sys.__stderr__)
+"""
+
+_OTHER_COMMANDS = ("blucy.cli.compare", "blucy.cli.bench", "blucy.cli.montecarlo", "blucy.cli.campaign")
+
+
+def _modules(tmp_path: Path, *args: str) -> set[str]:
+    out = subprocess.run(
+        [sys.executable, "-c", _PROBE, *args, "--out", str(tmp_path / "out"), "--duration", "5"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    report = json.loads(out.stderr.strip().splitlines()[-1])
+    assert report["code"] in (0, 4), out.stderr  # 4: the short run reached its time limit
+    return set(report["modules"])
+
+
+def test_simulate_without_figures_imports_no_plotting(tmp_path):
+    mods = _modules(tmp_path, "simulate", "--no-plots")
+    assert "blucy.cli.simulate" in mods and "blucy.export" in mods  # it ran and wrote its maps
+    for name in ("matplotlib", "multiprocessing", "blucy.figure_files", "blucy.plots", *_OTHER_COMMANDS):
+        assert name not in mods, name
+
+
+def test_simulate_with_figures_imports_matplotlib(tmp_path):
+    mods = _modules(tmp_path, "simulate")
+    assert {"matplotlib", "blucy.plots", "blucy.plot_layout", "blucy.figure_files"} <= mods
+    assert not mods & set(_OTHER_COMMANDS)
