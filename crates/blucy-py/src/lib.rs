@@ -19,6 +19,13 @@ mod vehicle;
 
 use pyo3::prelude::*;
 
+/// The extension's own allocations (the simulation logs, handed to numpy without a copy, and freed by
+/// this allocator when the arrays die) come from mimalloc, which keeps the memory of freed logs for the
+/// next run instead of returning it to the system: with the platform's allocator each run's ~15 MB of
+/// fresh log columns were faulted in and zeroed page by page again.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// The extension module `blucy._core`.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
