@@ -76,9 +76,9 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::lanes::{Lanes, Sse2};
-use super::rbf::{ExpArgs, RbfBasis, RbfConfig, MAX_NODES};
-use super::vexp::exp_tanh;
-use super::{active_mask, actuated, ControlInput, ControlOutput, Controller};
+use super::rbf::{RbfBasis, RbfConfig, MAX_NODES};
+use super::vexp::tanh;
+use super::{ControlInput, ControlOutput, Controller};
 use crate::error::{each, non_negative, positive, Result};
 use crate::math::sqrt;
 use crate::model::design::DesignModel;
@@ -194,7 +194,26 @@ impl NaismcConfig {
     }
 }
 
-/// The NAISMC controller state (fixed capacity: no heap).
+/// Four lanes holding the three channels `[u, w, r]` and, in the fourth, a copy of the third (a real
+/// value rather than a zero, which an AVX2 build may load with an instruction valgrind 3.19 cannot decode).
+type Quad = [f64; 4];
+
+/// The channels of `v` as a [`Quad`].
+#[inline]
+fn quad3(v: [f64; 3]) -> Quad {
+    let [a, b, c] = v;
+    [a, b, c, c]
+}
+
+/// The three channels of a [`Quad`].
+#[inline]
+fn vec3(q: Quad) -> Vector3<f64> {
+    let [a, b, c, _] = q;
+    Vector3::new(a, b, c)
+}
+
+/// The NAISMC controller state (fixed capacity: no heap). Every per-channel quantity is a [`Quad`], so
+/// that the per-axis work of one update is a sequence of four-lane operations ([`Lanes`]).
 #[derive(Clone, Debug)]
 pub struct Naismc {
     cfg: NaismcConfig,
@@ -203,32 +222,40 @@ pub struct Naismc {
     /// Number of network nodes in use.
     n: usize,
     /// `g = [1/m11, 1/m33, 1/m66]` and its inverse `[m11, m33, m66]`.
-    g: Vector3<f64>,
-    g_inv: Vector3<f64>,
-    lambda1: Vector3<f64>,
-    k1: Vector3<f64>,
-    lambda2: Vector3<f64>,
-    k0: Vector3<f64>,
+    g: Quad,
+    g_inv: Quad,
+    lambda1: Quad,
+    k1: Quad,
+    lambda2: Quad,
+    k0: Quad,
     /// `K_E`, zero in FEL mode.
-    k_e: Vector3<f64>,
-    k_d: Vector3<f64>,
-    inv_eps: Vector3<f64>,
+    k_e: Quad,
+    k_d: Quad,
+    inv_eps: Quad,
+    /// The projection's upper bounds `d_max` (0: none).
+    d_max: Quad,
+    /// `f(X)` of eq 22 per channel: the linear and quadratic damping `[d_u, d_w, d_r]`, the masses
+    /// `[m11, m33, m66]`, and the Coriolis factors `m22` (surge) and `m11 - m22` (yaw).
+    f_lin: Quad,
+    f_quad: Quad,
+    m22: f64,
+    m11_m22: f64,
     /// Network weights `W_hat` (`L x 3`), stored by column (channel) so that eqs 26 and 33 are
     /// contiguous dot products and scaled additions.
     w: [[f64; MAX_NODES]; 3],
     /// Basis values of the last update.
     mu: [f64; MAX_NODES],
-    d_hat: Vector3<f64>,
-    int_e: Vector3<f64>,
-    x_hat: Vector3<f64>,
-    int_e0: Vector3<f64>,
+    d_hat: Quad,
+    int_e: Quad,
+    x_hat: Quad,
+    int_e0: Quad,
     /// Column scales `s_c` of `W_hat,c = s_c V_c` (`w` holds `V`).
-    w_scale: [f64; 3],
+    w_scale: Quad,
     /// Squared column norms of `W_hat`, maintained incrementally (see `network_step`).
-    col_norm2: [f64; 3],
+    col_norm2: Quad,
     updates_since_resync: u32,
     /// Estimator rate without `g tau`, stored for the next Euler step (see module docs).
-    pending: Vector3<f64>,
+    pending: Quad,
     started: bool,
 }
 
@@ -239,30 +266,36 @@ impl Naismc {
         cfg.validate()?;
         model.validate()?;
         let basis = RbfBasis::new(&cfg.rbf)?;
-        let v = Vector3::from;
-        let k_e = if cfg.use_composite { v(cfg.k_e) } else { Vector3::zeros() };
+        let k_e = if cfg.use_composite { quad3(cfg.k_e) } else { [0.0; 4] };
+        let g = model.g();
+        let ([dlu, _, dlw, dlr], [dqu, _, dqw, dqr]) = (model.d_lin, model.d_quad);
         Ok(Self {
             n: basis.len(),
             basis,
-            g: model.g(),
-            g_inv: Vector3::new(model.m11, model.m33, model.m66),
-            lambda1: v(cfg.lambda1),
-            k1: v(cfg.k1),
-            lambda2: v(cfg.lambda2),
-            k0: v(cfg.k0),
+            g: quad3([g.x, g.y, g.z]),
+            g_inv: quad3([model.m11, model.m33, model.m66]),
+            lambda1: quad3(cfg.lambda1),
+            k1: quad3(cfg.k1),
+            lambda2: quad3(cfg.lambda2),
+            k0: quad3(cfg.k0),
             k_e,
-            k_d: v(cfg.k_d),
-            inv_eps: v(cfg.epsilon).map(|e| 1.0 / e),
+            k_d: quad3(cfg.k_d),
+            inv_eps: quad3(cfg.epsilon.map(|e| 1.0 / e)),
+            d_max: quad3(cfg.d_max),
+            f_lin: quad3([dlu, dlw, dlr]),
+            f_quad: quad3([dqu, dqw, dqr]),
+            m22: model.m22,
+            m11_m22: model.m11 - model.m22,
             w: [[0.0; MAX_NODES]; 3],
             mu: [0.0; MAX_NODES],
-            d_hat: Vector3::zeros(),
-            int_e: Vector3::zeros(),
-            x_hat: Vector3::zeros(),
-            int_e0: Vector3::zeros(),
-            w_scale: [1.0; 3],
-            col_norm2: [0.0; 3],
+            d_hat: [0.0; 4],
+            int_e: [0.0; 4],
+            x_hat: [0.0; 4],
+            int_e0: [0.0; 4],
+            w_scale: [1.0; 4],
+            col_norm2: [0.0; 4],
             updates_since_resync: 0,
-            pending: Vector3::zeros(),
+            pending: [0.0; 4],
             started: false,
             cfg,
             model,
@@ -294,17 +327,17 @@ impl Naismc {
 
     /// The disturbance-observer bounds `D_hat`.
     pub fn d_hat(&self) -> Vector3<f64> {
-        self.d_hat
+        vec3(self.d_hat)
     }
 
     /// The tracking-error integral `∫e`.
     pub fn integral(&self) -> Vector3<f64> {
-        self.int_e
+        vec3(self.int_e)
     }
 
     /// The estimator state `X_hat` (zero in FEL mode and before the first update).
     pub fn x_hat(&self) -> Vector3<f64> {
-        self.x_hat
+        vec3(self.x_hat)
     }
 
     /// The network step, in one pass over the weights: evaluates `Delta_hat = W_hat^T mu(X)` (eq 26) with
@@ -316,73 +349,47 @@ impl Naismc {
     /// learning step is `V_c += (rate / s_c) mu`. When `s_c` falls below 1/4 it is folded back into `V_c`.
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
-    fn network_step<L: Lanes>(
-        &mut self,
-        l: L,
-        (args, exps): (&ExpArgs, [f64; 4]),
-        e_x: &Vector3<f64>,
-        active: &Vector3<f64>,
-        dt: f64,
-    ) -> (Vector3<f64>, f64) {
-        let (n, mu2) = self.basis.eval_exp_on(l, args, exps, &mut self.mu);
+    fn network_step<L: Lanes>(&mut self, l: L, x: [f64; 3], e_x: L::V, active: L::V, dt: f64) -> (L::V, f64) {
+        let (n, mu2) = self.basis.eval_on(l, x, &mut self.mu);
         let mu = self.mu.get(..n).unwrap_or(&[]);
+        let c = |x: f64| l.splat(x);
         let gamma = self.cfg.gamma;
-        let rate = (e_x * (dt * gamma)).component_mul(active);
-        let keep = active.map(|a| 1.0 - a * dt * gamma * self.cfg.sigma);
-        let act = [active.x, active.y, active.z];
-        let (rate, keep) = ([rate.x, rate.y, rate.z], [keep.x, keep.y, keep.z]);
+        let rate = l.mul(l.mul(e_x, c(dt * gamma)), active);
+        let keep = l.sub(c(1.0), l.mul(l.mul(l.mul(active, c(dt)), c(gamma)), c(self.cfg.sigma)));
+        // Per channel, the weight step as `V_c <- keep_c V_c + add_c mu` and the scale `s_c` it leaves:
+        // frozen channels are left as they are (`keep = 1`, `add = 0`). In an active channel with
+        // `s' = keep s >= 1/4`, `s' V' = s' (V + (rate / s') mu) = keep s V + rate mu`; below, the scale is
+        // folded back: `V' = keep s V + rate mu`, `s' = 1`.
+        let on = l.gt(active, c(0.0));
+        let s_old = l.load(self.w_scale);
+        let s_new = l.mul(keep, s_old);
+        let big = l.le(c(0.25), s_new);
+        let (one, zero) = (c(1.0), c(0.0));
+        self.w_scale = l.store(l.select(on, l.select(big, s_new, one), s_old));
+        let [k0, k1, k2, _] = l.store(l.select(on, l.select(big, one, s_new), one));
+        let [a0, a1, a2, _] = l.store(l.select(on, l.select(big, l.div(rate, s_new), rate), zero));
+        let [v0, v1, v2] = weight_pass_on(l, &mut self.w, n, mu, [k0, k1, k2], [a0, a1, a2]);
+        let delta = l.mul(s_old, l.load([v0, v1, v2, v2]));
         // Squared column norms by the identity |k W + r mu|^2 = k^2 |W|^2 + 2 k r (W . mu) + r^2 |mu|^2,
         // where W . mu is the column's Delta_hat: no extra pass over the weights. Recomputed exactly
         // every RESYNC updates so that rounding cannot accumulate.
-        // Per channel, the weight step as `V_c <- keep_c V_c + add_c mu` and the scale `s_c` it leaves:
-        // frozen channels are left as they are (`keep = 1`, `add = 0`).
-        let mut keep_v = [1.0; 3];
-        let mut add_v = [0.0; 3];
-        let mut s_old = self.w_scale;
-        for (((((s, so), kv), av), (&r, &k)), &a) in self
-            .w_scale
-            .iter_mut()
-            .zip(s_old.iter_mut())
-            .zip(&mut keep_v)
-            .zip(&mut add_v)
-            .zip(rate.iter().zip(&keep))
-            .zip(&act)
-        {
-            if a > 0.0 {
-                *so = *s;
-                let s_new = k * *so;
-                if s_new >= 0.25 {
-                    // s' V' = s' (V + (r / s') mu) = k s V + r mu.
-                    *s = s_new;
-                    *av = r / s_new;
-                } else {
-                    // Fold the scale back: V' = k s V + r mu, s' = 1.
-                    *s = 1.0;
-                    *kv = s_new;
-                    *av = r;
-                }
-            }
-        }
-        let v_mu = weight_pass_on(l, &mut self.w, n, mu, keep_v, add_v);
-        let mut delta = [0.0; 3];
-        for (((((d, n2), &vm), &so), (&r, &k)), &a) in
-            delta.iter_mut().zip(self.col_norm2.iter_mut()).zip(&v_mu).zip(&s_old).zip(rate.iter().zip(&keep)).zip(&act)
-        {
-            *d = so * vm;
-            if a > 0.0 {
-                *n2 = (k * k * *n2 + 2.0 * k * r * *d + r * r * mu2).max(0.0);
-            }
-        }
+        let n2 = l.load(self.col_norm2);
+        let kk = l.mul(l.mul(keep, keep), n2);
+        let kr = l.mul(l.mul(l.mul(c(2.0), keep), rate), delta);
+        let rr = l.mul(l.mul(rate, rate), c(mu2));
+        self.col_norm2 = l.store(l.select(on, l.max(l.add(l.add(kk, kr), rr), zero), n2));
         self.updates_since_resync += 1;
         if self.updates_since_resync >= RESYNC {
             self.resync_norms();
         }
-        let total: f64 = self.col_norm2.iter().sum();
+        let norms = |n2: &Quad| -> f64 { n2.iter().take(3).sum() };
+        let total = norms(&self.col_norm2);
         let w_max = self.cfg.w_max;
         if w_max > 0.0 && total > w_max * w_max {
             // Ball projection restricted to the active columns: the frozen ones are held, the active ones
             // scaled onto the sphere of radius sqrt(w_max^2 - |W_frozen|^2).
-            let frozen: f64 = self.col_norm2.iter().zip(act).map(|(s, a)| if a > 0.0 { 0.0 } else { *s }).sum();
+            let act = l.store(active);
+            let frozen: f64 = self.col_norm2.iter().zip(act).take(3).map(|(s, a)| if a > 0.0 { 0.0 } else { *s }).sum();
             let moving = total - frozen;
             let room = (w_max * w_max - frozen).max(0.0);
             let scale = if moving > 0.0 { sqrt(room / moving) } else { 1.0 };
@@ -393,7 +400,7 @@ impl Naismc {
                 }
             }
         }
-        (Vector3::from(delta), sqrt(self.col_norm2.iter().sum()))
+        (delta, sqrt(norms(&self.col_norm2)))
     }
 
     /// Recomputes the squared column norms of `W_hat` exactly.
@@ -403,9 +410,11 @@ impl Naismc {
             let c = col.get(..n).unwrap_or(&[]);
             *n2 = dot(c, c);
         }
-        for (n2, s) in self.col_norm2.iter_mut().zip(self.w_scale) {
+        for (n2, s) in self.col_norm2.iter_mut().zip(self.w_scale).take(3) {
             *n2 *= s * s;
         }
+        let [_, _, n2_r, last] = &mut self.col_norm2;
+        *last = *n2_r;
         self.updates_since_resync = 0;
     }
 }
@@ -537,79 +546,97 @@ fn pass<L: Lanes, const SCALE: bool>(
 }
 
 impl Naismc {
-    /// One update ([`Controller::update`]) with the weight pass on the lanes `l`.
+    /// One update ([`Controller::update`]) on the lanes `l`: the three channels side by side, the same
+    /// operations in the same order per channel as the equations read (module docs).
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
     fn update_on<L: Lanes>(&mut self, l: L, input: &ControlInput) -> ControlOutput {
-        let dt = input.dt;
+        let (add, sub, mul) = (|a, b| l.add(a, b), |a, b| l.sub(a, b), |a, b| l.mul(a, b));
+        let c = |x: f64| l.splat(x);
+        let v = |q: Quad| l.load(q);
+        let v3 = |a: &Vector3<f64>| l.load([a.x, a.y, a.z, a.z]);
+        let dt = c(input.dt);
         let nu = &input.nu;
-        let (u, v, w, r) = (nu.x, nu.y, nu.z, nu.b);
-        let x = actuated(nu);
+        let (u, w, r) = (nu.x, nu.z, nu.b);
+        let x = l.load([u, w, r, r]);
         let composite = self.cfg.use_composite;
-        let active = active_mask(input.saturated, self.cfg.freeze_on_saturation);
+        let freeze = self.cfg.freeze_on_saturation;
+        let active = v(quad3(input.saturated.map(|s| if freeze && s { 0.0 } else { 1.0 })));
 
         // 1. State estimator (eq 30), explicit Euler over the interval just ended, with the applied force.
+        let x_hat = if self.started {
+            add(v(self.x_hat), mul(add(v(self.pending), mul(v(self.g), v3(&input.tau_applied))), dt))
+        } else {
+            x
+        };
         if composite {
-            if self.started {
-                self.x_hat += (self.pending + self.g.component_mul(&input.tau_applied)) * dt;
-            } else {
-                self.x_hat = x;
-            }
+            self.x_hat = l.store(x_hat);
         }
 
         // 2. Surfaces. Tracking: e = X - X_r, S = e + lambda1 ∫e (eq 24), integral held when frozen.
-        let e = x - input.x_r;
-        self.int_e += (e * dt).component_mul(&active);
-        let s = e + self.lambda1.component_mul(&self.int_e);
+        let e = sub(x, v3(&input.x_r));
+        let int_e = add(v(self.int_e), mul(mul(e, dt), active));
+        self.int_e = l.store(int_e);
+        let s = add(e, mul(v(self.lambda1), int_e));
         // Estimator: e0 = X_hat - X, S0 = e0 + lambda2 ∫e0 (eq 29); zero without the estimator (FEL).
         let (e0, s0) = if composite {
-            let e0 = self.x_hat - x;
-            self.int_e0 += e0 * dt;
-            (e0, e0 + self.lambda2.component_mul(&self.int_e0))
+            let e0 = sub(x_hat, x);
+            let int_e0 = add(v(self.int_e0), mul(e0, dt));
+            self.int_e0 = l.store(int_e0);
+            (e0, add(e0, mul(v(self.lambda2), int_e0)))
         } else {
-            (Vector3::zeros(), Vector3::zeros())
+            (c(0.0), c(0.0))
         };
         // Composite error E_x = S - K_E S0 (eq 28).
-        let e_x = s - self.k_e.component_mul(&s0);
+        let e_x = sub(s, mul(v(self.k_e), s0));
 
-        // The basis's four exponentials (eq 26) and the switching term's three tanh (paper §4.2) side by side.
-        let args = self.basis.exp_args(&[u, w, r]);
-        let y = e_x.component_mul(&self.inv_eps);
-        let (exps, th) = exp_tanh(l, args.args, [y.x, y.y, y.z]);
+        // The switching term's three tanh (paper §4.2).
+        let th = tanh(l, mul(e_x, v(self.inv_eps)));
 
         // 3. Network Delta_hat = W_hat^T mu(X) (eq 26) with the current weights; the same pass takes the
         // learning step of eq 33 (it needs E_x only, so the order within the update is unchanged).
-        let (delta_hat, w_norm) = if self.cfg.use_network {
-            self.network_step(l, (&args, exps), &e_x, &active, dt)
-        } else {
-            (Vector3::zeros(), 0.0)
-        };
+        let (delta_hat, w_norm) =
+            if self.cfg.use_network { self.network_step(l, [u, w, r], e_x, active, input.dt) } else { (c(0.0), 0.0) };
         // Smoothed switching term D_hat ⊙ tanh(E_x / epsilon) (paper §4.2 replaces sgn).
-        let switching = self.d_hat.component_mul(&Vector3::from(th));
-        let fx = self.model.f(u, v, w, r);
-        let estimate = delta_hat + switching;
+        let d_hat = v(self.d_hat);
+        let switching = mul(d_hat, th);
+        // f(X) of eq 22: (Coriolis - d(X) X) / m, with d(X) = d_lin + d_quad |X|; heave has no Coriolis
+        // term (-0, so that `-0 - d w` is `(-d) w` to the bit).
+        let damping = add(v(self.f_lin), mul(v(self.f_quad), l.abs(x)));
+        let (f_u, f_r) = (self.m22 * nu.y * r, self.m11_m22 * u * nu.y);
+        let fx = l.div(sub(l.load([f_u, -0.0, f_r, f_r]), mul(damping, x)), v(self.g_inv));
+        let estimate = add(delta_hat, switching);
 
         // Control law (eq 27), with X_r_dot where the paper prints X_d_dot.
-        let accel = input.x_r_dot - self.lambda1.component_mul(&e) - fx - estimate - self.k1.component_mul(&s);
-        let tau = self.g_inv.component_mul(&accel);
+        let accel = sub(sub(sub(sub(v3(&input.x_r_dot), mul(v(self.lambda1), e)), fx), estimate), mul(v(self.k1), s));
+        let tau = mul(v(self.g_inv), accel);
 
         // 4. Estimator rate without g tau (eq 30), used at the next update with the applied force.
         if composite {
-            self.pending = fx + estimate - self.k0.component_mul(&s0) - self.lambda2.component_mul(&e0);
+            self.pending = l.store(sub(sub(add(fx, estimate), mul(v(self.k0), s0)), mul(v(self.lambda2), e0)));
         }
 
         // Learning (eqs 33, 34 with the boundedness measures of docs/deviations.md), explicit Euler.
         if self.cfg.use_observer {
-            let step = self.k_d.component_mul(&e_x.abs()).component_mul(&active) * dt;
-            let d_hat = self.d_hat + step;
-            let [m0, m1, m2] = self.cfg.d_max;
-            let cap = |d: f64, m: f64| if m > 0.0 { d.min(m) } else { d };
-            // Projection onto [0, d_max] (eq 34 alone never decreases D_hat; the lower clamp is inert).
-            self.d_hat = Vector3::new(cap(d_hat.x, m0).max(0.0), cap(d_hat.y, m1).max(0.0), cap(d_hat.z, m2).max(0.0));
+            let d = add(d_hat, mul(mul(mul(v(self.k_d), l.abs(e_x)), active), dt));
+            // Projection onto [0, d_max] (eq 34 alone never decreases D_hat; the lower clamp is inert);
+            // `min` and `max` give the bound for NaN, as `f64::min` and `f64::max` do.
+            let d_max = v(self.d_max);
+            let capped = l.select(l.gt(d_max, c(0.0)), l.min(d, d_max), d);
+            self.d_hat = l.store(l.max(capped, c(0.0)));
         }
         self.started = true;
 
-        ControlOutput { tau, w_norm, d_hat: self.d_hat, estimate, x_hat: self.x_hat, s, e_x }
+        let out = |q: L::V| vec3(l.store(q));
+        ControlOutput {
+            tau: out(tau),
+            w_norm,
+            d_hat: vec3(self.d_hat),
+            estimate: out(estimate),
+            x_hat: vec3(self.x_hat),
+            s: out(s),
+            e_x: out(e_x),
+        }
     }
 }
 
@@ -637,13 +664,13 @@ impl Controller for Naismc {
     fn reset(&mut self) {
         self.w.iter_mut().flatten().for_each(|x| *x = 0.0);
         self.mu.iter_mut().for_each(|m| *m = 0.0);
-        self.d_hat = Vector3::zeros();
-        self.int_e = Vector3::zeros();
-        self.x_hat = Vector3::zeros();
-        self.int_e0 = Vector3::zeros();
-        self.pending = Vector3::zeros();
-        self.w_scale = [1.0; 3];
-        self.col_norm2 = [0.0; 3];
+        self.d_hat = [0.0; 4];
+        self.int_e = [0.0; 4];
+        self.x_hat = [0.0; 4];
+        self.int_e0 = [0.0; 4];
+        self.pending = [0.0; 4];
+        self.w_scale = [1.0; 4];
+        self.col_norm2 = [0.0; 4];
         self.updates_since_resync = 0;
         self.started = false;
     }
@@ -659,6 +686,7 @@ impl Controller for Naismc {
 
 #[cfg(test)]
 mod tests {
+    use super::super::vexp::exp;
     use super::*;
     use crate::model::params::VehicleParams;
     use crate::Error;
@@ -730,11 +758,11 @@ mod tests {
             c.w[2][j] = 0.005 * (j % 7) as f64;
         }
         c.resync_norms();
-        c.d_hat = Vector3::new(0.03, 0.01, 0.04);
-        c.int_e = Vector3::new(0.1, -0.05, 0.02);
-        c.int_e0 = Vector3::new(-0.01, 0.02, 0.005);
-        c.x_hat = Vector3::new(0.55, 0.04, 0.08);
-        c.pending = Vector3::new(0.02, -0.01, 0.03);
+        c.d_hat = quad3([0.03, 0.01, 0.04]);
+        c.int_e = quad3([0.1, -0.05, 0.02]);
+        c.int_e0 = quad3([-0.01, 0.02, 0.005]);
+        c.x_hat = quad3([0.55, 0.04, 0.08]);
+        c.pending = quad3([0.02, -0.01, 0.03]);
         c.started = true;
 
         let (u, v, w, r) = (0.52, 0.03, 0.05, 0.1);
@@ -828,7 +856,7 @@ mod tests {
             // K_E = 0: E_x = S, and the estimator is unused.
             assert_eq!(out.e_x, out.s);
             assert_eq!(out.x_hat, Vector3::zeros());
-            assert_eq!(c.int_e0, Vector3::zeros());
+            assert_eq!(c.int_e0, [0.0; 4]);
         }
     }
 
@@ -911,6 +939,48 @@ mod tests {
         }
     }
 
+    /// The pass equals four scalar partial sums (node `j` in sum `j mod 4`, the nodes past the last
+    /// multiple of four one by one in a fifth) and the scalar weight step, to the bit, for every length
+    /// up to the capacity's last nodes.
+    #[test]
+    #[allow(clippy::large_stack_arrays)] // The controller's own fixed-capacity columns.
+    fn weight_pass_equals_the_scalar_sums() {
+        let mut w: Box<[[f64; MAX_NODES]; 3]> = Box::new([[0.0; MAX_NODES]; 3]);
+        for (c, col) in w.iter_mut().enumerate() {
+            for (j, v) in col.iter_mut().enumerate() {
+                *v = (0.11 * (j * (c + 2)) as f64).cos() * 0.3;
+            }
+        }
+        let lengths = (1..=13).chain([75, 124, 125, 126, 127, 725, 726, 727, 728, 729]);
+        for n in lengths {
+            let mut mu = Box::new([0.0; MAX_NODES]);
+            for (j, m) in mu.iter_mut().enumerate().take(n) {
+                *m = 0.1 + (0.37 * j as f64).sin().abs();
+            }
+            for keep in [[1.0; 3], [0.999, 1.0, 0.97]] {
+                let add = [0.013, -0.021, 0.0];
+                let mut lanes = w.clone();
+                let got = weight_pass_on(Sse2, &mut lanes, n, &mu[..], keep, add);
+                let plain = keep == [1.0; 3];
+                for c in 0..3 {
+                    let (mut part, mut tail) = ([0.0; 4], 0.0);
+                    for j in 0..n {
+                        let (old, m) = (w[c][j], mu[j]);
+                        if j < n / 4 * 4 {
+                            part[j % 4] += old * m;
+                        } else {
+                            tail += old * m;
+                        }
+                        let new = if plain { old + add[c] * m } else { old * keep[c] + add[c] * m };
+                        assert_eq!(lanes[c][j].to_bits(), new.to_bits(), "n = {n}, channel {c}, node {j}");
+                    }
+                    let want = (part[0] + part[1]) + (part[2] + part[3]) + tail;
+                    assert_eq!(got[c].to_bits(), want.to_bits(), "n = {n}, channel {c}");
+                }
+            }
+        }
+    }
+
     /// The update compiled for AVX2 (where the machine has it) gives the bits of the baseline one, over a
     /// recorded-like sequence of inputs that saturates, freezes and projects.
     #[test]
@@ -944,6 +1014,249 @@ mod tests {
         }
         assert!(a.w.iter().flatten().zip(b.w.iter().flatten()).all(|(x, y)| x.to_bits() == y.to_bits()));
         assert!(a.weight_norm() > 0.04, "the projection must have been active");
+    }
+
+    /// A plain scalar transcription of eqs 24-34 in the update order of the module docs, channel by
+    /// channel, with the network's pass as four partial sums (node `j` in sum `j mod 4`, the nodes past
+    /// the last multiple of four in a fifth) and the same kernels for `exp` and `tanh`.
+    struct Reference {
+        cfg: NaismcConfig,
+        model: DesignModel,
+        basis: RbfBasis,
+        w: Vec<[f64; 3]>,
+        mu: Box<[f64; MAX_NODES]>,
+        w_scale: [f64; 3],
+        col_norm2: [f64; 3],
+        since_resync: u32,
+        d_hat: [f64; 3],
+        int_e: [f64; 3],
+        x_hat: [f64; 3],
+        int_e0: [f64; 3],
+        pending: [f64; 3],
+        started: bool,
+    }
+
+    impl Reference {
+        fn new(cfg: &NaismcConfig) -> Self {
+            let basis = RbfBasis::new(&cfg.rbf).unwrap();
+            Self {
+                cfg: cfg.clone(),
+                model: model(),
+                w: vec![[0.0; 3]; basis.len()],
+                basis,
+                mu: Box::new([0.0; MAX_NODES]),
+                w_scale: [1.0; 3],
+                col_norm2: [0.0; 3],
+                since_resync: 0,
+                d_hat: [0.0; 3],
+                int_e: [0.0; 3],
+                x_hat: [0.0; 3],
+                int_e0: [0.0; 3],
+                pending: [0.0; 3],
+                started: false,
+            }
+        }
+
+        /// `(Delta_hat, ||W_hat||_F)` and the weight step of eq 33 with its modifications.
+        #[allow(clippy::needless_range_loop)] // Channel by channel, as the equations read.
+        fn network(&mut self, x: [f64; 3], e_x: [f64; 3], act: [f64; 3], dt: f64) -> ([f64; 3], f64) {
+            let args = self.basis.exp_args(&x);
+            let exps = Sse2.store(exp(Sse2, Sse2.load(args.args)));
+            let (n, mu2) = self.basis.eval_exp(&args, exps, &mut self.mu);
+            let (gamma, sigma) = (self.cfg.gamma, self.cfg.sigma);
+            let (mut keep_v, mut add_v, s_old) = ([1.0; 3], [0.0; 3], self.w_scale);
+            let (mut rate, mut keep) = ([0.0; 3], [0.0; 3]);
+            for c in 0..3 {
+                rate[c] = e_x[c] * (dt * gamma) * act[c];
+                keep[c] = 1.0 - act[c] * dt * gamma * sigma;
+                if act[c] > 0.0 {
+                    let s_new = keep[c] * s_old[c];
+                    if s_new >= 0.25 {
+                        self.w_scale[c] = s_new;
+                        add_v[c] = rate[c] / s_new;
+                    } else {
+                        self.w_scale[c] = 1.0;
+                        keep_v[c] = s_new;
+                        add_v[c] = rate[c];
+                    }
+                }
+            }
+            let plain = keep_v == [1.0; 3];
+            let quads = n / 4 * 4;
+            let mut delta = [0.0; 3];
+            for c in 0..3 {
+                let (mut part, mut tail) = ([0.0; 4], 0.0);
+                for j in 0..n {
+                    let (old, m) = (self.w[j][c], self.mu[j]);
+                    if j < quads {
+                        part[j % 4] += old * m;
+                    } else {
+                        tail += old * m;
+                    }
+                    self.w[j][c] = if plain { old + add_v[c] * m } else { old * keep_v[c] + add_v[c] * m };
+                }
+                delta[c] = s_old[c] * ((part[0] + part[1]) + (part[2] + part[3]) + tail);
+                if act[c] > 0.0 {
+                    let (k, r) = (keep[c], rate[c]);
+                    self.col_norm2[c] = (k * k * self.col_norm2[c] + 2.0 * k * r * delta[c] + r * r * mu2).max(0.0);
+                }
+            }
+            self.since_resync += 1;
+            if self.since_resync >= RESYNC {
+                for c in 0..3 {
+                    let col: Vec<f64> = self.w.iter().map(|w| w[c]).collect();
+                    self.col_norm2[c] = dot(&col, &col) * (self.w_scale[c] * self.w_scale[c]);
+                }
+                self.since_resync = 0;
+            }
+            let total: f64 = self.col_norm2.iter().sum();
+            let w_max = self.cfg.w_max;
+            if w_max > 0.0 && total > w_max * w_max {
+                let frozen: f64 = (0..3).map(|c| if act[c] > 0.0 { 0.0 } else { self.col_norm2[c] }).sum();
+                let room = (w_max * w_max - frozen).max(0.0);
+                let scale = if total - frozen > 0.0 { (room / (total - frozen)).sqrt() } else { 1.0 };
+                for c in 0..3 {
+                    if act[c] > 0.0 {
+                        self.w_scale[c] *= scale;
+                        self.col_norm2[c] *= scale * scale;
+                    }
+                }
+            }
+            (delta, self.col_norm2.iter().sum::<f64>().sqrt())
+        }
+
+        #[allow(clippy::needless_range_loop)] // Channel by channel, as the equations read.
+        fn update(&mut self, input: &ControlInput) -> ControlOutput {
+            let (cfg, m, dt, nu) = (self.cfg.clone(), self.model, input.dt, input.nu);
+            let (u, v, w, r) = (nu.x, nu.y, nu.z, nu.b);
+            let x = [u, w, r];
+            let act = input.saturated.map(|s| if cfg.freeze_on_saturation && s { 0.0 } else { 1.0 });
+            let (mass, g) = ([m.m11, m.m33, m.m66], m.g());
+            let g = [g.x, g.y, g.z];
+            let k_e = if cfg.use_composite { cfg.k_e } else { [0.0; 3] };
+            let (mut e, mut s, mut e0, mut s0, mut e_x, mut y) =
+                ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
+            for i in 0..3 {
+                if cfg.use_composite {
+                    self.x_hat[i] = if self.started {
+                        self.x_hat[i] + (self.pending[i] + g[i] * input.tau_applied[i]) * dt
+                    } else {
+                        x[i]
+                    };
+                }
+                e[i] = x[i] - input.x_r[i];
+                self.int_e[i] += e[i] * dt * act[i];
+                s[i] = e[i] + cfg.lambda1[i] * self.int_e[i];
+                if cfg.use_composite {
+                    e0[i] = self.x_hat[i] - x[i];
+                    self.int_e0[i] += e0[i] * dt;
+                    s0[i] = e0[i] + cfg.lambda2[i] * self.int_e0[i];
+                }
+                e_x[i] = s[i] - k_e[i] * s0[i];
+                y[i] = e_x[i] * (1.0 / cfg.epsilon[i]);
+            }
+            let [t0, t1, t2, _] = Sse2.store(tanh(Sse2, Sse2.load([y[0], y[1], y[2], y[2]])));
+            let th = [t0, t1, t2];
+            let (delta, w_norm) = if cfg.use_network { self.network(x, e_x, act, dt) } else { ([0.0; 3], 0.0) };
+            let fx = m.f(u, v, w, r);
+            let (mut tau, mut estimate) = ([0.0; 3], [0.0; 3]);
+            for i in 0..3 {
+                estimate[i] = delta[i] + self.d_hat[i] * th[i];
+                let accel = input.x_r_dot[i] - cfg.lambda1[i] * e[i] - fx[i] - estimate[i] - cfg.k1[i] * s[i];
+                tau[i] = mass[i] * accel;
+                if cfg.use_composite {
+                    self.pending[i] = fx[i] + estimate[i] - cfg.k0[i] * s0[i] - cfg.lambda2[i] * e0[i];
+                }
+                if cfg.use_observer {
+                    let d = self.d_hat[i] + cfg.k_d[i] * e_x[i].abs() * act[i] * dt;
+                    let d_max = cfg.d_max[i];
+                    self.d_hat[i] = if d_max > 0.0 { d.min(d_max) } else { d }.max(0.0);
+                }
+            }
+            self.started = true;
+            let v3 = |a: [f64; 3]| Vector3::from(a);
+            ControlOutput {
+                tau: v3(tau),
+                w_norm,
+                d_hat: v3(self.d_hat),
+                estimate: v3(estimate),
+                x_hat: v3(self.x_hat),
+                s: v3(s),
+                e_x: v3(e_x),
+            }
+        }
+    }
+
+    /// The update on the lanes (the baseline instruction set and, where the machine has it, AVX2) equals
+    /// the scalar transcription of eqs 24-34 to the bit (NaN where it gives NaN), over long random
+    /// sequences that leave and re-enter the grid, saturate and freeze, project onto the ball and onto
+    /// `[0, d_max]`, with the composite learning, FEL, the network or the observer off, `d_max = 0`, and
+    /// NaN and infinite inputs.
+    #[test]
+    fn update_equals_the_scalar_equations() {
+        use crate::test_util::{unit, xorshift};
+        let configs = [
+            NaismcConfig::default(),
+            NaismcConfig { w_max: 0.05, gamma: 20.0, ..NaismcConfig::default() },
+            NaismcConfig { use_composite: false, ..NaismcConfig::default() },
+            NaismcConfig { use_network: false, ..NaismcConfig::default() },
+            NaismcConfig { use_observer: false, ..NaismcConfig::default() },
+            NaismcConfig { sigma: 0.2, gamma: 10.0, ..NaismcConfig::paper_exact() },
+            NaismcConfig { d_max: [0.0, 0.05, 0.0], freeze_on_saturation: false, ..NaismcConfig::default() },
+            NaismcConfig { rbf: RbfConfig { nodes: [5, 3, 5], ..RbfConfig::default() }, ..NaismcConfig::default() },
+        ];
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        let fields = |o: &ControlOutput| {
+            let v = [o.tau, o.d_hat, o.estimate, o.x_hat, o.s, o.e_x];
+            let mut f: Vec<f64> = v.iter().flat_map(|x| [x.x, x.y, x.z]).collect();
+            f.push(o.w_norm);
+            f
+        };
+        for (k, cfg) in configs.iter().enumerate() {
+            let mut next = xorshift(0x9e37_79b9_7f4a_7c15 ^ (k as u64 + 1));
+            let mut rnd = |lo: f64, hi: f64| lo + (hi - lo) * unit(next());
+            let mut reference = Reference::new(cfg);
+            let mut lanes = Naismc::new(cfg.clone(), model()).unwrap();
+            let mut base = Naismc::new(cfg.clone(), model()).unwrap();
+            for step in 0..1500 {
+                let mut nu = [rnd(-0.5, 1.8), rnd(-0.2, 0.2), rnd(-0.6, 0.6), 0.0, 0.0, rnd(-0.6, 0.6)];
+                let mut x_r = [rnd(0.0, 1.2), rnd(-0.3, 0.3), rnd(-0.3, 0.3)];
+                let poison = step % 97 == 13 || step % 211 == 7;
+                if step % 97 == 13 {
+                    nu[(step / 97) % 6] = [f64::NAN, f64::INFINITY, -f64::INFINITY][step % 3];
+                }
+                if step % 211 == 7 {
+                    x_r[step % 3] = f64::NAN;
+                }
+                if step % 101 == 50 {
+                    nu = [0.0; 6]; // signed zeros through f(X)
+                    x_r = [0.0, -0.0, 0.0];
+                }
+                let inp = ControlInput {
+                    nu: Vector6::from(nu),
+                    x_r: Vector3::from(x_r),
+                    x_r_dot: Vector3::new(rnd(-0.1, 0.1), rnd(-0.1, 0.1), rnd(-0.1, 0.1)),
+                    tau_applied: Vector3::new(rnd(-40.0, 40.0), rnd(-40.0, 40.0), rnd(-5.0, 5.0)),
+                    saturated: [rnd(0.0, 1.0) < 0.2, rnd(0.0, 1.0) < 0.15, rnd(0.0, 1.0) < 0.3],
+                    dt: [0.05, 0.02, 0.1][step % 3],
+                    ..ControlInput::default()
+                };
+                let want = fields(&reference.update(&inp));
+                let got = [fields(&lanes.update(&inp)), fields(&base.update_on(Sse2, &inp))];
+                for g in got {
+                    assert!(
+                        want.iter().zip(&g).all(|(a, b)| same(*a, *b)),
+                        "config {k}, step {step}: {want:?} vs {g:?}"
+                    );
+                }
+                if poison {
+                    // After NaN the state stays NaN: start over from the initial state.
+                    reference = Reference::new(cfg);
+                    lanes.reset();
+                    base.reset();
+                }
+            }
+        }
     }
 
     #[test]

@@ -197,6 +197,20 @@ pub struct ExpArgs {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RbfBasis {
     axes: [Axis; 3],
+    /// The three axes' constants side by side for [`RbfBasis::eval_on`] (lanes `u, w, r, r`), when
+    /// every axis has 5 nodes (the default grid).
+    five: Option<Lanes5>,
+}
+
+/// Per-axis constants of a grid of 5 nodes on every axis, one lane per axis (`u, w, r` and `r` again):
+/// the first centre, the spacing `h` and `1 / h`, `1 / b^2` and the recurrence factor `q` of [`Axis`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Lanes5 {
+    c0: [f64; 4],
+    h: [f64; 4],
+    inv_h: [f64; 4],
+    inv_b2: [f64; 4],
+    q: [f64; 4],
 }
 
 impl RbfBasis {
@@ -205,7 +219,19 @@ impl RbfBasis {
         cfg.validate()?;
         let ([n_u, n_w, n_r], [lo_u, lo_w, lo_r], [up_u, up_w, up_r]) = (cfg.nodes, cfg.lower, cfg.upper);
         let s = cfg.width_scale;
-        Ok(Self { axes: [Axis::new(n_u, lo_u, up_u, s), Axis::new(n_w, lo_w, up_w, s), Axis::new(n_r, lo_r, up_r, s)] })
+        let axes = [Axis::new(n_u, lo_u, up_u, s), Axis::new(n_w, lo_w, up_w, s), Axis::new(n_r, lo_r, up_r, s)];
+        let lanes = |f: fn(&Axis) -> f64| {
+            let [a, b, c] = axes.each_ref().map(f);
+            [a, b, c, c]
+        };
+        let five = axes.iter().all(|a| a.n == 5).then(|| Lanes5 {
+            c0: lanes(|a| a.centres[0]),
+            h: lanes(|a| a.spacing),
+            inv_h: lanes(|a| a.inv_spacing),
+            inv_b2: lanes(|a| a.inv_b2),
+            q: lanes(|a| a.q),
+        });
+        Ok(Self { axes, five })
     }
 
     /// Number of nodes `L = n_u n_w n_r`.
@@ -292,6 +318,23 @@ impl RbfBasis {
         self.eval_exp_general(a, exps, mu)
     }
 
+    /// [`RbfBasis::eval_norm2`] on the lanes `l`: for the default grid (5 nodes on every axis) the three
+    /// axes side by side ([`RbfBasis::eval_5_on`]), otherwise [`RbfBasis::exp_args`], the four
+    /// exponentials on the lanes and [`RbfBasis::eval_exp_on`]. The same values to the bit either way and
+    /// on every instruction set (tested).
+    #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
+    #[inline(always)]
+    pub(crate) fn eval_on<L: Lanes>(&self, l: L, x: [f64; 3], mu: &mut [f64; MAX_NODES]) -> (usize, f64) {
+        if let Some(k) = &self.five {
+            if let Some(r) = eval_5_on(l, k, x, mu) {
+                return r;
+            }
+        }
+        let a = self.exp_args(&x);
+        let e = l.store(exp4(l, l.load(a.args)));
+        self.eval_exp_on(l, &a, e, mu)
+    }
+
     /// [`RbfBasis::eval_exp`] for any grid.
     #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
     #[inline(always)]
@@ -345,23 +388,87 @@ impl RbfBasis {
         let gw = aw.fill_fixed::<5>(m_w, up_w)?;
         let gr = ar.fill_fixed::<5>(m_r, up_r)?;
         let n = 125;
-        products_5x5(l, &gu, &gw, &gr, mu.get_mut(..n)?);
+        let mut nodes = [[0.0; 4]; 5];
+        for (((node, a), b), c) in nodes.iter_mut().zip(gu).zip(gw).zip(gr) {
+            *node = [a, b, c, c];
+        }
+        products_5x5(l, &nodes, mu.get_mut(..n)?);
         // The sums of squares in node order, as `Iterator::sum` takes them.
         let sq = |g: &[f64; 5]| g.iter().fold(0.0, |acc, v| acc + v * v);
         Some((n, sq(&gu) * sq(&gw) * sq(&gr)))
     }
 }
 
-/// [`products`] of a 5x5x5 grid on the lanes `l`: each row `g_w[j] g_r[..4]` of the plane as one vector
-/// (and `g_w[j] g_r[4]`), then each block `g_u[i] plane` as six vectors and the last node, the same
-/// products as the scalar loops.
+/// `1.5 2^52`: adding and subtracting it rounds a double of magnitude below `2^51` to the nearest integer.
+const SHIFT: f64 = 6_755_399_441_055_744.0;
+
+/// [`RbfBasis::eval_exp_5`] with [`RbfBasis::exp_args`] and the exponentials, the three axes side by
+/// side on the lanes `l` (lanes `u, w, r, r`): [`Axis::nearest`] with the saturating cast written as a
+/// clamp to `[0, 4]` and a floor, the centre `c_m = c_0 + h m` as [`Axis::new`] places it, both
+/// recurrences of [`Axis::fill_fixed`] on every axis at once, each node's value picked from them by the
+/// nearest node `m`, and the sums of squares in node order: the same operations on the same values, so
+/// the same results to the bit (tested). `None` if `mu` is too short (never).
 #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
 #[inline(always)]
-fn products_5x5<L: Lanes>(l: L, gu: &[f64; 5], gw: &[f64; 5], gr: &[f64; 5], mu: &mut [f64]) {
+fn eval_5_on<L: Lanes>(l: L, k: &Lanes5, [xu, xw, xr]: [f64; 3], mu: &mut [f64; MAX_NODES]) -> Option<(usize, f64)> {
+    let c = |v: f64| l.splat(v);
+    let (add, sub, mul) = (|a, b| l.add(a, b), |a, b| l.sub(a, b), |a, b| l.mul(a, b));
+    let x = l.load([xu, xw, xr, xr]);
+    let (c0, h) = (l.load(k.c0), l.load(k.h));
+    // `((x - c_0) / h + 0.5) as i32` clamped to the nodes: NaN and anything below the grid give 0 (the
+    // clamp's `max` gives its second operand for NaN), and on `[0, 4]` the truncation is the floor.
+    let t = l.min(l.max(add(mul(sub(x, c0), l.load(k.inv_h)), c(0.5)), c(0.0)), c(4.0));
+    let near = sub(add(t, c(SHIFT)), c(SHIFT));
+    let m = sub(near, l.select(l.gt(near, t), c(1.0), c(0.0)));
+    let d = sub(x, add(c0, mul(h, m)));
+    let inv_b2 = l.load(k.inv_b2);
+    let [gu, gw, gr, _] = l.store(mul(mul(l.neg(d), d), inv_b2));
+    let [uu, uw, ur, _] = l.store(mul(sub(mul(mul(c(2.0), h), d), mul(h, h)), inv_b2));
+    let [g, up_u, up_w, up_r] = l.store(exp4(l, l.load([(gu + gw) + gr, uu, uw, ur])));
+    let (up, q) = (l.load([up_u, up_w, up_r, up_r]), l.load(k.q));
+    // The neighbours' ratios from the nearest node up and down (`1 * r` is `r`).
+    let (u1, ru) = (up, mul(up, q));
+    let (u2, ru) = (mul(u1, ru), mul(ru, q));
+    let (u3, ru) = (mul(u2, ru), mul(ru, q));
+    let u4 = mul(u3, ru);
+    let rd = l.div(q, up);
+    let (d1, rd) = (rd, mul(rd, q));
+    let (d2, rd) = (mul(d1, rd), mul(rd, q));
+    let (d3, rd) = (mul(d2, rd), mul(rd, q));
+    let d4 = mul(d3, rd);
+    // Node `k` of an axis is `window[k - m + 4]`.
+    let window = [d4, d3, d2, d1, c(1.0), u1, u2, u3, u4];
+    let at = [0.0, 1.0, 2.0, 3.0].map(|i| l.eq(m, c(i)));
+    let [m0, m1, m2, m3] = at;
+    // The nearest node's Gaussian `G` scales the `u` axis (`x * 1 = x` on the others).
+    let scale = l.load([g, 1.0, 1.0, 1.0]);
+    let mut nodes = [[0.0; 4]; 5];
+    let mut sq = c(0.0);
+    for (j, node) in nodes.iter_mut().enumerate() {
+        let pick = |o: usize| window.get(j + 4 - o).copied().unwrap_or(c(0.0));
+        let v = l.select(m0, pick(0), l.select(m1, pick(1), l.select(m2, pick(2), l.select(m3, pick(3), pick(4)))));
+        let v = mul(v, scale);
+        sq = add(sq, mul(v, v));
+        *node = l.store(v);
+    }
+    let n = 125;
+    products_5x5(l, &nodes, mu.get_mut(..n)?);
+    let [su, sw, sr, _] = l.store(sq);
+    Some((n, su * sw * sr))
+}
+
+/// [`products`] of a 5x5x5 grid on the lanes `l`, from the nodes' values `[g_u, g_w, g_r, _]`: each row
+/// `g_w[j] g_r[..4]` of the plane as one vector (and `g_w[j] g_r[4]`), then each block `g_u[i] plane` as
+/// six vectors and the last node, the same products as the scalar loops.
+#[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
+#[inline(always)]
+fn products_5x5<L: Lanes>(l: L, nodes: &[[f64; 4]; 5], mu: &mut [f64]) {
     let mut plane = [0.0; 25];
-    let [r0, r1, r2, r3, r4] = *gr;
-    let gr4 = l.load([r0, r1, r2, r3]);
-    for (&b, row) in gw.iter().zip(plane.chunks_exact_mut(5)) {
+    let [n0, n1, n2, n3, n4] = nodes;
+    let gr4 = l.load([n0[2], n1[2], n2[2], n3[2]]);
+    let r4 = n4[2];
+    for (node, row) in nodes.iter().zip(plane.chunks_exact_mut(5)) {
+        let b = node[1];
         let (head, last) = row.split_at_mut(4);
         if let Ok(head) = <&mut [f64; 4]>::try_from(head) {
             *head = l.store(l.mul(l.splat(b), gr4));
@@ -374,7 +481,8 @@ fn products_5x5<L: Lanes>(l: L, gu: &[f64; 5], gw: &[f64; 5], gr: &[f64; 5], mu:
         |c: usize| l.load(plane.get(4 * c..4 * c + 4).and_then(|s| <[f64; 4]>::try_from(s).ok()).unwrap_or([0.0; 4]));
     let quads: [L::V; 6] = core::array::from_fn(chunk);
     let [.., p24] = plane;
-    for (&a, block) in gu.iter().zip(mu.chunks_exact_mut(25)) {
+    for (node, block) in nodes.iter().zip(mu.chunks_exact_mut(25)) {
+        let a = node[0];
         let av = l.splat(a);
         let (head, last) = block.split_at_mut(24);
         for (dst, &q) in head.chunks_exact_mut(4).zip(&quads) {
@@ -530,7 +638,27 @@ mod tests {
     #[test]
     fn fixed_size_grid_equals_the_general_one() {
         let b = basis(&RbfConfig::default());
-        let mut xs = vec![[f64::NAN, 0.0, 0.1], [0.3, f64::INFINITY, -0.2], [-1e3, 1e3, 0.0], [1.4, 0.4, -0.4]];
+        let mut xs = vec![
+            [f64::NAN, 0.0, 0.1],
+            [0.3, f64::INFINITY, -0.2],
+            [-1e3, 1e3, 0.0],
+            [1.4, 0.4, -0.4],
+            [-f64::INFINITY, 0.1, f64::NAN],
+            [-0.0, -0.0, -0.0],
+            [0.0, -0.3, 0.3],
+            [1e300, -1e300, 5e-324],
+        ];
+        // Every node's centre and the midpoints between neighbours (where the nearest node changes), and
+        // the doubles just beside them.
+        for j in 0..5 {
+            for off in [0.0, 0.5] {
+                let at = |lo: f64, h: f64| lo + h * (f64::from(j) + off);
+                let p = [at(-0.2, 0.4), at(-0.4, 0.2), at(-0.4, 0.2)];
+                for step in [-1.0, 0.0, 1.0] {
+                    xs.push(p.map(|v: f64| v + step * v.abs().max(1e-300) * f64::EPSILON));
+                }
+            }
+        }
         for i in 0..2000 {
             let t = f64::from(i) * 0.618_033_988_749_894_9;
             xs.push([-0.6 + 2.4 * t.fract(), -0.7 + 1.4 * (1.7 * t).fract(), -0.7 + 1.4 * (2.3 * t).fract()]);
@@ -541,12 +669,21 @@ mod tests {
             let (mut fixed, mut general) = ([0.0; MAX_NODES], [0.0; MAX_NODES]);
             let (n, norm2) = b.eval_exp_5(Sse2, &a, e, &mut fixed).unwrap();
             let (n_g, norm2_g) = b.eval_exp_general(&a, e, &mut general);
+            // The three axes side by side from `x` alone.
+            let mut side = [0.0; MAX_NODES];
+            let (n_s, norm2_s) = b.eval_on(Sse2, x, &mut side);
             // The same bits, or NaN in both (which NaN a product of NaNs gives depends on operand order).
             let same = |p: &f64, q: &f64| p.to_bits() == q.to_bits() || (p.is_nan() && q.is_nan());
             assert!(n == n_g && same(&norm2, &norm2_g), "{x:?}");
             assert!(fixed.iter().zip(&general).all(|(p, q)| same(p, q)), "{x:?}");
+            assert!(n_s == n_g && same(&norm2_s, &norm2_g), "{x:?}");
+            assert!(side.iter().zip(&general).all(|(p, q)| same(p, q)), "{x:?}");
             #[cfg(all(feature = "std", target_arch = "x86_64"))]
             if let Some(v3) = pulp::x86::V3::try_new() {
+                let mut side = [0.0; MAX_NODES];
+                let (n_s, norm2_s) = v3.vectorize(|| b.eval_on(v3, x, &mut side));
+                assert!(n_s == n_g && same(&norm2_s, &norm2_g), "{x:?}");
+                assert!(side.iter().zip(&general).all(|(p, q)| same(p, q)), "{x:?}");
                 let mut lanes = [0.0; MAX_NODES];
                 let (n_v, norm2_v) = v3.vectorize(|| b.eval_exp_5(v3, &a, e, &mut lanes)).unwrap();
                 assert!(n_v == n_g && same(&norm2_v, &norm2_g), "{x:?}");

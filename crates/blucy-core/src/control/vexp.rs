@@ -90,17 +90,6 @@ pub(crate) fn tanh<L: Lanes>(l: L, y: L::V) -> L::V {
     l.select(l.is_nan(x), y, t)
 }
 
-/// `exp` of four arguments and `tanh` of three, side by side (two vectors of four lanes), on the lanes
-/// `l`: the same results to the bit on every instruction set (tested).
-#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
-#[inline(always)]
-pub(crate) fn exp_tanh<L: Lanes>(l: L, exp_args: [f64; 4], [t0, t1, t2]: [f64; 3]) -> ([f64; 4], [f64; 3]) {
-    // The fourth lane repeats the third (a constant there would have the upper half zeroed by a `vmovq`
-    // that valgrind 3.19, which measures the instruction counts, cannot decode).
-    let [a, b, c, _] = l.store(tanh(l, l.load([t0, t1, t2, t2])));
-    (l.store(exp(l, l.load(exp_args))), [a, b, c])
-}
-
 #[cfg(test)]
 mod tests {
     use super::super::lanes::Sse2;
@@ -176,6 +165,16 @@ mod tests {
         assert_eq!(lanes(tanh, f64::NEG_INFINITY), -1.0);
         assert_eq!(lanes(tanh, 800.0), 1.0);
         assert!(lanes(tanh, f64::NAN).is_nan());
+    }
+
+    /// `exp` of four arguments and `tanh` of three, side by side (two vectors of four lanes), on the
+    /// lanes `l`. The fourth lane repeats the third (a constant there would have the upper half zeroed by
+    /// a `vmovq` that valgrind 3.19, which measures the instruction counts, cannot decode).
+    #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+    #[inline(always)]
+    fn exp_tanh<L: Lanes>(l: L, exp_args: [f64; 4], [t0, t1, t2]: [f64; 3]) -> ([f64; 4], [f64; 3]) {
+        let [a, b, c, _] = l.store(super::tanh(l, l.load([t0, t1, t2, t2])));
+        (l.store(super::exp(l, l.load(exp_args))), [a, b, c])
     }
 
     /// The AVX2 path (where the machine has it) gives the bits of the baseline one.
