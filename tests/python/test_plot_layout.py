@@ -74,6 +74,12 @@ def test_time_figures_are_laid_out_as_grids_without_overlaps(runs, make):
     _check_layout(fig)
 
 
+def test_comparison_and_mission_plan_are_laid_out_without_overlaps(runs):
+    mission = blucy.bundled_mission()
+    for fig in (plots.comparison(runs, mission), plots.mission_plan(mission)):
+        _check_layout(fig)
+
+
 def test_the_grid_gives_equal_boxes_per_row_and_column(runs):
     fig = plots.states(runs)
     _drawn(fig)
