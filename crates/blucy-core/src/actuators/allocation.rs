@@ -392,6 +392,14 @@ impl Allocator {
                 },
             );
         }
+        self.allocate_baseline(tau_cmd, nu)
+    }
+
+    /// [`Allocator::allocate_here`] on the baseline lanes. Where the allocation dispatches to AVX2 it is
+    /// kept out of line, so that the dispatching function is a test and a jump rather than the frame of a
+    /// whole allocation.
+    #[cfg_attr(all(feature = "std", target_arch = "x86_64"), inline(never))]
+    fn allocate_baseline(&self, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>) -> Allocation {
         self.allocate_here(Sse2, tau_cmd, nu)
     }
 

@@ -640,6 +640,16 @@ impl Naismc {
     }
 }
 
+impl Naismc {
+    /// [`Naismc::update_on`] on the baseline lanes. Where the update dispatches to AVX2 it is kept out of
+    /// line, so that the dispatching function is a test and a jump rather than the frame of a whole
+    /// update.
+    #[cfg_attr(all(feature = "std", target_arch = "x86_64"), inline(never))]
+    fn update_baseline(&mut self, input: &ControlInput) -> ControlOutput {
+        self.update_on(Sse2, input)
+    }
+}
+
 impl Controller for Naismc {
     /// One update (module docs). On x86-64 with AVX2 (detected at run time, with `std`; `pulp`'s dispatch)
     /// the whole update is compiled for it: the same operations in the same order (no fused
@@ -658,7 +668,7 @@ impl Controller for Naismc {
                 },
             );
         }
-        self.update_on(Sse2, input)
+        self.update_baseline(input)
     }
 
     fn reset(&mut self) {
