@@ -507,8 +507,23 @@ fn pass<L: Lanes, const SCALE: bool>(
     let mut acc = [l.splat(0.0); 3];
     // Eight nodes per iteration (two quads in order: the accumulators see the same sequence), then a
     // last quad, then the nodes one by one.
-    let (mut c0, mut c1, mut c2) = (w0.chunks_exact_mut(8), w1.chunks_exact_mut(8), w2.chunks_exact_mut(8));
-    let cm = mu.chunks_exact(8);
+    let (mut d0, mut d1, mut d2) = (w0.chunks_exact_mut(16), w1.chunks_exact_mut(16), w2.chunks_exact_mut(16));
+    let dm = mu.chunks_exact(16);
+    let rest16 = dm.remainder();
+    for (((m, x0), x1), x2) in dm.zip(d0.by_ref()).zip(d1.by_ref()).zip(d2.by_ref()) {
+        let (m, x0, x1, x2) = (m.split_at(8), x0.split_at_mut(8), x1.split_at_mut(8), x2.split_at_mut(8));
+        for (m, x0, x1, x2) in [(m.0, x0.0, x1.0, x2.0), (m.1, x0.1, x1.1, x2.1)] {
+            let (m, x0, x1, x2) = (m.split_at(4), x0.split_at_mut(4), x1.split_at_mut(4), x2.split_at_mut(4));
+            quad::<L, SCALE>(l, m.0, [x0.0, x1.0, x2.0], kv, av, &mut acc);
+            quad::<L, SCALE>(l, m.1, [x0.1, x1.1, x2.1], kv, av, &mut acc);
+        }
+    }
+    let (mut c0, mut c1, mut c2) = (
+        d0.into_remainder().chunks_exact_mut(8),
+        d1.into_remainder().chunks_exact_mut(8),
+        d2.into_remainder().chunks_exact_mut(8),
+    );
+    let cm = rest16.chunks_exact(8);
     let rest_mu = cm.remainder();
     for (((m, x0), x1), x2) in cm.zip(c0.by_ref()).zip(c1.by_ref()).zip(c2.by_ref()) {
         let (m, x0, x1, x2) = (m.split_at(4), x0.split_at_mut(4), x1.split_at_mut(4), x2.split_at_mut(4));
