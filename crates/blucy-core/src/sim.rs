@@ -287,9 +287,9 @@ impl ClosedLoopPlant {
         let thrust = if let Some(k) = kept {
             k.thrust
         } else if self.surface.every_thruster_wet(z) {
-            self.thrusters.tau_submerged(rpm, &nu_r)
+            self.thrusters.tau_submerged_on(l, rpm, &nu_r)
         } else {
-            self.thrusters.tau_immersed(rpm, &nu_r, &self.surface.thruster_immersion(z, &down))
+            self.thrusters.tau_immersed_on(l, rpm, &nu_r, &self.surface.thruster_immersion(z, &down))
         };
         // Buoyancy B (1 - f(z)) in g(eta) (Fossen 2021, eqs 4.5-4.6): the lost part as a generalised force.
         let lost = self.surface.buoyancy_loss(z, &down);

@@ -42,6 +42,7 @@ use nalgebra::{Vector3, Vector6};
 
 use super::ka470;
 use super::thruster_lanes::ThrusterLanes;
+use crate::control::lanes::Lanes;
 use crate::math::{exp, powi, sat, sqrt};
 use crate::model::params::{ThrusterParams, VehicleParams, N_THRUSTERS};
 
@@ -585,6 +586,30 @@ impl ThrusterSet {
     #[inline(always)]
     pub fn tau_submerged(&self, rpm: &[f64; N_THRUSTERS], nu_r: &[f64; 6]) -> [f64; 6] {
         self.lanes.tau_submerged(rpm, nu_r)
+    }
+
+    /// [`ThrusterSet::tau_immersed`] on the four-lane registers `l` (the same bits on every instruction
+    /// set).
+    #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
+    #[inline(always)]
+    #[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
+    pub(crate) fn tau_immersed_on<L: Lanes>(
+        &self,
+        l: L,
+        rpm: &[f64; N_THRUSTERS],
+        nu_r: &[f64; 6],
+        immersion: &[f64; N_THRUSTERS],
+    ) -> [f64; 6] {
+        self.lanes.tau_on(l, rpm, nu_r, immersion)
+    }
+
+    /// [`ThrusterSet::tau_submerged`] on the four-lane registers `l` (the same bits on every instruction
+    /// set).
+    #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
+    #[inline(always)]
+    #[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
+    pub(crate) fn tau_submerged_on<L: Lanes>(&self, l: L, rpm: &[f64; N_THRUSTERS], nu_r: &[f64; 6]) -> [f64; 6] {
+        self.lanes.tau_submerged_on(l, rpm, nu_r)
     }
 
     /// First-order rpm dynamics of every thruster (see [`Thruster::rpm_rate`]) [rpm/s].
