@@ -111,11 +111,12 @@ pub(crate) fn sin_cos3_on<L: Lanes>(l: L, x: [f64; 3]) -> ([f64; 3], [f64; 3]) {
     // Lanes the reduction does not cover: not finite, too large, or cancelled too far.
     let ax = l.abs(xv);
     let uncovered = l.or(l.not_finite(xv), l.or(l.le(c(MEDIUM), ax), l.lt(l.abs(y0), mul(ax, c(CANCELLED)))));
-    let fallback = l.store(l.select(uncovered, c(1.0), c(0.0)));
+    // One bit per lane (the idle fourth lane, `x = 0`, is always covered): the common case is one test.
+    let fallback = l.bits(uncovered);
     let mut out = ([s[0], s[1], s[2]], [co[0], co[1], co[2]]);
-    if fallback != [0.0; 4] {
-        for (((si, ci), &xi), &f) in out.0.iter_mut().zip(out.1.iter_mut()).zip(&x).zip(&fallback) {
-            if f != 0.0 {
+    if fallback != 0 {
+        for (i, ((si, ci), &xi)) in out.0.iter_mut().zip(out.1.iter_mut()).zip(&x).enumerate() {
+            if fallback >> i & 1 != 0 {
                 *si = super::sin(xi);
                 *ci = super::cos(xi);
             }
