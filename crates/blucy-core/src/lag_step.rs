@@ -18,6 +18,7 @@
 use nalgebra::SVector;
 
 use crate::actuators::thruster::Thruster;
+use crate::control::lanes::{Lanes, Sse2};
 use crate::model::N_THRUSTERS;
 use crate::sim::{ClosedLoopPlant, FirstStage, RpmCommand, STATE_DIM};
 
@@ -52,6 +53,10 @@ pub fn step(
 
 /// [`step`] with the first stage's attitude and thrust taken from `kept` when given (evaluated at `x` in
 /// the water `world` holds, checked by the caller; the simulator's log row at `x` evaluates them).
+///
+/// On x86-64 with AVX2 (detected at run time, with `std`) the whole step, its four stages a loop around
+/// one copy of the derivative, is compiled for it (`pulp`'s dispatch, once per step; no fused
+/// multiply-add, so the same results to the bit, tested).
 pub(crate) fn step_kept(
     world: &ClosedLoopPlant,
     t: f64,
@@ -60,28 +65,78 @@ pub(crate) fn step_kept(
     dt: f64,
     kept: Option<&FirstStage>,
 ) -> SVector<f64, STATE_DIM> {
-    let mut rpm0 = [0.0; N_THRUSTERS];
-    for (r, &xi) in rpm0.iter_mut().zip(x.fixed_rows::<N_THRUSTERS>(12).iter()) {
-        *r = xi;
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    if let Some(simd) = pulp::x86::V3::try_new() {
+        // Consuming a value that is not `Copy` makes the closure `FnOnce` only, so that its body is the
+        // `call_once` the dispatch inlines (the `call_once` shim of an `Fn` closure may be kept out of
+        // line, outside the AVX2 context).
+        struct Once;
+        impl Once {
+            #[allow(clippy::unused_self)] // taking `self` is the point: the closure consumes it.
+            #[inline(always)]
+            fn consume(self) {}
+        }
+        let once = Once;
+        return simd.vectorize(
+            #[inline(always)]
+            move || {
+                once.consume();
+                step_on(simd, world, t, x, cmd, dt, kept)
+            },
+        );
     }
+    step_on(Sse2, world, t, x, cmd, dt, kept)
+}
+
+/// [`step_kept`] on the lanes `l` (whatever instruction set the caller is compiled for).
+///
+/// The stages' states and the step's sum are formed entry by entry on arrays, with the operations of
+/// [`crate::integrate::rk4_step`] in its order (`x + k h` per stage, `x + ((k1 + (k2 + k3) 2) + k4) dt / 6`
+/// at the end): the same bits as the matrix expressions, without their views and copies.
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+pub(crate) fn step_on<L: Lanes>(
+    l: L,
+    world: &ClosedLoopPlant,
+    t: f64,
+    x: &SVector<f64, STATE_DIM>,
+    cmd: &RpmCommand,
+    dt: f64,
+    kept: Option<&FirstStage>,
+) -> SVector<f64, STATE_DIM> {
+    let [b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11, n0, n1, n2, n3, n4, n5] = x.data.0[0];
+    let body = [b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11];
+    let rpm0 = [n0, n1, n2, n3, n4, n5];
     let thrusters = world.thrusters.thrusters();
     let h2 = 0.5 * dt;
     let (decay_half, decay_end) = world.thrusters.step_decays(dt);
     let rpm_half = rpm_after(thrusters, &rpm0, cmd, &decay_half);
     let rpm_end = rpm_after(thrusters, &rpm0, cmd, &decay_end);
-    let body: SVector<f64, 12> = x.fixed_rows::<12>(0).into_owned();
     // Fossen 2021, Appendix B.2 (as `integrate::rk4_step`), stages at t, t + dt/2, t + dt/2, t + dt.
     // The two middle stages share their time, hence the disturbance.
     let external_mid = world.external_tau(t + h2);
-    let k1 = world.body_derivative_kept(&world.external_tau(t), &body, &rpm0, kept);
-    let k2 = world.body_derivative_kept(&external_mid, &(body + k1 * h2), &rpm_half, None);
-    let k3 = world.body_derivative_kept(&external_mid, &(body + k2 * h2), &rpm_half, None);
-    let k4 = world.body_derivative_kept(&world.external_tau(t + dt), &(body + k3 * dt), &rpm_end, None);
-    let next = body + (k1 + (k2 + k3) * 2.0 + k4) * (dt / 6.0);
-    let mut out = SVector::<f64, STATE_DIM>::zeros();
-    out.fixed_rows_mut::<12>(0).copy_from(&next);
-    for (o, r) in out.fixed_rows_mut::<N_THRUSTERS>(12).iter_mut().zip(rpm_end) {
+    let external = [world.external_tau(t), external_mid, external_mid, world.external_tau(t + dt)];
+    let stages = [(h2, &rpm0), (h2, &rpm_half), (dt, &rpm_half), (0.0, &rpm_end)];
+    let mut ks = [[0.0; 12]; 4];
+    // The state of the stage, `x + k h` entry by entry with the previous stage's `k` (`x` itself first).
+    let mut state = body;
+    let mut first = kept;
+    for ((k_out, ext), &(h, rpm)) in ks.iter_mut().zip(&external).zip(&stages) {
+        let k = world.body_derivative_here(l, ext, &SVector::from(state), rpm, first.take()).data.0[0];
+        *k_out = k;
+        for ((s, &b), &k) in state.iter_mut().zip(&body).zip(&k) {
+            *s = b + k * h;
+        }
+    }
+    let [k1, k2, k3, k4] = &ks;
+    let sixth = dt / 6.0;
+    let mut out = [0.0; STATE_DIM];
+    let (next, rpm) = out.split_at_mut(12);
+    for (((((o, &b), &a), &c), &d), &e) in next.iter_mut().zip(&body).zip(k1).zip(k2).zip(k3).zip(k4) {
+        *o = b + ((a + (c + d) * 2.0) + e) * sixth;
+    }
+    for (o, &r) in rpm.iter_mut().zip(&rpm_end) {
         *o = r;
     }
-    out
+    SVector::from(out)
 }

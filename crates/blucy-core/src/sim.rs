@@ -1084,6 +1084,41 @@ mod tests {
         }
     }
 
+    /// The plant step compiled for AVX2 (where the machine has it) gives the baseline build's bits: at sea,
+    /// with and without the kept first stage, and from states with zeros of either sign, large rates and
+    /// shafts astern.
+    #[test]
+    fn the_dispatched_step_gives_the_baseline_bits() {
+        let (sim, _) = at_sea_after(150);
+        let kept = sim.kept.expect("a log row keeps the first stage");
+        let cmd = sim.world.effective_command(sim.t, &sim.autopilot.last_allocation().rpm);
+        let dt = sim.config.sim.dt;
+        let bits = |v: SVector<f64, STATE_DIM>| v.map(f64::to_bits);
+        let same = |x: &SVector<f64, STATE_DIM>, cmd: &RpmCommand, kept: Option<&FirstStage>| {
+            let a = lag_step::step_kept(&sim.world, sim.t, x, cmd, dt, kept);
+            let b = lag_step::step_on(Sse2, &sim.world, sim.t, x, cmd, dt, kept);
+            assert_eq!(bits(a), bits(b), "from {x} with {cmd:?}");
+        };
+        same(&sim.x, &cmd, Some(&kept));
+        same(&sim.x, &cmd, None);
+        for k in 0..40 {
+            let f = f64::from(k);
+            let mut x = sim.x;
+            x[3] = 0.3 * (f * 0.7).sin();
+            x[4] = if k % 7 == 0 { -0.0 } else { 0.2 * (f * 1.3).cos() };
+            x[5] = 0.5 * f - 7.0;
+            x[2] = 0.5 - 0.05 * f;
+            for i in 6..12 {
+                x[i] = if k % 5 == 0 { -0.0 } else { 1.5 * (f * (1.0 + i as f64)).sin() };
+            }
+            for i in 12..STATE_DIM {
+                x[i] = 2500.0 * (f * 0.37 + i as f64).sin();
+            }
+            let c = [1500.0, -1500.0, 800.0 * (f * 0.3).sin(), -20.0, 0.0, 2900.0 - 100.0 * f];
+            same(&x, &c, None);
+        }
+    }
+
     #[test]
     fn a_first_stage_kept_in_other_water_is_not_taken() {
         let (mut sim, _) = at_sea_after(50);
