@@ -38,7 +38,7 @@ pub struct Plant {
     m: Matrix6<f64>,
     /// `M^-1` (from the Cholesky factorisation, computed once).
     m_inv: Matrix6<f64>,
-    /// Which entries of `M^-1` the per-step product visits (decided once from `m_inv`'s zeros).
+    /// Which entries of `M^-1` the per-step product visits (decided once from `m_inv`'s zeros, any vehicle).
     m_inv_pattern: InversePattern,
     m_rb: Matrix6<f64>,
     m_a: Matrix6<f64>,
@@ -80,6 +80,10 @@ struct LaneRows {
     m_inv_diag: [[f64; 4]; 2],
     m_inv_lin_ang: [f64; 4],
     m_inv_ang_lin: [f64; 4],
+    /// `M^-1`'s columns, each as the packs `[m0j, m1j, m2j, m3j]`, `[m4j, m5j, m4j, m5j]` (used with
+    /// [`InversePattern::Columns`]; the first pack without an idle lane, which LLVM would load as a
+    /// narrower load, a broadcast and a blend).
+    m_inv_columns: [[[f64; 4]; 2]; 6],
 }
 
 impl LaneRows {
@@ -108,16 +112,23 @@ impl LaneRows {
             m_inv_diag: [[m.m11, m.m22, m.m33, 0.0], [m.m44, m.m55, m.m66, 0.0]],
             m_inv_lin_ang: [m.m15, m.m24, 0.0, 0.0],
             m_inv_ang_lin: [m.m42, m.m51, 0.0, 0.0],
+            m_inv_columns: core::array::from_fn(|j| {
+                let c = |i: usize| m.get((i, j)).copied().unwrap_or(0.0);
+                [[c(0), c(1), c(2), c(3)], [c(4), c(5), c(4), c(5)]]
+            }),
         }
     }
 }
 
-/// The entries of `M^-1` that [`Plant::accelerations_body_current`] multiplies, chosen in [`Plant::new`]
-/// from the zeros `M^-1` actually has.
+/// The entries of `M^-1` that the per-step products multiply, chosen in [`Plant::new`] from the zeros
+/// `M^-1` actually has (any vehicle).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum InversePattern {
-    /// All 36 (any vehicle).
-    Full,
+    /// The columns' packs ([`LaneRows::m_inv_columns`]) with an entry that is not zero: bit `2 j + q` for
+    /// pack `q` of column `j` (every bit, [`InversePattern::FULL`], for a full `M^-1`). The four-lane
+    /// product skips the others; the scalar one ([`Plant::m_inv_times`]) takes all 36 entries (the same
+    /// bits for a finite right-hand side).
+    Columns(u32),
     /// The diagonal and the surge-pitch and sway-roll couplings `(0, 4)`, `(4, 0)`, `(1, 3)`, `(3, 1)`,
     /// every other entry being exactly zero: a centre of gravity on the body's z axis with diagonal
     /// inertia and added mass (Blucy's default, `M_RB` of Fossen 2021, eq 3.44 with `r_g = [0, 0, z_g]`).
@@ -127,17 +138,28 @@ enum InversePattern {
 impl InversePattern {
     /// The entries `(row, column)` off the diagonal this pattern multiplies.
     const SURGE_PITCH_SWAY_ROLL: [(usize, usize); 4] = [(0, 4), (4, 0), (1, 3), (3, 1)];
+    /// Every column pack: a full `M^-1`.
+    #[cfg(test)]
+    const FULL: Self = Self::Columns((1 << 12) - 1);
 
     /// The pattern of `m_inv`: [`InversePattern::SurgePitchSwayRoll`] when every entry outside it is
-    /// zero (either sign), else [`InversePattern::Full`].
+    /// zero (either sign), else the columns' packs with a non-zero entry.
     fn of(m_inv: &Matrix6<f64>) -> Self {
         let outside = |i: usize, j: usize| i != j && !Self::SURGE_PITCH_SWAY_ROLL.contains(&(i, j));
         let sparse = (0..6).all(|i| (0..6).all(|j| !outside(i, j) || m_inv.get((i, j)) == Some(&0.0)));
         if sparse {
-            Self::SurgePitchSwayRoll
-        } else {
-            Self::Full
+            return Self::SurgePitchSwayRoll;
         }
+        let mut mask = 0;
+        for (j, column) in m_inv.column_iter().enumerate() {
+            for (i, &m) in column.iter().enumerate() {
+                if m != 0.0 {
+                    // Rows 0..4 are pack 0, rows 4 and 5 pack 1.
+                    mask |= 1 << (2 * j + usize::from(i >= 4));
+                }
+            }
+        }
+        Self::Columns(mask)
     }
 }
 
@@ -478,9 +500,10 @@ impl Plant {
     /// [`Plant::accelerations_body_current`] on four-lane registers `l`: the linear and angular halves of
     /// every term as one vector `[x, y, z, 0]` each, each cross product `a x b` as `a_yzx b_zxy - a_zxy
     /// b_yzx` (the operations of [`cross`] lane by lane), `M^-1` as the two diagonal rows plus the
-    /// surge-pitch and sway-roll couplings with [`InversePattern::SurgePitchSwayRoll`]. The same
-    /// operations in the same order on every lane, so the same bits as
-    /// [`Plant::accelerations_body_current`] for a finite state (tested).
+    /// surge-pitch and sway-roll couplings with [`InversePattern::SurgePitchSwayRoll`], as the sum of its
+    /// columns' packs that are not zero otherwise ([`InversePattern::Columns`]). The same operations in
+    /// the same order on every lane, so the same bits as [`Plant::accelerations_body_current`] for a
+    /// finite state (tested, with Blucy, a vehicle with other couplings and a full `M^-1`).
     #[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
     #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
     #[inline(always)]
@@ -492,9 +515,6 @@ impl Plant {
         vc_b: &[f64; 3],
         tau: &[f64; 6],
     ) -> [f64; 6] {
-        if self.m_inv_pattern == InversePattern::Full {
-            return self.accelerations_body_current(trig, nu, vc_b, tau);
-        }
         let rows = &self.rows;
         let [u, v, w, p, q, r] = *nu;
         let vel = l.load([u, v, w, w]);
@@ -534,6 +554,9 @@ impl Plant {
         );
         let rhs_ang = l
             .add(l.sub(l.sub(l.sub(t_ang, crb_ang), ca_ang), damping_lanes(l, rows.d_lin[1], rows.d_quad[1], om)), mom);
+        if let InversePattern::Columns(mask) = self.m_inv_pattern {
+            return self.m_inv_columns_on(l, mask, rhs_lin, rhs_ang);
+        }
         // M^-1 rhs with the pattern's entries, each sum from +0 in the columns' order (as m_inv_times):
         // [(m11 r0 + m15 r4), (m22 r1 + m24 r3), m33 r2] and [(m42 r1 + m44 r3), (m51 r0 + m55 r4), m66 r5];
         // the padding products +0 * r2 and +0 * r5 are zeros for a finite state, which leave the sums
@@ -551,6 +574,30 @@ impl Plant {
         );
         let [a0, a1, a2, _] = l.store(lin);
         let [a3, a4, a5, _] = l.store(ang);
+        [a0, a1, a2, a3, a4, a5]
+    }
+
+    /// `M^-1 rhs` on the lanes `l` as the sum over the columns `j` in their order of column `j` times
+    /// `rhs[j]`, each entry from `+0` (as [`Plant::m_inv_times`]), with the columns' packs of the bits of
+    /// `mask` only ([`InversePattern::Columns`]; the others are zeros, whose products leave the sums as
+    /// they are for a finite `rhs`). `rhs` as the halves `[r0, r1, r2, _]`, `[r3, r4, r5, _]`.
+    #[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
+    #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
+    #[inline(always)]
+    fn m_inv_columns_on<L: Lanes>(&self, l: L, mask: u32, rhs_lin: L::V, rhs_ang: L::V) -> [f64; 6] {
+        let [r0, r1, r2, _] = l.store(rhs_lin);
+        let [r3, r4, r5, _] = l.store(rhs_ang);
+        let mut acc = [l.splat(0.0); 2];
+        for (j, (column, &r)) in self.rows.m_inv_columns.iter().zip(&[r0, r1, r2, r3, r4, r5]).enumerate() {
+            let r = l.splat(r);
+            for (q, (a, &c)) in acc.iter_mut().zip(column).enumerate() {
+                if mask >> (2 * j + q) & 1 != 0 {
+                    *a = l.add(*a, l.mul(l.load(c), r));
+                }
+            }
+        }
+        let [a0, a1, a2, a3] = l.store(acc[0]);
+        let [a4, a5, _, _] = l.store(acc[1]);
         [a0, a1, a2, a3, a4, a5]
     }
 
@@ -575,7 +622,7 @@ impl Plant {
                     0.0 + m.m66 * r5,
                 ]
             }
-            InversePattern::Full => {
+            InversePattern::Columns(_) => {
                 let mut out = [0.0; 6];
                 for (col, &x) in m.column_iter().zip(rhs) {
                     for (o, &c) in out.iter_mut().zip(col.iter()) {
@@ -652,10 +699,17 @@ mod tests {
         ]
     }
 
-    /// Parameters with a richer coupling than the default (CG off every axis).
+    /// Parameters with a richer coupling than the default (CG off every axis: a full `M^-1`).
     fn coupled_params() -> VehicleParams {
         let mut p = VehicleParams::blucy_default();
         p.r_g = [0.03, -0.02, 0.05];
+        p
+    }
+
+    /// Parameters with couplings other than the default's and a sparse `M^-1` (CG off the y axis too).
+    fn sway_coupled_params() -> VehicleParams {
+        let mut p = VehicleParams::blucy_default();
+        p.r_g = [0.0, 0.02, 0.05];
         p
     }
 
@@ -720,8 +774,9 @@ mod tests {
     }
 
     /// The four-lane accelerations (baseline lanes and, where the machine has it, AVX2) give the bits of
-    /// the scalar per-step form, with the sparse `M^-1` and the full one, over velocities, attitudes,
-    /// currents and forces with zeros of either sign.
+    /// the scalar per-step form, with Blucy's sparse `M^-1`, one with other couplings (its columns' zero
+    /// packs skipped, and with every pack taken) and a full one, over velocities, attitudes, currents and
+    /// forces with zeros of either sign.
     #[test]
     fn the_four_lane_accelerations_equal_the_scalar_form_to_the_last_bit() {
         use crate::control::lanes::Sse2;
@@ -731,7 +786,13 @@ mod tests {
             case = case.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
             values[(case >> 33) % values.len()]
         };
-        for plant in [plant(), Plant::new(&coupled_params()).unwrap()] {
+        let sway = Plant::new(&sway_coupled_params()).unwrap();
+        let sway_full = Plant { m_inv_pattern: InversePattern::FULL, ..sway.clone() };
+        let blucy_columns = Plant { m_inv_pattern: InversePattern::FULL, ..plant() };
+        // On the heap: five plants are more than clippy's limit for an array on the stack.
+        #[allow(clippy::useless_vec)]
+        let plants = vec![plant(), Plant::new(&coupled_params()).unwrap(), sway, sway_full, blucy_columns];
+        for plant in &plants {
             for k in 0..2000 {
                 let nu: [f64; 6] = core::array::from_fn(|_| pick());
                 let vc = [pick(), pick(), pick()];
@@ -754,9 +815,20 @@ mod tests {
         // Blucy's default (centre of gravity on the z axis) has M^-1's surge-pitch and sway-roll pattern;
         // a centre of gravity off the axis couples more and takes the full product.
         assert_eq!(plant().m_inv_pattern, InversePattern::SurgePitchSwayRoll);
-        assert_eq!(Plant::new(&coupled_params()).unwrap().m_inv_pattern, InversePattern::Full);
+        assert_eq!(Plant::new(&coupled_params()).unwrap().m_inv_pattern, InversePattern::FULL);
+        // A centre of gravity off the y axis couples surge-yaw and heave-roll too: some columns' packs
+        // stay zero, and the pattern says which.
+        let sway = Plant::new(&sway_coupled_params()).unwrap();
+        let InversePattern::Columns(mask) = sway.m_inv_pattern else { panic!("{:?}", sway.m_inv_pattern) };
+        assert_ne!(InversePattern::Columns(mask), InversePattern::FULL);
+        for (j, column) in sway.mass_matrix_inverse().column_iter().enumerate() {
+            for (q, rows) in [0..4, 4..6].into_iter().enumerate() {
+                let zero = rows.clone().all(|i| column[i] == 0.0);
+                assert_eq!(mask >> (2 * j + q) & 1 == 0, zero, "column {j}, rows {rows:?}");
+            }
+        }
         let mut full = plant();
-        full.m_inv_pattern = InversePattern::Full;
+        full.m_inv_pattern = InversePattern::FULL;
         let sparse = plant();
         let values = [0.0, -0.0, 1.0, -2.5e3, 3.7e-9, -1e-300, 4.2e7, 0.31, -7.0];
         for k in 0..values.len().pow(3) {
