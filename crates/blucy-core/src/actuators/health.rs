@@ -11,6 +11,8 @@
 //!
 //! A failed thruster stays failed (no recovery within a run).
 
+use wide::f64x2;
+
 use super::thruster::{lag_decays, Thruster};
 use crate::error::{positive, Result};
 use crate::model::N_THRUSTERS;
@@ -49,6 +51,9 @@ pub struct ThrusterMonitor {
     expected: [f64; N_THRUSTERS],
     deviating_for: [f64; N_THRUSTERS],
     failed_at: [Option<f64>; N_THRUSTERS],
+    /// Per thruster all bits set while it is healthy, 0 once it is declared failed (`failed_at` as the
+    /// lane masks a check selects with).
+    alive: [u64; N_THRUSTERS],
     /// What a check takes from the thrusters and the period: their lag decays ([`lag_decays`]), limits
     /// and thresholds, with the bits they were evaluated from (the autopilot checks at a fixed period on
     /// the same thrusters: one evaluation per run, not per check).
@@ -69,15 +74,35 @@ struct Constants {
     limit: [f64; N_THRUSTERS],
 }
 
-/// `sat(x, -max, max)` ([`crate::math::sat`], NaN passing through) in a form the compiler turns into two
-/// selects instead of branches: for `max >= 0` the same value.
+/// `[a0, a1, a2, a3, a4, a5]` as three 2-lane vectors.
 #[inline]
-fn clamp_sym(x: f64, max: f64) -> f64 {
-    let y = if x < -max { -max } else { x };
-    if y > max {
-        max
-    } else {
-        y
+fn pack(a: &[f64; N_THRUSTERS]) -> [f64x2; N_THRUSTERS / 2] {
+    let [a0, a1, a2, a3, a4, a5] = *a;
+    [f64x2::new([a0, a1]), f64x2::new([a2, a3]), f64x2::new([a4, a5])]
+}
+
+/// The inverse of [`pack`].
+#[inline]
+fn unpack(v: &[f64x2; N_THRUSTERS / 2]) -> [f64; N_THRUSTERS] {
+    let [[a0, a1], [a2, a3], [a4, a5]] = v.map(f64x2::to_array);
+    [a0, a1, a2, a3, a4, a5]
+}
+
+/// `sat(x, -max, max)` ([`crate::math::sat`]) on two lanes as `y = x < -max ? -max : x`, then
+/// `y > max ? max : y`: for `max >= 0` the same value, NaN passing through. On x86
+/// SSE2's `maxpd`/`minpd` are exactly these selects (`max_pd(a, b)` is `a > b ? a : b`, the second operand
+/// when either is NaN), one instruction each.
+#[inline]
+fn clamp_sym2(x: f64x2, max: f64x2) -> f64x2 {
+    #[cfg(any(target_arch = "x86_64", all(target_arch = "x86", target_feature = "sse2")))]
+    {
+        // `-max > x ? -max : x`, then `max < y ? max : y`.
+        max.fast_min((-max).fast_max(x))
+    }
+    #[cfg(not(any(target_arch = "x86_64", all(target_arch = "x86", target_feature = "sse2"))))]
+    {
+        let y = x.simd_lt(-max).select(-max, x);
+        y.simd_gt(max).select(max, y)
     }
 }
 
@@ -89,6 +114,7 @@ impl ThrusterMonitor {
             expected: [0.0; N_THRUSTERS],
             deviating_for: [0.0; N_THRUSTERS],
             failed_at: [None; N_THRUSTERS],
+            alive: [u64::MAX; N_THRUSTERS],
             constants: Constants::default(),
         }
     }
@@ -108,36 +134,46 @@ impl ThrusterMonitor {
         commanded: &[f64; N_THRUSTERS],
         reported: &[f64; N_THRUSTERS],
     ) -> [bool; N_THRUSTERS] {
-        let mut newly = [false; N_THRUSTERS];
         let k = constants_for(&mut self.constants, self.config.threshold, thrusters, dt);
         let detection = self.config.detection_time * (1.0 - 1e-9);
-        for ((((((e, dev), failed), new), (&c, &r)), (&max, &limit)), &decay) in self
-            .expected
-            .iter_mut()
-            .zip(&mut self.deviating_for)
-            .zip(&mut self.failed_at)
-            .zip(&mut newly)
-            .zip(commanded.iter().zip(reported))
-            .zip(k.max.iter().zip(&k.limit))
-            .zip(&k.decays)
-        {
-            if failed.is_some() {
-                continue;
-            }
+        // Every thruster evaluated without branches, two per SSE2 register, a failed one's state then kept
+        // as it was: the same operations on the same values as a loop that skips the failed thrusters.
+        let alive = pack(&self.alive.map(f64::from_bits));
+        let (dt2, detection2) = (f64x2::splat(dt), f64x2::splat(detection));
+        let (max, limit, decays) = (pack(&k.max), pack(&k.limit), pack(&k.decays));
+        let (cmd, rep) = (pack(commanded), pack(reported));
+        let (e, dev) = (pack(&self.expected), pack(&self.deviating_for));
+        // One pair of thrusters: its new expectation and deviation time, and which of the two fail now.
+        let check = |j: usize| {
+            let (Some(&max), Some(&alive), Some(&c), Some(&r), Some(&e), Some(&dev), Some(&limit), Some(&decay)) =
+                (max.get(j), alive.get(j), cmd.get(j), rep.get(j), e.get(j), dev.get(j), limit.get(j), decays.get(j))
+            else {
+                return (f64x2::ZERO, f64x2::ZERO, 0); // unreachable: j < 3
+            };
             // The lag's exact response over dt (`Thruster::rpm_decayed`, its decay shared by equal motors).
-            let c = clamp_sym(c, max);
-            let expected = c + (*e - c) * decay;
+            let c = clamp_sym2(c, max);
+            let expected = c + (e - c) * decay;
             // A non-finite report is a failed sensor or motor controller: it counts as deviating (a NaN
             // difference is never within the threshold, an infinite one beyond it).
             let d = r - expected;
-            let off = d.is_nan() || d.abs() > limit;
-            *dev = if off { *dev + dt } else { 0.0 };
-            if *dev >= detection {
-                *failed = Some(t);
-                *new = true;
-            }
+            let off = d.is_nan() | d.abs().simd_gt(limit);
+            let deviating = off.select(dev + dt2, f64x2::ZERO);
+            let now = (alive & deviating.simd_ge(detection2)).to_bitmask();
             // Keep the expectation bounded by what the motor can do.
-            *e = clamp_sym(expected, max);
+            (alive.select(clamp_sym2(expected, max), e), alive.select(deviating, dev), now)
+        };
+        let ((e0, d0, n0), (e1, d1, n1), (e2, d2, n2)) = (check(0), check(1), check(2));
+        let (e, dev) = ([e0, e1, e2], [d0, d1, d2]);
+        self.expected = unpack(&e);
+        self.deviating_for = unpack(&dev);
+        let newly = [n0 & 1 != 0, n0 & 2 != 0, n1 & 1 != 0, n1 & 2 != 0, n2 & 1 != 0, n2 & 2 != 0];
+        if newly.iter().any(|&n| n) {
+            for ((failed, alive), &new) in self.failed_at.iter_mut().zip(&mut self.alive).zip(&newly) {
+                if new {
+                    *failed = Some(t);
+                    *alive = 0;
+                }
+            }
         }
         newly
     }
