@@ -209,20 +209,27 @@ fn constants_for<'a>(
         same &= (th.time_constant().to_bits() == tc) & (th.max_rpm().to_bits() == max);
     }
     if !same {
-        let time_constant_bits = thrusters.each_ref().map(|th| th.time_constant().to_bits());
-        let max_rpm_bits = thrusters.each_ref().map(|th| th.max_rpm().to_bits());
-        let max = thrusters.each_ref().map(Thruster::max_rpm);
-        *cache = Constants {
-            valid: true,
-            dt: dt.to_bits(),
-            time_constant_bits,
-            max_rpm_bits,
-            decays: lag_decays(thrusters, dt),
-            max,
-            limit: max.map(|m| threshold * m),
-        };
+        rebuild(cache, threshold, thrusters, dt);
     }
     cache
+}
+
+/// The evaluation of [`constants_for`] (once per run: out of the check's line).
+#[cold]
+#[inline(never)]
+fn rebuild(cache: &mut Constants, threshold: f64, thrusters: &[Thruster; N_THRUSTERS], dt: f64) {
+    let time_constant_bits = thrusters.each_ref().map(|th| th.time_constant().to_bits());
+    let max_rpm_bits = thrusters.each_ref().map(|th| th.max_rpm().to_bits());
+    let max = thrusters.each_ref().map(Thruster::max_rpm);
+    *cache = Constants {
+        valid: true,
+        dt: dt.to_bits(),
+        time_constant_bits,
+        max_rpm_bits,
+        decays: lag_decays(thrusters, dt),
+        max,
+        limit: max.map(|m| threshold * m),
+    };
 }
 
 #[cfg(test)]
