@@ -121,7 +121,13 @@ impl LegSums {
         if !(seg.is_finite() && seg >= 0.0) {
             return;
         }
-        let Some(acc) = self.sums.get_mut(seg as usize) else { return };
+        self.add_at(Some(seg as usize), z, y);
+    }
+
+    /// [`LegSums::add`] for the segment's index `k` (`None`: no segment), converted by the caller.
+    #[inline]
+    pub(crate) fn add_at(&mut self, k: Option<usize>, z: f64, y: f64) {
+        let Some(acc) = k.and_then(|k| self.sums.get_mut(k)) else { return };
         acc.n += 1;
         acc.z2 += z * z;
         acc.z_max = acc.z_max.max(z.abs());

@@ -398,11 +398,17 @@ impl Metrics {
         let mut cmd_2 = [f64::NAN; 6];
         let (mut t_1, mut power_1) = (f64::NAN, f64::NAN);
         let mut cursor = 0;
+        // The row's segment as an index (`None`: no segment), converted again only where the column
+        // changes (once per leg).
+        let (mut seg_bits, mut seg_index) = (f64::NAN.to_bits(), None);
         for i in 0..n {
             let Some(r) = Row::of(log, i) else { break };
             let seg = r.segment;
-            if seg.is_finite() && seg >= 0.0 {
-                let k = seg as usize;
+            if seg.to_bits() != seg_bits {
+                seg_bits = seg.to_bits();
+                seg_index = (seg.is_finite() && seg >= 0.0).then_some(seg as usize);
+            }
+            if let Some(k) = seg_index {
                 let (x, y) = (r.eta[0], r.eta[1]);
                 for j in [k, k + 1] {
                     if let (Some(w), Some(c)) = (wps.get(j), closest.get_mut(j)) {
@@ -429,7 +435,7 @@ impl Metrics {
                 depth.add(r.z_e);
                 if !turn {
                     depth_straight.add(r.z_e);
-                    legs.add(seg, r.z_e, y);
+                    legs.add_at(seg_index, r.z_e, y);
                 }
                 head.add(r.psi_e);
                 let measured = [r.nu[0], r.nu[2], r.nu[5]];
