@@ -67,16 +67,8 @@ pub(crate) fn step_kept(
 ) -> SVector<f64, STATE_DIM> {
     #[cfg(all(feature = "std", target_arch = "x86_64"))]
     if let Some(simd) = pulp::x86::V3::try_new() {
-        // Consuming a value that is not `Copy` makes the closure `FnOnce` only, so that its body is the
-        // `call_once` the dispatch inlines (the `call_once` shim of an `Fn` closure may be kept out of
-        // line, outside the AVX2 context).
-        struct Once;
-        impl Once {
-            #[allow(clippy::unused_self)] // taking `self` is the point: the closure consumes it.
-            #[inline(always)]
-            fn consume(self) {}
-        }
-        let once = Once;
+        // The closure consumes the token, so that it is `FnOnce` only (see `Once`).
+        let once = crate::control::lanes::Once;
         return simd.vectorize(
             #[inline(always)]
             move || {

@@ -68,6 +68,21 @@ pub(crate) trait Lanes: Copy {
     fn copy_sign(self, mag: Self::V, sign: Self::V) -> Self::V;
 }
 
+/// A value that is not `Copy`, for a closure handed to `pulp`'s AVX2 dispatch to consume: a closure that
+/// consumes it is `FnOnce` only, so that its body is the `call_once` the dispatch inlines (the `call_once`
+/// shim of an `Fn` closure may be kept out of line, outside the AVX2 context, and every intrinsic in it
+/// becomes a call).
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+pub(crate) struct Once;
+
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+impl Once {
+    /// Consumes the token (nothing else).
+    #[allow(clippy::inline_always, clippy::unused_self)] // taking `self` is the point; inlined into AVX2.
+    #[inline(always)]
+    pub(crate) fn consume(self) {}
+}
+
 /// Baseline x86-64 (and any other target): `wide::f64x4`.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Sse2;
