@@ -101,7 +101,7 @@ def _extent(text: Text, renderer: object) -> tuple[float, float]:
     return box.width, box.height
 
 
-def _decorations(ax: Axes, renderer: object) -> tuple[float, float, float, float]:
+def _decorations(ax: Axes, renderer: object, dpi: float) -> tuple[float, float, float, float]:
     """How far (pixels) what matplotlib draws around ``ax`` reaches beyond its box: left, bottom, right, top.
 
     The tick labels are measured where they are (one tick update per axis, which the draw reuses); the
@@ -111,7 +111,6 @@ def _decorations(ax: Axes, renderer: object) -> tuple[float, float, float, float
     title its pad above the box or the y offset text.
     """
     box = ax.get_window_extent(renderer)
-    dpi = ax.get_figure(root=True).dpi
     x0, y0, x1, y1 = box.x0, box.y0, box.x1, box.y1
     # Tick labels (ticks are "out" by default: the labels' boxes already sit beyond the tick marks). The
     # locator's ticks just outside the view are not drawn: a label counts if its tick is within the box.
@@ -197,7 +196,7 @@ def _place(
     bottom = [0.0] * rows
     top = [0.0] * rows
     for ax, rs, cs in cells:
-        lft, btm, rgt, tp = _decorations(ax, renderer)
+        lft, btm, rgt, tp = _decorations(ax, renderer, fig.dpi)
         left[cs.start] = max(left[cs.start], lft + wp)
         right[cs.stop - 1] = max(right[cs.stop - 1], rgt + wp)
         top[rs.start] = max(top[rs.start], tp + hp)
