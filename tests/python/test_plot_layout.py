@@ -136,8 +136,8 @@ def test_an_axes_with_a_fixed_aspect_box_falls_back():
 
 def test_tether_figure_is_laid_out_without_overlaps():
     res = [blucy.simulate(case=1, duration=60.0, tether=True)]
-    if plots_tether.has_tether(res):
-        _check_layout(plots_tether.tether(res))
+    assert plots_tether.has_tether(res)
+    _check_layout(plots_tether.tether(res))
 
 
 def test_the_fallback_is_constrained_layout_with_the_same_pads():
