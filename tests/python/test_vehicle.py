@@ -122,6 +122,24 @@ def test_lists_are_accepted():
     )
 
 
+def test_strided_and_read_only_arrays_give_the_contiguous_result():
+    # Arrays read in place (contiguous), element by element (a strided view) or read-only: the same values.
+    v = Vehicle.default()
+    rng = np.random.default_rng(7)
+    x = rng.normal(scale=0.3, size=12)
+    tau = rng.normal(scale=20.0, size=6)
+    current = np.array([0.2, -0.1, 0.05])
+    want = v.derivative(x, tau, current)
+    wide = np.zeros((12, 2))
+    wide[:, 1] = x
+    frozen = tau.copy()
+    frozen.flags.writeable = False
+    backwards = current[::-1].copy()[::-1]
+    assert not wide[:, 1].flags.c_contiguous and not backwards.flags.c_contiguous
+    np.testing.assert_array_equal(v.derivative(wide[:, 1], frozen, backwards), want)
+    np.testing.assert_array_equal(v.derivative(x.tolist(), tuple(tau), list(current)), want)
+
+
 @pytest.mark.parametrize(
     ("x", "tau", "current", "field", "match"),
     [

@@ -2,7 +2,7 @@
 //! naming the argument.
 
 use nalgebra::SVector;
-use numpy::{PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArray, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use crate::errors::parameter_error;
@@ -17,15 +17,21 @@ pub(crate) fn vector_arg<const N: usize>(
     obj: &Bound<'_, PyAny>,
 ) -> PyResult<SVector<f64, N>> {
     let mut out = SVector::<f64, N>::zeros();
-    if let Ok(arr) = obj.cast::<PyArrayDyn<f64>>() {
-        // Copied out without registering a borrow (the values are read once, here).
-        if arr.ndim() != 1 || arr.len() != N {
+    if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
+        if arr.len() != N {
             return Err(parameter_error(py, name, &format!("expected shape ({N},), got {:?}", arr.shape())));
         }
-        match arr.to_vec() {
-            Ok(values) => out.iter_mut().zip(values).for_each(|(o, x)| *o = x),
+        // SAFETY: the slice lives only for this copy, with the GIL held and no Python code run meanwhile,
+        // which is how numpy's own safe `to_vec` reads an array (`as_slice` then a copy); a non-contiguous
+        // array is refused by `as_slice` and read element by element instead.
+        #[allow(unsafe_code)]
+        let values = unsafe { arr.as_slice() };
+        match values {
+            Ok(values) => out.as_mut_slice().copy_from_slice(values),
             Err(_) => out.iter_mut().zip(arr.to_owned_array()).for_each(|(o, x)| *o = x),
         }
+    } else if let Ok(arr) = obj.cast::<PyArrayDyn<f64>>() {
+        return Err(parameter_error(py, name, &format!("expected shape ({N},), got {:?}", arr.shape())));
     } else if let Ok(arr) = obj.cast::<PyUntypedArray>() {
         let dtype = arr.dtype();
         return Err(parameter_error(py, name, &format!("expected a float64 array, got dtype {dtype}")));

@@ -18,7 +18,7 @@ use crate::control::lanes::Lanes;
 use crate::error::{Error, Result};
 use crate::integrate::System;
 use crate::math::smtrx;
-use crate::model::kinematics::{eta_dot, EulerTrig};
+use crate::model::kinematics::{eta_dot_rotated, EulerTrig};
 use crate::model::params::VehicleParams;
 
 /// Input of the plant held over one integration step.
@@ -635,6 +635,13 @@ impl Plant {
     }
 
     /// The state derivative `x_dot = [J(eta) nu; nu_dot]` for `x = [eta; nu]` (eq 3; Fossen 2021, eqs 2.40, 6.1-6.2).
+    ///
+    /// The simulator's per-step arithmetic: the attitude's sines and cosines side by side
+    /// ([`crate::math::sincos::sin_cos3`], within one ulp of libm's), `R(Theta)` once for the current and
+    /// `J(eta)`, and the accelerations of [`Plant::accelerations_trig`] on four-lane registers (the same
+    /// operations in the same order, so the same bits for a finite state and the same sines and cosines).
+    /// On x86-64 with AVX2 (detected at run time, with `std`) the same code is compiled for it (no fused
+    /// multiply-add: the same results to the bit).
     #[inline]
     pub fn state_derivative(
         &self,
@@ -642,15 +649,47 @@ impl Plant {
         tau: &Vector6<f64>,
         v_c_ned: &Vector3<f64>,
     ) -> SVector<f64, 12> {
-        let eta = x.fixed_rows::<6>(0).into_owned();
-        let nu = x.fixed_rows::<6>(6).into_owned();
-        let trig = EulerTrig::from_eta(&eta);
-        let e = eta_dot(&trig, &nu);
-        let a = self.accelerations_trig(&trig, &nu, tau, v_c_ned);
-        let mut out = SVector::<f64, 12>::zeros();
-        out.fixed_rows_mut::<6>(0).copy_from(&e);
-        out.fixed_rows_mut::<6>(6).copy_from(&a);
-        out
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            // The closure consumes the token, so that it is `FnOnce` only (see `Once`).
+            let once = crate::control::lanes::Once;
+            return simd.vectorize(
+                #[inline(always)]
+                move || {
+                    once.consume();
+                    self.state_derivative_on(simd, x, tau, v_c_ned)
+                },
+            );
+        }
+        self.state_derivative_on(crate::control::lanes::Sse2, x, tau, v_c_ned)
+    }
+
+    /// [`Plant::state_derivative`] on the lanes `l` (whatever instruction set the caller is compiled for).
+    #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+    #[inline(always)]
+    fn state_derivative_on<L: Lanes>(
+        &self,
+        l: L,
+        x: &SVector<f64, 12>,
+        tau: &Vector6<f64>,
+        v_c_ned: &Vector3<f64>,
+    ) -> SVector<f64, 12> {
+        let [_, _, _, phi, theta, psi, u, v, w, p, q, r] = x.data.0[0];
+        let nu = [u, v, w, p, q, r];
+        let trig = EulerTrig::side_by_side_on(l, phi, theta, psi);
+        let rot = trig.rotation();
+        // v_c^b = R^T v_c (Fossen 2021, eq 10.4), the sums in the order of the matrix product.
+        let c = v_c_ned;
+        let vc_b = [
+            (rot.m11 * c.x + rot.m21 * c.y) + rot.m31 * c.z,
+            (rot.m12 * c.x + rot.m22 * c.y) + rot.m32 * c.z,
+            (rot.m13 * c.x + rot.m23 * c.y) + rot.m33 * c.z,
+        ];
+        let tau = [tau.x, tau.y, tau.z, tau.w, tau.a, tau.b];
+        let [a0, a1, a2, a3, a4, a5] = self.accelerations_on(l, &trig, &nu, &vc_b, &tau);
+        // Fossen 2021, eq 2.40: eta_dot = J_Theta(eta) nu, block-wise.
+        let [e0, e1, e2, e3, e4, e5] = eta_dot_rotated(&trig, &rot, &nu);
+        SVector::<f64, 12>::from([e0, e1, e2, e3, e4, e5, a0, a1, a2, a3, a4, a5])
     }
 
     /// Kinetic energy `T = 1/2 nu^T M nu` with `M = M_RB + M_A` (Fossen 2021, §6.1; the rigid body's
@@ -805,6 +844,40 @@ mod tests {
                 if let Some(v3) = pulp::x86::V3::try_new() {
                     let lanes = v3.vectorize(|| plant.accelerations_on(v3, &trig, &nu, &vc, &tau));
                     assert_eq!(lanes.map(f64::to_bits), scalar, "{nu:?} {vc:?} {tau:?}");
+                }
+            }
+        }
+    }
+
+    /// The state derivative is `[J(eta) nu; nu_dot]` of the reference forms ([`eta_dot`] and
+    /// [`Plant::accelerations_trig`]) evaluated with the side-by-side sines and cosines, to the bit; and
+    /// within a few ulps of the same with libm's sines and cosines (its only departure from them).
+    #[test]
+    fn the_state_derivative_is_the_reference_form_to_the_last_bit() {
+        use crate::model::kinematics::eta_dot;
+        let currents = [Vector3::zeros(), Vector3::new(0.3, -0.25, 0.05), Vector3::new(-1.1, 0.0, -0.2)];
+        let tau = Vector6::new(20.0, -5.0, 10.0, 1.0, -2.0, 3.0);
+        for plant in [plant(), Plant::new(&coupled_params()).unwrap(), Plant::new(&sway_coupled_params()).unwrap()] {
+            for (k, nu) in velocities().iter().enumerate() {
+                for (j, v_c) in currents.iter().enumerate() {
+                    let f = (3 * k + j) as f64;
+                    let eta = Vector6::new(1.0, -2.0, 3.0, 0.4 * (f * 0.7).sin(), 0.3 * (f * 1.3).cos(), 0.9 * f - 3.0);
+                    let x = state(&eta, nu);
+                    let xd = plant.state_derivative(&x, &tau, v_c);
+                    let trig = EulerTrig::side_by_side(eta.w, eta.a, eta.b);
+                    let e = eta_dot(&trig, nu);
+                    let a = plant.accelerations_trig(&trig, nu, &tau, v_c);
+                    for i in 0..6 {
+                        assert_eq!(xd[i].to_bits(), e[i].to_bits(), "eta_dot[{i}] at {eta} {nu}");
+                        assert_eq!(xd[6 + i].to_bits(), a[i].to_bits(), "nu_dot[{i}] at {eta} {nu}");
+                    }
+                    let libm = EulerTrig::from_eta(&eta);
+                    let (e, a) = (eta_dot(&libm, nu), plant.accelerations_trig(&libm, nu, &tau, v_c));
+                    let scale = 1.0 + nu.norm() + tau.norm();
+                    for i in 0..6 {
+                        assert!((xd[i] - e[i]).abs() <= 1e-14 * scale, "eta_dot[{i}] {} vs {}", xd[i], e[i]);
+                        assert!((xd[6 + i] - a[i]).abs() <= 1e-14 * scale, "nu_dot[{i}] {} vs {}", xd[6 + i], a[i]);
+                    }
                 }
             }
         }
