@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from blucy import _startup
 
+_startup.command_environment()
 _startup.quiet_interrupts_while_importing()
 
 from blucy._core import Config, Vehicle  # noqa: E402

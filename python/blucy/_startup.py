@@ -8,6 +8,11 @@ the import is done, so their ``KeyboardInterrupt`` is untouched. For the command
 while the command line is imported and its arguments are parsed (click would turn a ``KeyboardInterrupt``
 there into "Aborted!" and exit status 1), and is replaced by the default one when the command itself
 starts (:func:`command_started`), whose own handling then writes what finished.
+
+The command also asks numpy's OpenBLAS for one thread (``OPENBLAS_NUM_THREADS=1`` unless the environment
+sets it): no command multiplies matrices large enough to gain from more, and OpenBLAS otherwise starts a
+thread per CPU as numpy is imported, each spinning for a while on a CPU the command's own threads need
+(about 25 ms of the start-up on a 2-CPU machine). A library user's numpy is left as it is.
 """
 
 from __future__ import annotations
@@ -17,7 +22,13 @@ import signal
 import sys
 from typing import Any
 
-__all__ = ["command_started", "import_done", "quiet_interrupts_while_importing", "restore_interrupts"]
+__all__ = [
+    "command_environment",
+    "command_started",
+    "import_done",
+    "quiet_interrupts_while_importing",
+    "restore_interrupts",
+]
 
 _previous: Any = None
 
@@ -32,6 +43,12 @@ def _exit_130(signum: int, frame: Any) -> None:
     sys.stderr.write("interrupted\n")
     sys.stderr.flush()
     os._exit(130)
+
+
+def command_environment() -> None:
+    """For the ``blucy`` command, before numpy is imported: one OpenBLAS thread unless set (module docs)."""
+    if _is_command() and "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
 def quiet_interrupts_while_importing() -> None:

@@ -4,6 +4,7 @@ workers' multiprocessing, nor another command's module; with figures it loads ma
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -48,3 +49,21 @@ def test_simulate_with_figures_imports_matplotlib(tmp_path):
     mods = _modules(tmp_path, "simulate")
     assert {"matplotlib", "blucy.plots", "blucy.plot_layout", "blucy.figure_files"} <= mods
     assert not mods & set(_OTHER_COMMANDS)
+
+
+def _openblas_threads(argv0: str, env_value: str | None) -> str:
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if env_value is not None:
+        env["OPENBLAS_NUM_THREADS"] = env_value
+    probe = (
+        f"import os, sys; sys.argv = [{argv0!r}]; import blucy; print(os.environ.get('OPENBLAS_NUM_THREADS'))"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, timeout=120)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip()
+
+
+def test_the_command_asks_openblas_for_one_thread_unless_told_otherwise():
+    assert _openblas_threads("blucy", None) == "1"
+    assert _openblas_threads("blucy", "3") == "3"  # the user's setting wins
+    assert _openblas_threads("my_script.py", None) == "None"  # a library import leaves numpy alone
