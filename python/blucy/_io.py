@@ -1,6 +1,10 @@
 """Atomic file output: write to a temporary file in the target directory, then rename over the target.
 
-A reader never sees a half-written file, and an interrupted run never leaves a truncated one.
+A reader never sees a half-written file, and an interrupted run never leaves a truncated one. The files are
+not forced to disk (no ``fsync``, as numpy and matplotlib do not either): the operating system writes them
+back as it does any file, so only a crash of the machine itself moments after a run can lose them, and a
+rerun writes them again byte for byte. A sync per file cost 4-40 ms each, a good part of a short command
+(the campaign store, which must survive such a crash to resume, syncs its own appends).
 """
 
 from __future__ import annotations
@@ -51,8 +55,6 @@ def atomic_path(target: Path, suffix: str = "") -> Iterator[Path]:
 def _write(target: Path, mode: str, writer: Callable[[IO[str]], None] | Callable[[IO[bytes]], None]) -> None:
     with atomic_path(target) as tmp, open(tmp, mode, encoding=None if "b" in mode else "utf-8") as fh:
         writer(fh)  # type: ignore[arg-type]
-        fh.flush()
-        os.fsync(fh.fileno())
 
 
 def atomic_write_text(target: Path, text: str) -> None:

@@ -374,7 +374,8 @@ struct Block {
     values: Vec<f64>,
 }
 
-/// Writes `header` and one line per row of the blocks to `path`, each value as `%.10g`, synced to disk.
+/// Writes `header` and one line per row of the blocks to `path`, each value as `%.10g` (flushed to the
+/// operating system, not forced to disk: see the Python package's `_io`).
 fn write_table(path: &PathBuf, header: &str, rows: usize, blocks: &[Block]) -> std::io::Result<()> {
     let file = File::create(path)?;
     let mut writer = BufWriter::with_capacity(1 << 20, file);
@@ -401,13 +402,12 @@ fn write_table(path: &PathBuf, header: &str, rows: usize, blocks: &[Block]) -> s
         }
         writer.write_all(&line)?;
     }
-    let file = writer.into_inner().map_err(std::io::IntoInnerError::into_error)?;
-    file.sync_all()
+    writer.flush()
 }
 
 /// Writes a table as CSV to `path`: the line `header`, then one line per row, the values of `columns`
 /// (float64 arrays of shape `(n,)` or `(n, k)`, side by side in order) as `%.10g` separated by commas,
-/// each line ended by `\n`. The text is formatted and written with the GIL released, and synced to disk.
+/// each line ended by `\n`. The text is formatted and written with the GIL released.
 #[pyfunction]
 #[allow(clippy::needless_pass_by_value)] // PyO3 hands the arguments over by value
 pub(crate) fn write_csv(py: Python<'_>, path: PathBuf, header: &str, columns: Vec<Bound<'_, PyAny>>) -> PyResult<()> {

@@ -187,7 +187,7 @@ def main() -> None:
     When the command ends (normally or not) every object left is frozen out of the garbage collector
     (:func:`gc.freeze`): the interpreter's shutdown then no longer walks them all (numpy, typer, rich and a
     run's logs: a tenth of a second of a ``blucy simulate --no-plots``). Every file the command wrote is
-    closed and synced by then.
+    closed and renamed into place by then.
     """
     try:
         _app_for(sys.argv)()

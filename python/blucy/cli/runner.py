@@ -271,7 +271,7 @@ def _write_with_progress(
             bar.update(task, description=what)
 
         def small_files() -> list[Path]:
-            # The configurations, vehicle, mission, metrics and maps: small, but each synced to disk, so
+            # The configurations, vehicle, mission, metrics and maps: small, but many, so
             # written in a thread of their own while the logs are formatted (shapely imported there too).
             from blucy import export
 
