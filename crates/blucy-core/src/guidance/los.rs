@@ -393,6 +393,9 @@ pub struct LosGuidance<W> {
     fillet: Option<Fillet>,
     /// Whether the vehicle is on that fillet's turn (spirals and arc).
     on_arc: bool,
+    /// The slope of the segment after the active one (0 after the last), for the fillet's depth profile
+    /// (set with `fillet`).
+    slope_out: f64,
     /// The previous step's projections on that fillet's spirals, where the next ones start.
     warm: WarmStart,
 }
@@ -512,6 +515,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
             x_r_dot: Vector3::zeros(),
             fillet: None,
             on_arc: false,
+            slope_out: 0.0,
             warm: WarmStart::default(),
         })
     }
@@ -534,6 +538,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
         self.x_r_dot = Vector3::zeros();
         self.fillet = None;
         self.on_arc = false;
+        self.slope_out = 0.0;
         self.warm = WarmStart::default();
     }
 
@@ -543,6 +548,13 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
             Turns::Fillet => Fillet::at(&self.path, corner, self.config.turn_radius, self.config.turn_transition),
             Turns::Switch => None,
         }
+    }
+
+    /// The fillet at the end of the active segment and the next segment's slope (0 after the last), set
+    /// at the first update and at every switch.
+    fn ahead(&self) -> (Option<Fillet>, f64) {
+        let corner = self.segment + 1;
+        (self.fillet_at(corner), self.path.segment(corner).map_or(0.0, |n| n.slope()))
     }
 
     /// The drift law's state (crab-angle estimate, ILOS integral, current estimate).
@@ -642,7 +654,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
             GuidanceMode::Projection => {
                 if first {
                     self.on_arc = false;
-                    self.fillet = self.fillet_at(self.segment + 1);
+                    (self.fillet, self.slope_out) = self.ahead();
                     self.warm = WarmStart::default();
                 }
                 // Switch on the vehicle's along-track progress or its entering the circle of acceptance; with
@@ -681,14 +693,17 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
                     self.segment += 1;
                     seg = next;
                     loc = local(&seg, x, y);
-                    self.fillet = self.fillet_at(self.segment + 1);
+                    (self.fillet, self.slope_out) = self.ahead();
                     self.warm = WarmStart::default();
                     switched = true;
                 }
                 if let (Some(a), Some(f)) = (arc, self.fillet.as_ref()) {
-                    let slope_out = self.path.segment(self.segment + 1).map_or(0.0, |n| n.slope());
-                    let corner =
-                        Corner { s: self.seg_s0 + seg.length_xy, z: seg.end.z, slope_in: seg.slope(), slope_out };
+                    let corner = Corner {
+                        s: self.seg_s0 + seg.length_xy,
+                        z: seg.end.z,
+                        slope_in: seg.slope(),
+                        slope_out: self.slope_out,
+                    };
                     Geometry::arc(&corner, f, &a, cfg.u_d)
                 } else {
                     // The desired point is the projection: x_e = 0. Its depth is clamped to the segment;
