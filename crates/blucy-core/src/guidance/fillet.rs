@@ -68,9 +68,14 @@ const NEWTON_STEPS: usize = 6;
 
 /// A Newton step on the spiral shorter than this [m] is the last: the error after it is of the order of
 /// the step squared times the curvature, below round-off, and the point is moved to it by its Taylor
-/// expansion (second order in position, first in tangent and curvature: errors of order `1e-16` times
-/// the curvature rate) instead of one more evaluation of the table.
+/// expansion instead of one more evaluation of the table.
 const TAYLOR_STEP: f64 = 1e-8;
+
+/// A Newton step shorter than this [m] from a point evaluated on the table moves the point by its Taylor
+/// expansion (position to third order, tangent to second: errors below `1e-16` m times the spiral's
+/// fourth derivative) for the next step, which is then below [`TAYLOR_STEP`]: the warm start's first step
+/// is of order 1e-7 m, so most projections evaluate the table once.
+const EXPANSION_STEP: f64 = 1e-5;
 
 /// Where the projections on a turn's spirals were at the previous step and how fast they moved
 /// ([`Fillet::locate_warm`]): each spiral's arclength `sigma` [m] (in its own frame) and its rate
@@ -130,6 +135,10 @@ pub struct Fillet {
     exit_origin: (f64, f64),
     /// The outgoing tangent in the entry frame, `(cos |theta|, sin |theta|)`.
     exit_dir: (f64, f64),
+    /// `(cos mid, sin mid)` of the tangent angle `mid` at the middle of the arc (entry frame), and the
+    /// cosine of half the arc's angle: which piece a point is on, without its angle about the centre.
+    mid_dir: (f64, f64),
+    cos_arc_half: f64,
     /// The leg before (after) the turn is shared with a neighbouring turn's arc: beyond the arc on that
     /// side the path continues on the same circle, not on the leg.
     shared: (bool, bool),
@@ -254,73 +263,147 @@ fn spiral_integral(kappa_end: f64, length: f64, a: f64, b: f64, rule: &[(f64, f6
     (x, y)
 }
 
-/// The entry spiral of one turn: length, end curvature and a table of its points, tangents, curvatures,
-/// tangent angles and curvature rates at `TABLE_INTERVALS + 1` equally spaced arclengths. Between the
-/// points, the position and the tangent angle are the quintic Hermite interpolants (value, first and
-/// second derivative match at both ends of the interval: error of order `h^6`, below 1e-9 m and 1e-9 rad on
-/// any turn of this module), so a point, its tangent and its curvature cost a few polynomial terms and no
-/// trigonometry. Built once per corner.
+/// The entry spiral of one turn: length, end curvature and, per table interval, the quintic Hermite
+/// interpolants of its position and tangent angle between `TABLE_INTERVALS + 1` equally spaced
+/// arclengths (value, first and second derivative match the spiral's at both ends of the interval: error
+/// of order `h^6`, below 1e-9 m and 1e-9 rad on any turn of this module), each held as the coefficients of
+/// its polynomial in the offset `t = sigma - sigma_j` from the interval's start, so that a point, its
+/// derivatives, its tangent angle and its curvature cost a few Horner steps and no trigonometry. Built once
+/// per corner.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Spiral {
     /// Length `L` [m] (0: no spiral).
     length: f64,
     /// Curvature at the end [1/m].
     kappa_end: f64,
-    /// `(x, y, cos phi, sin phi, kappa, phi, kappa')` at `sigma_j = j L / TABLE_INTERVALS`, in the
-    /// spiral's frame.
-    nodes: [[f64; 7]; TABLE_INTERVALS + 1],
+    /// The table's interval `h = L / TABLE_INTERVALS` [m] and its inverse.
+    step: f64,
+    inv_step: f64,
+    /// Per interval `j`, the coefficients `b_0 .. b_5` of `x(t)`, then of `y(t)`, then of `phi(t)`
+    /// (`sum_k b_k t^k`, spiral's frame).
+    coefs: [[f64; 18]; TABLE_INTERVALS],
 }
 
-/// A point of a [`Spiral`]: position, first and second derivatives in arclength, tangent angle and
-/// curvature.
+/// A point of a [`Spiral`]: position and its first three derivatives in arclength (the tangent, the
+/// curvature vector and its rate).
 #[derive(Clone, Copy, Debug)]
 struct SpiralPoint {
     p: (f64, f64),
     d1: (f64, f64),
     d2: (f64, f64),
-    phi: f64,
-    kappa: f64,
-    /// The curvature's rate `d kappa / d sigma` of the interpolant.
-    kappa_rate: f64,
+    d3: (f64, f64),
 }
 
 impl SpiralPoint {
-    /// The point `delta` further along (a step below [`TAYLOR_STEP`]) by its Taylor expansion: position to
-    /// second order, tangent, angle and curvature to the first order their table gives.
+    /// The point `delta` further along by its Taylor expansion to the order the table's third derivative
+    /// gives: position to third order, tangent to second, curvature vector to first (errors of order
+    /// `delta^4`, `delta^3` and `delta^2` times the fourth derivative, well below 1e-9 per metre: round-off
+    /// for the steps below [`EXPANSION_STEP`] it is taken for).
     #[inline]
     fn moved(&self, delta: f64) -> Self {
-        let (d1, d2) = (self.d1, self.d2);
+        let (d1, d2, d3) = (self.d1, self.d2, self.d3);
+        let (h2, h3) = (0.5 * delta, delta / 6.0);
         Self {
-            p: (self.p.0 + delta * (d1.0 + 0.5 * delta * d2.0), self.p.1 + delta * (d1.1 + 0.5 * delta * d2.1)),
-            d1: (d1.0 + delta * d2.0, d1.1 + delta * d2.1),
-            d2,
-            phi: self.phi + delta * (self.kappa + 0.5 * delta * self.kappa_rate),
-            kappa: self.kappa + delta * self.kappa_rate,
-            kappa_rate: self.kappa_rate,
+            p: (
+                self.p.0 + delta * (d1.0 + delta * (0.5 * d2.0 + h3 * d3.0)),
+                self.p.1 + delta * (d1.1 + delta * (0.5 * d2.1 + h3 * d3.1)),
+            ),
+            d1: (d1.0 + delta * (d2.0 + h2 * d3.0), d1.1 + delta * (d2.1 + h2 * d3.1)),
+            d2: (d2.0 + delta * d3.0, d2.1 + delta * d3.1),
+            d3,
         }
     }
+}
+
+/// The quintic Hermite interpolant on `[0, h]` with values `v`, first derivatives `m` and second
+/// derivatives `a` at its ends, as its coefficients in `t` (`sum_k b_k t^k`).
+fn hermite_coefs(h: f64, v: (f64, f64), m: (f64, f64), a: (f64, f64)) -> [f64; 6] {
+    // In u = t / h with the derivatives scaled to u: c_0 .. c_5, then b_k = c_k / h^k.
+    let (m0, m1) = (h * m.0, h * m.1);
+    let (a0, a1) = (h * h * a.0, h * h * a.1);
+    let dv = v.1 - v.0;
+    let c = [
+        v.0,
+        m0,
+        0.5 * a0,
+        10.0 * dv - 6.0 * m0 - 4.0 * m1 - 1.5 * a0 + 0.5 * a1,
+        -15.0 * dv + 8.0 * m0 + 7.0 * m1 + 1.5 * a0 - a1,
+        6.0 * dv - 3.0 * m0 - 3.0 * m1 - 0.5 * a0 + 0.5 * a1,
+    ];
+    let mut b = [0.0; 6];
+    let mut scale = 1.0;
+    for (bk, ck) in b.iter_mut().zip(c) {
+        *bk = ck * scale;
+        scale /= h;
+    }
+    b
+}
+
+/// A quintic `sum_k b_k t^k` and its first three derivatives at `t`, by Horner's scheme.
+#[inline]
+fn quintic3(b: &[f64], t: f64) -> (f64, f64, f64, f64) {
+    let &[b0, b1, b2, b3, b4, b5] = b else {
+        return (0.0, 0.0, 0.0, 0.0);
+    };
+    (
+        b0 + t * (b1 + t * (b2 + t * (b3 + t * (b4 + t * b5)))),
+        b1 + t * (2.0 * b2 + t * (3.0 * b3 + t * (4.0 * b4 + t * (5.0 * b5)))),
+        2.0 * b2 + t * (6.0 * b3 + t * (12.0 * b4 + t * (20.0 * b5))),
+        6.0 * b3 + t * (24.0 * b4 + t * (60.0 * b5)),
+    )
 }
 
 impl Spiral {
     /// The spiral of length `length` ending at curvature `kappa_end`; both not positive: none.
     fn new(kappa_end: f64, length: f64) -> Self {
         use core::f64::consts::TAU;
-        let mut nodes = [[0.0; 7]; TABLE_INTERVALS + 1];
+        let mut coefs = [[0.0; 18]; TABLE_INTERVALS];
+        let h = length / TABLE_INTERVALS as f64;
         if kappa_end > 0.0 && length > 0.0 {
-            let h = length / TABLE_INTERVALS as f64;
+            // The sine ramp's angle 2 pi sigma / L at the Gauss–Legendre points of an interval is the node's
+            // plus one of four fixed offsets: its cosine and sine by the angle-addition formulas.
+            let offsets = GAUSS4.map(|(xi, w)| {
+                let at = |u: f64| (cos(TAU * u / TABLE_INTERVALS as f64), sin(TAU * u / TABLE_INTERVALS as f64));
+                (xi, w, at(0.5 * (1.0 - xi)), at(0.5 * (1.0 + xi)))
+            });
+            // (x, y, cos phi, sin phi, kappa, phi, kappa') at sigma_j = j h.
+            let mut nodes = [[0.0; 7]; TABLE_INTERVALS + 1];
             let (mut x, mut y) = (0.0, 0.0);
+            let scale = kappa_end * length;
             for (j, node) in nodes.iter_mut().enumerate() {
                 let s0 = h * j as f64;
-                let (phi, kappa) = spiral_heading(kappa_end, length, s0);
-                let rate = kappa_end / length * (1.0 - cos(TAU * s0 / length));
+                let u0 = s0 / length;
+                let (s2, c2) = (sin(TAU * u0), cos(TAU * u0));
+                let phi = scale * (0.5 * u0 * u0 + (c2 - 1.0) / (TAU * TAU));
+                let kappa = kappa_end * (u0 - s2 / TAU);
+                let rate = kappa_end / length * (1.0 - c2);
                 *node = [x, y, cos(phi), sin(phi), kappa, phi, rate];
-                // int_{s0}^{s0 + h} exp(i phi(s)) ds by Gauss–Legendre, for the next node.
-                let (dx, dy) = spiral_integral(kappa_end, length, s0, s0 + h, &GAUSS4);
-                x += dx;
-                y += dy;
+                // int_{s0}^{s0 + h} exp(i phi(s)) ds by Gauss–Legendre (eq. of the module documentation's
+                // phi), for the next node.
+                let half = 0.5 * h;
+                for &(xi, w, lo, hi) in &offsets {
+                    for (sg, (co, so)) in [(s0 + half * (1.0 - xi), lo), (s0 + half * (1.0 + xi), hi)] {
+                        let ug = sg / length;
+                        let cg = c2 * co - s2 * so;
+                        let phi_g = scale * (0.5 * ug * ug + (cg - 1.0) / (TAU * TAU));
+                        x += half * w * cos(phi_g);
+                        y += half * w * sin(phi_g);
+                    }
+                }
+            }
+            for (c, pair) in coefs.iter_mut().zip(nodes.windows(2)) {
+                let [a, b] = pair else { continue };
+                // p' = t = (cos phi, sin phi), p'' = kappa n = kappa (-sin phi, cos phi); phi' = kappa.
+                let xs = hermite_coefs(h, (a[0], b[0]), (a[2], b[2]), (-a[4] * a[3], -b[4] * b[3]));
+                let ys = hermite_coefs(h, (a[1], b[1]), (a[3], b[3]), (a[4] * a[2], b[4] * b[2]));
+                let ps = hermite_coefs(h, (a[5], b[5]), (a[4], b[4]), (a[6], b[6]));
+                for (dst, src) in c.iter_mut().zip(xs.iter().chain(&ys).chain(&ps)) {
+                    *dst = *src;
+                }
             }
         }
-        Self { length, kappa_end, nodes }
+        let inv_step = if h > 0.0 { 1.0 / h } else { 0.0 };
+        Self { length, kappa_end, step: h, inv_step, coefs }
     }
 
     /// Whether there is a spiral at all.
@@ -328,66 +411,35 @@ impl Spiral {
         self.kappa_end > 0.0 && self.length > 0.0
     }
 
+    /// The table interval holding `sigma` (clamped to `[0, L]`) and the offset into it.
+    #[inline]
+    fn interval(&self, sigma: f64) -> (&[f64; 18], f64) {
+        let sigma = sigma.clamp(0.0, self.length);
+        let j = ((sigma * self.inv_step) as usize).min(TABLE_INTERVALS - 1);
+        let t = sigma - j as f64 * self.step;
+        match self.coefs.get(j) {
+            Some(c) => (c, t),
+            // Unreachable: j < TABLE_INTERVALS.
+            None => (&self.coefs[0], 0.0),
+        }
+    }
+
     /// The point at arclength `sigma`, clamped to `[0, L]` (callers handle the line before the spiral).
     fn eval(&self, sigma: f64) -> SpiralPoint {
-        let h = self.length / TABLE_INTERVALS as f64;
-        let sigma = sigma.clamp(0.0, self.length);
-        let j = ((sigma / h) as usize).min(TABLE_INTERVALS - 1);
-        let (Some(a), Some(b)) = (self.nodes.get(j), self.nodes.get(j + 1)) else {
-            // Unreachable: j + 1 <= TABLE_INTERVALS.
-            return SpiralPoint {
-                p: (sigma, 0.0),
-                d1: (1.0, 0.0),
-                d2: (0.0, 0.0),
-                phi: 0.0,
-                kappa: 0.0,
-                kappa_rate: 0.0,
-            };
-        };
-        let u = sigma / h - j as f64;
-        let (u2, u3) = (u * u, u * u * u);
-        let (u4, u5) = (u3 * u, u3 * u2);
-        // Quintic Hermite basis (values, first and second derivatives at u = 0 and u = 1) and its
-        // derivatives in u.
-        let w = [
-            1.0 - 10.0 * u3 + 15.0 * u4 - 6.0 * u5,
-            u - 6.0 * u3 + 8.0 * u4 - 3.0 * u5,
-            0.5 * (u2 - 3.0 * u3 + 3.0 * u4 - u5),
-            10.0 * u3 - 15.0 * u4 + 6.0 * u5,
-            -4.0 * u3 + 7.0 * u4 - 3.0 * u5,
-            0.5 * (u3 - 2.0 * u4 + u5),
-        ];
-        let w1 = [
-            -30.0 * u2 + 60.0 * u3 - 30.0 * u4,
-            1.0 - 18.0 * u2 + 32.0 * u3 - 15.0 * u4,
-            0.5 * (2.0 * u - 9.0 * u2 + 12.0 * u3 - 5.0 * u4),
-            30.0 * u2 - 60.0 * u3 + 30.0 * u4,
-            -12.0 * u2 + 28.0 * u3 - 15.0 * u4,
-            0.5 * (3.0 * u2 - 8.0 * u3 + 5.0 * u4),
-        ];
-        let w2 = [
-            -60.0 * u + 180.0 * u2 - 120.0 * u3,
-            -36.0 * u + 96.0 * u2 - 60.0 * u3,
-            0.5 * (2.0 - 18.0 * u + 36.0 * u2 - 20.0 * u3),
-            60.0 * u - 180.0 * u2 + 120.0 * u3,
-            -24.0 * u + 84.0 * u2 - 60.0 * u3,
-            0.5 * (6.0 * u - 24.0 * u2 + 20.0 * u3),
-        ];
-        let hh = h * h;
-        // Data per basis function: p, h p' = h t, h^2 p'' = h^2 kappa n, for x and y; phi, h kappa,
-        // h^2 kappa' for the angle.
-        let xs = [a[0], h * a[2], -hh * a[4] * a[3], b[0], h * b[2], -hh * b[4] * b[3]];
-        let ys = [a[1], h * a[3], hh * a[4] * a[2], b[1], h * b[3], hh * b[4] * b[2]];
-        let ps = [a[5], h * a[4], hh * a[6], b[5], h * b[4], hh * b[6]];
-        let dot = |wk: &[f64; 6], v: &[f64; 6]| wk.iter().zip(v.iter()).map(|(p, q)| p * q).sum::<f64>();
-        SpiralPoint {
-            p: (dot(&w, &xs), dot(&w, &ys)),
-            d1: (dot(&w1, &xs) / h, dot(&w1, &ys) / h),
-            d2: (dot(&w2, &xs) / hh, dot(&w2, &ys) / hh),
-            phi: dot(&w, &ps),
-            kappa: dot(&w1, &ps) / h,
-            kappa_rate: dot(&w2, &ps) / hh,
-        }
+        let (c, t) = self.interval(sigma);
+        let (x, x1, x2, x3) = quintic3(&c[0..6], t);
+        let (y, y1, y2, y3) = quintic3(&c[6..12], t);
+        SpiralPoint { p: (x, y), d1: (x1, y1), d2: (x2, y2), d3: (x3, y3) }
+    }
+
+    /// Tangent angle and curvature at arclength `sigma`, clamped to `[0, L]`.
+    fn heading(&self, sigma: f64) -> (f64, f64) {
+        let (c, t) = self.interval(sigma);
+        let &[_, _, _, _, _, _, _, _, _, _, _, _, b0, b1, b2, b3, b4, b5] = c;
+        (
+            b0 + t * (b1 + t * (b2 + t * (b3 + t * (b4 + t * b5)))),
+            b1 + t * (2.0 * b2 + t * (3.0 * b3 + t * (4.0 * b4 + t * (5.0 * b5)))),
+        )
     }
 
     /// Position, tangent angle and curvature at arclength `sigma` (clamped to the spiral's end); before
@@ -396,8 +448,8 @@ impl Spiral {
         if !self.exists() || sigma <= 0.0 {
             return ((sigma, 0.0), 0.0, 0.0);
         }
-        let e = self.eval(sigma);
-        (e.p, e.phi, e.kappa)
+        let (phi, kappa) = self.heading(sigma);
+        (self.eval(sigma).p, phi, kappa)
     }
 }
 
@@ -422,9 +474,12 @@ fn project_on_spiral(spiral: &Spiral, q: (f64, f64), start: f64) -> Projection {
     }
     // Newton on g(sigma) = (q - p) . p' = 0, g' = -|p'|^2 + (q - p) . p'' (the nearest point of the
     // interpolated curve), from the start or the along-track coordinate; clamped to the spiral (the arc
-    // and the line continue it with the same tangent).
+    // and the line continue it with the same tangent). A step from a point of the table shorter than
+    // EXPANSION_STEP moves the point by its Taylor expansion instead of evaluating the table again; the
+    // step after it is then below round-off.
     let mut sigma = if start.is_nan() { q.0.min(length) } else { start.clamp(0.0, length) };
     let mut at = spiral.eval(sigma);
+    let mut fresh = true;
     for _ in 0..NEWTON_STEPS {
         let (dx, dy) = (q.0 - at.p.0, q.1 - at.p.1);
         let g = dx * at.d1.0 + dy * at.d1.1;
@@ -439,12 +494,19 @@ fn project_on_spiral(spiral: &Spiral, q: (f64, f64), start: f64) -> Projection {
             at = at.moved(step);
             break;
         }
-        at = spiral.eval(sigma);
+        if fresh && step.abs() < EXPANSION_STEP {
+            at = at.moved(step);
+            fresh = false;
+        } else {
+            at = spiral.eval(sigma);
+            fresh = true;
+        }
     }
+    let (phi, kappa) = spiral.heading(sigma);
     let norm = sqrt(at.d1.0 * at.d1.0 + at.d1.1 * at.d1.1);
     let t = (at.d1.0 / norm, at.d1.1 / norm);
     let y_in = -(q.0 - at.p.0) * t.1 + (q.1 - at.p.1) * t.0;
-    Projection { sigma, phi: at.phi, kappa: at.kappa, y_in, tangent: t }
+    Projection { sigma, phi, kappa, y_in, tangent: t }
 }
 
 /// The end point and tangent angle of a spiral of length `length` ending at curvature `kappa_end`, by
@@ -541,6 +603,10 @@ impl Fillet {
         let center = (origin.0 + c.0 * ct - side * c.1 * st, origin.1 + c.0 * st + side * c.1 * ct);
         let exit_dir = (cos(abs_turn), sin(abs_turn));
         let exit_origin = (t_in + shape.tangent_out * exit_dir.0, shape.tangent_out * exit_dir.1);
+        let (p1, p2) =
+            (0.5 * shape.entry.kappa_end * shape.entry.length, 0.5 * shape.exit.kappa_end * shape.exit.length);
+        let mid = 0.5 * (p1 + abs_turn - p2);
+        let arc_half = 0.5 * (abs_turn - p1 - p2).max(0.0);
         Some(Self {
             corner,
             center,
@@ -556,6 +622,8 @@ impl Fillet {
             center_local: c,
             exit_origin,
             exit_dir,
+            mid_dir: (cos(mid), sin(mid)),
+            cos_arc_half: cos(arc_half),
             shared: sharing,
             entry: shape.entry,
             exit: shape.exit,
@@ -602,25 +670,29 @@ impl Fillet {
         let (cx, cy) = self.center_local;
         let (p1, p2) = self.phi_ends();
         let total = self.arc_length();
-        // The angle of q about the centre, from the middle of the arc (positive: towards the exit).
+        // Where q is about the centre, from the middle of the arc: with `phi` its angle from there (positive:
+        // towards the exit), the radial direction `(sin(mid + phi), -cos(mid + phi))` times the distance
+        // `d` has the components `d sin phi` along `(cos mid, sin mid)` and `d cos phi` along `(sin mid,
+        // -cos mid)`.
         let (rx, ry) = (q.0 - cx, q.1 - cy);
         let d = sqrt(rx * rx + ry * ry);
-        let mid = 0.5 * (p1 + abs_turn - p2);
-        let from_mid = wrap_angle(atan2(rx, -ry) - mid);
-        let arc_half = 0.5 * (abs_turn - p1 - p2).max(0.0);
+        let (cm, sm) = self.mid_dir;
+        let ahead = rx * cm + ry * sm;
+        let on_arc = rx * sm - ry * cm >= d * self.cos_arc_half;
         // (arclength from the first tangent point, tangent angle, curvature, inward offset, unit tangent
         // (cos, sin) of the tangent angle), entry frame.
         // (Which spiral the projection is on, if one: for the warm start.)
         let mut spiral = None;
         let (s, heading, kappa, y_in, (ct, st)) = if d <= 0.0 {
             (0.0, 0.0, 0.0, 0.0, (1.0, 0.0))
-        } else if from_mid.abs() <= arc_half || (from_mid < 0.0 && self.shared.0) || (from_mid > 0.0 && self.shared.1) {
+        } else if on_arc || (ahead < 0.0 && self.shared.0) || (ahead > 0.0 && self.shared.1) {
             // On the arc, or on its circle beyond a shared leg's end (the neighbour's arc continues it).
             // The radial direction (sin heading, -cos heading) gives the tangent without trigonometry.
-            let heading = mid + from_mid;
+            let mid = 0.5 * (p1 + abs_turn - p2);
+            let heading = mid + wrap_angle(atan2(rx, -ry) - mid);
             let s = self.transition + self.radius * (heading - p1);
             (s, heading, 1.0 / self.radius, self.radius - d, (-ry / d, rx / d))
-        } else if from_mid < 0.0 {
+        } else if ahead < 0.0 {
             let e = project_on_spiral(&self.entry, q, WarmStart::predict(warm.entry, dt));
             spiral = Some((false, e.sigma));
             (e.sigma, e.phi, e.kappa, e.y_in, e.tangent)
@@ -694,6 +766,39 @@ mod tests {
             // The end: tangent turned by L / (2 R), curvature 1 / R.
             let (_, phi, kappa) = sp.at(length);
             assert!((phi - 0.5 * kappa_end * length).abs() < 1e-12 && (kappa - kappa_end).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn projections_from_nearby_starts_agree_to_round_off() {
+        // Points on the normals of spirals, inside and outside: the projection started at the foot of the
+        // normal and from starts 1e-9 to 1e-4 m away (a warm start's first step is of order 1e-7 m: the
+        // Taylor expansions of the table's point) gives the same arclength, angle and offset to
+        // round-off, and the foot of the normal within the table's accuracy.
+        for (kappa_end, length) in [(0.2, 8.0), (2.0, 0.5), (0.05, 30.0), (1.0 / 3.0, 3.0)] {
+            let sp = Spiral::new(kappa_end, length);
+            let tol = 1e-13 * length.max(1.0);
+            for k in 1..40 {
+                let sigma = length * f64::from(k) / 40.0;
+                let ((x, y), phi, _) = sp.at(sigma);
+                for off in [-0.5, -0.1, 0.0, 0.1, 0.5] {
+                    let off = off / kappa_end;
+                    let q = (x - off * sin(phi), y + off * cos(phi));
+                    let foot = project_on_spiral(&sp, q, sigma);
+                    let ctx = format!("{kappa_end} {length} {sigma} {off}: {}", foot.sigma);
+                    // (The table's tangent angle is good to 1e-9 rad: the foot of the normal to that times the
+                    // offset over 1 - kappa off, at least 0.5 here.)
+                    let near = 2e-9 * (1.0 + off.abs());
+                    assert!((foot.sigma - sigma).abs() < near && (foot.y_in - off).abs() < near, "{ctx}");
+                    for delta in [1e-9, -1e-8, 1e-7, -3e-6, 9e-6, 2e-5, -1e-4] {
+                        let p = project_on_spiral(&sp, q, sigma + delta);
+                        let ctx = format!("{ctx} from {delta}: {} {} {}", p.sigma, p.phi, p.y_in);
+                        assert!((p.sigma - foot.sigma).abs() < tol, "{ctx}");
+                        assert!((p.phi - foot.phi).abs() < 1e-13 && (p.y_in - foot.y_in).abs() < tol, "{ctx}");
+                        assert!((p.kappa - foot.kappa).abs() < 1e-12, "{ctx}");
+                    }
+                }
+            }
         }
     }
 
