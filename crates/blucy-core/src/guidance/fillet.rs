@@ -149,36 +149,6 @@ pub struct Fillet {
     exit: Spiral,
 }
 
-/// The shape of a turn before it is placed: spirals, smallest radius, the arc's centre seen from each
-/// leg, and the tangent lengths.
-struct Shape {
-    entry: Spiral,
-    exit: Spiral,
-    r_min: f64,
-    /// The arc's centre in the entry frame.
-    center: (f64, f64),
-    tangent_in: f64,
-    tangent_out: f64,
-}
-
-impl Shape {
-    /// A turn by `abs_turn` with arc radius `radius` and spirals of `l_in`, `l_out` (0: none): the spirals
-    /// have the mean curvature rate `1 / (R L)`; with less course change than they make, both are
-    /// shortened by the same factor and meet without an arc at a curvature above `1 / R`.
-    fn new(abs_turn: f64, radius: f64, l_in: f64, l_out: f64) -> Self {
-        let (lambda, r_min) = spiral_scale(abs_turn, radius, l_in, l_out);
-        let kappa = 1.0 / r_min;
-        let spiral = |l: f64| if l > 0.0 { Spiral::new(kappa, lambda * l) } else { Spiral::new(0.0, 0.0) };
-        let (entry, exit) = (spiral(l_in), spiral(l_out));
-        let end_of = |sp: &Spiral| {
-            let (end, phi, _) = sp.at(sp.length);
-            (end, phi)
-        };
-        let (c1, tangent_in, tangent_out) = place(abs_turn, r_min, end_of(&entry), end_of(&exit));
-        Self { entry, exit, r_min, center: c1, tangent_in, tangent_out }
-    }
-}
-
 /// The spirals' common shortening factor `lambda` and the smallest radius `R / lambda` of a turn by
 /// `abs_turn` with arc radius `radius` and spirals of `l_in`, `l_out` (mean curvature rate `1 / (R L)`:
 /// with less course change than the spirals make, both shorten by `lambda < 1` and meet without an arc).
@@ -357,52 +327,60 @@ impl Spiral {
     /// The spiral of length `length` ending at curvature `kappa_end`; both not positive: none.
     fn new(kappa_end: f64, length: f64) -> Self {
         use core::f64::consts::TAU;
-        let mut coefs = [[0.0; 18]; TABLE_INTERVALS];
         let h = length / TABLE_INTERVALS as f64;
-        if kappa_end > 0.0 && length > 0.0 {
-            // The sine ramp's angle 2 pi sigma / L at the Gauss–Legendre points of an interval is the node's
-            // plus one of four fixed offsets: its cosine and sine by the angle-addition formulas.
-            let offsets = GAUSS4.map(|(xi, w)| {
-                let at = |u: f64| (cos(TAU * u / TABLE_INTERVALS as f64), sin(TAU * u / TABLE_INTERVALS as f64));
-                (xi, w, at(0.5 * (1.0 - xi)), at(0.5 * (1.0 + xi)))
-            });
-            // (x, y, cos phi, sin phi, kappa, phi, kappa') at sigma_j = j h.
-            let mut nodes = [[0.0; 7]; TABLE_INTERVALS + 1];
-            let (mut x, mut y) = (0.0, 0.0);
-            let scale = kappa_end * length;
-            for (j, node) in nodes.iter_mut().enumerate() {
-                let s0 = h * j as f64;
-                let u0 = s0 / length;
-                let (s2, c2) = (sin(TAU * u0), cos(TAU * u0));
-                let phi = scale * (0.5 * u0 * u0 + (c2 - 1.0) / (TAU * TAU));
-                let kappa = kappa_end * (u0 - s2 / TAU);
-                let rate = kappa_end / length * (1.0 - c2);
-                *node = [x, y, cos(phi), sin(phi), kappa, phi, rate];
-                // int_{s0}^{s0 + h} exp(i phi(s)) ds by Gauss–Legendre (eq. of the module documentation's
-                // phi), for the next node.
-                let half = 0.5 * h;
-                for &(xi, w, lo, hi) in &offsets {
-                    for (sg, (co, so)) in [(s0 + half * (1.0 - xi), lo), (s0 + half * (1.0 + xi), hi)] {
-                        let ug = sg / length;
-                        let cg = c2 * co - s2 * so;
-                        let phi_g = scale * (0.5 * ug * ug + (cg - 1.0) / (TAU * TAU));
-                        x += half * w * cos(phi_g);
-                        y += half * w * sin(phi_g);
-                    }
-                }
-            }
-            for (c, pair) in coefs.iter_mut().zip(nodes.windows(2)) {
-                let [a, b] = pair else { continue };
-                // p' = t = (cos phi, sin phi), p'' = kappa n = kappa (-sin phi, cos phi); phi' = kappa.
-                let xs = hermite_coefs(h, (a[0], b[0]), (a[2], b[2]), (-a[4] * a[3], -b[4] * b[3]));
-                let ys = hermite_coefs(h, (a[1], b[1]), (a[3], b[3]), (a[4] * a[2], b[4] * b[2]));
-                let ps = hermite_coefs(h, (a[5], b[5]), (a[4], b[4]), (a[6], b[6]));
-                for (dst, src) in c.iter_mut().zip(xs.iter().chain(&ys).chain(&ps)) {
-                    *dst = *src;
-                }
-            }
-        }
         let inv_step = if h > 0.0 { 1.0 / h } else { 0.0 };
+        if !(kappa_end > 0.0 && length > 0.0) {
+            return Self { length, kappa_end, step: h, inv_step, coefs: [[0.0; 18]; TABLE_INTERVALS] };
+        }
+        // The sine ramp's angle 2 pi sigma / L at the Gauss–Legendre points of an interval is the node's
+        // plus one of four fixed offsets: its cosine and sine by the angle-addition formulas.
+        let offsets = GAUSS4.map(|(xi, w)| {
+            let at = |u: f64| (cos(TAU * u / TABLE_INTERVALS as f64), sin(TAU * u / TABLE_INTERVALS as f64));
+            (xi, w, at(0.5 * (1.0 - xi)), at(0.5 * (1.0 + xi)))
+        });
+        let scale = kappa_end * length;
+        // Node j: (x, y, cos phi, sin phi, kappa, phi, kappa') at sigma_j = j h, and (sin, cos) of the ramp's
+        // angle there; each node's position is the previous one's plus the interval's integral.
+        let node = |j: usize, (x, y): (f64, f64)| {
+            let s0 = h * j as f64;
+            let u0 = s0 / length;
+            let (s2, c2) = (sin(TAU * u0), cos(TAU * u0));
+            let phi = scale * (0.5 * u0 * u0 + (c2 - 1.0) / (TAU * TAU));
+            let kappa = kappa_end * (u0 - s2 / TAU);
+            let rate = kappa_end / length * (1.0 - c2);
+            ([x, y, cos(phi), sin(phi), kappa, phi, rate], (s2, c2))
+        };
+        // int_{s0}^{s0 + h} exp(i phi(s)) ds by Gauss–Legendre (phi of the module documentation).
+        let integral = |j: usize, (s2, c2): (f64, f64)| {
+            let s0 = h * j as f64;
+            let half = 0.5 * h;
+            let (mut dx, mut dy) = (0.0, 0.0);
+            for &(xi, w, lo, hi) in &offsets {
+                for (sg, (co, so)) in [(s0 + half * (1.0 - xi), lo), (s0 + half * (1.0 + xi), hi)] {
+                    let ug = sg / length;
+                    let cg = c2 * co - s2 * so;
+                    let phi_g = scale * (0.5 * ug * ug + (cg - 1.0) / (TAU * TAU));
+                    dx += half * w * cos(phi_g);
+                    dy += half * w * sin(phi_g);
+                }
+            }
+            (dx, dy)
+        };
+        let (mut a, mut ramp) = node(0, (0.0, 0.0));
+        let coefs = core::array::from_fn(|j| {
+            let (dx, dy) = integral(j, ramp);
+            let (b, next_ramp) = node(j + 1, (a[0] + dx, a[1] + dy));
+            // p' = t = (cos phi, sin phi), p'' = kappa n = kappa (-sin phi, cos phi); phi' = kappa.
+            let xs = hermite_coefs(h, (a[0], b[0]), (a[2], b[2]), (-a[4] * a[3], -b[4] * b[3]));
+            let ys = hermite_coefs(h, (a[1], b[1]), (a[3], b[3]), (a[4] * a[2], b[4] * b[2]));
+            let ps = hermite_coefs(h, (a[5], b[5]), (a[4], b[4]), (a[6], b[6]));
+            (a, ramp) = (b, next_ramp);
+            let mut c = [0.0; 18];
+            for (dst, src) in c.iter_mut().zip(xs.iter().chain(&ys).chain(&ps)) {
+                *dst = *src;
+            }
+            c
+        });
         Self { length, kappa_end, step: h, inv_step, coefs }
     }
 
@@ -574,15 +552,51 @@ impl Fillet {
     /// line. Otherwise a leg that is too short scales the whole turn down (`R` and `L` by the same
     /// factor) to half its length.
     pub fn at<W: AsRef<[[f64; 3]]>>(path: &Path<W>, corner: usize, radius: f64, transition: f64) -> Option<Self> {
+        let none = Spiral::new(0.0, 0.0);
+        let mut f = Self {
+            corner,
+            center: (0.0, 0.0),
+            radius,
+            turn: 0.0,
+            tangent_length: 0.0,
+            exit_tangent_length: 0.0,
+            psi_in: 0.0,
+            transition: 0.0,
+            exit_transition: 0.0,
+            origin: (0.0, 0.0),
+            dir_in: (1.0, 0.0),
+            center_local: (0.0, 0.0),
+            exit_origin: (0.0, 0.0),
+            exit_dir: (1.0, 0.0),
+            mid_dir: (1.0, 0.0),
+            cos_arc_half: 1.0,
+            shared: (false, false),
+            entry: none,
+            exit: none,
+        };
+        f.rebuild(path, corner, radius, transition).then_some(f)
+    }
+
+    /// [`Fillet::at`] written over `self`, its spiral tables built where they are kept instead of copied
+    /// there: whether that corner has a fillet (when not, `self` is left in an unspecified state and must
+    /// not be used).
+    pub(crate) fn rebuild<W: AsRef<[[f64; 3]]>>(
+        &mut self,
+        path: &Path<W>,
+        corner: usize,
+        radius: f64,
+        transition: f64,
+    ) -> bool {
         if corner == 0 || !radius.is_finite() || radius <= 0.0 || !transition.is_finite() || transition < 0.0 {
-            return None;
+            return false;
         }
-        let inc = path.segment(corner - 1)?;
-        let out = path.segment(corner)?;
+        let (Some(inc), Some(out)) = (path.segment(corner - 1), path.segment(corner)) else {
+            return false;
+        };
         let turn = ssa(out.psi_p - inc.psi_p);
         let abs_turn = turn.abs();
         if !(MIN_TURN..=MAX_TURN).contains(&abs_turn) {
-            return None;
+            return false;
         }
         // Whether the leg between corners `k` and `k + 1` is shared (see above), decided from the path alone
         // so that both turns decide alike.
@@ -593,41 +607,47 @@ impl Fillet {
         // (The scale from the spirals' end points alone, so that the tables are built once.)
         let (t_in, t_out) = tangent_lengths(abs_turn, radius, l_in, l_out);
         let k = (0.5 * inc.length_xy / t_in).min(0.5 * out.length_xy / t_out).min(1.0);
-        let shape = Shape::new(abs_turn, radius * k, l_in * k, l_out * k);
+        // The turn's shape: spirals with the mean curvature rate 1 / (R L) (with less course change than
+        // they make, both shortened by the same factor, meeting without an arc at a curvature above 1 / R),
+        // the arc's centre and the tangent lengths.
+        let (radius, l_in, l_out) = (radius * k, l_in * k, l_out * k);
+        let (lambda, r_min) = spiral_scale(abs_turn, radius, l_in, l_out);
+        let kappa = 1.0 / r_min;
+        let spiral = |l: f64| if l > 0.0 { Spiral::new(kappa, lambda * l) } else { Spiral::new(0.0, 0.0) };
+        self.entry = spiral(l_in);
+        self.exit = spiral(l_out);
+        let end_of = |sp: &Spiral| {
+            let (end, phi, _) = sp.at(sp.length);
+            (end, phi)
+        };
+        let (c, t_in, t_out) = place(abs_turn, r_min, end_of(&self.entry), end_of(&self.exit));
         let (ct, st) = inc.tangent();
         let side = turn.signum();
-        let t_in = shape.tangent_in;
         let origin = (inc.end.x - t_in * ct, inc.end.y - t_in * st);
-        let c = shape.center;
         // Entry frame -> NED: x along (ct, st), y = side * starboard normal (-st, ct).
         let center = (origin.0 + c.0 * ct - side * c.1 * st, origin.1 + c.0 * st + side * c.1 * ct);
         let exit_dir = (cos(abs_turn), sin(abs_turn));
-        let exit_origin = (t_in + shape.tangent_out * exit_dir.0, shape.tangent_out * exit_dir.1);
-        let (p1, p2) =
-            (0.5 * shape.entry.kappa_end * shape.entry.length, 0.5 * shape.exit.kappa_end * shape.exit.length);
+        let (p1, p2) = self.phi_ends();
         let mid = 0.5 * (p1 + abs_turn - p2);
         let arc_half = 0.5 * (abs_turn - p1 - p2).max(0.0);
-        Some(Self {
-            corner,
-            center,
-            radius: shape.r_min,
-            turn,
-            tangent_length: t_in,
-            exit_tangent_length: shape.tangent_out,
-            psi_in: inc.psi_p,
-            transition: shape.entry.length,
-            exit_transition: shape.exit.length,
-            origin,
-            dir_in: (ct, st),
-            center_local: c,
-            exit_origin,
-            exit_dir,
-            mid_dir: (cos(mid), sin(mid)),
-            cos_arc_half: cos(arc_half),
-            shared: sharing,
-            entry: shape.entry,
-            exit: shape.exit,
-        })
+        self.corner = corner;
+        self.center = center;
+        self.radius = r_min;
+        self.turn = turn;
+        self.tangent_length = t_in;
+        self.exit_tangent_length = t_out;
+        self.psi_in = inc.psi_p;
+        self.transition = self.entry.length;
+        self.exit_transition = self.exit.length;
+        self.origin = origin;
+        self.dir_in = (ct, st);
+        self.center_local = c;
+        self.exit_origin = (t_in + t_out * exit_dir.0, t_out * exit_dir.1);
+        self.exit_dir = exit_dir;
+        self.mid_dir = (cos(mid), sin(mid));
+        self.cos_arc_half = cos(arc_half);
+        self.shared = sharing;
+        true
     }
 
     /// Distance from the corner's waypoint to the arc's circle, `|W - C| - R` [m]: the corner cut
@@ -766,6 +786,38 @@ mod tests {
             // The end: tangent turned by L / (2 R), curvature 1 / R.
             let (_, phi, kappa) = sp.at(length);
             assert!((phi - 0.5 * kappa_end * length).abs() < 1e-12 && (kappa - kappa_end).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_fillet_rebuilt_over_another_is_the_one_built_afresh() {
+        // A lawnmower's U-turns (shared connectors), an S-bend, a reversal and collinear legs: rebuilding
+        // any corner's fillet over any other's gives Fillet::at's, or reports that there is none.
+        let p = Path::new(vec![
+            [0.0, 0.0, 5.0],
+            [50.0, 0.0, 5.0],
+            [50.0, 10.0, 5.0],
+            [0.0, 10.0, 5.0],
+            [0.0, 20.0, 5.0],
+            [30.0, 25.0, 6.0],
+            [30.0, 35.0, 6.0],
+            [0.0, 35.0, 6.0],
+            [60.0, 35.0, 6.0],
+            [90.0, 35.0, 6.0],
+        ])
+        .unwrap();
+        for (radius, transition) in [(5.0, 8.0), (4.0, 0.0), (3.0, 2.0)] {
+            for from in 1..9 {
+                for to in 0..11 {
+                    let Some(mut f) = Fillet::at(&p, from, radius, transition) else { continue };
+                    let fresh = Fillet::at(&p, to, radius, transition);
+                    if f.rebuild(&p, to, radius, transition) {
+                        assert_eq!(Some(f), fresh, "{from} -> {to}, {radius} {transition}");
+                    } else {
+                        assert!(fresh.is_none(), "{from} -> {to}");
+                    }
+                }
+            }
         }
     }
 

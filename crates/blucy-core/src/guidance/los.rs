@@ -542,19 +542,21 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
         self.warm = WarmStart::default();
     }
 
-    /// The fillet at waypoint `corner` when the legs are joined by fillet turns.
-    fn fillet_at(&self, corner: usize) -> Option<Fillet> {
-        match self.config.turns {
-            Turns::Fillet => Fillet::at(&self.path, corner, self.config.turn_radius, self.config.turn_transition),
-            Turns::Switch => None,
+    /// The fillet at the end of the active segment, when the legs are joined by fillet turns, written over
+    /// the previous one (its tables built in place), and the next segment's slope (0 after the last): at the
+    /// first update and at every switch.
+    fn ahead(fillet: &mut Option<Fillet>, slope_out: &mut f64, path: &Path<W>, cfg: &GuidanceConfig, corner: usize) {
+        *slope_out = path.segment(corner).map_or(0.0, |n| n.slope());
+        let (radius, transition) = (cfg.turn_radius, cfg.turn_transition);
+        match (cfg.turns, fillet.as_mut()) {
+            (Turns::Switch, _) => *fillet = None,
+            (Turns::Fillet, Some(f)) => {
+                if !f.rebuild(path, corner, radius, transition) {
+                    *fillet = None;
+                }
+            }
+            (Turns::Fillet, None) => *fillet = Fillet::at(path, corner, radius, transition),
         }
-    }
-
-    /// The fillet at the end of the active segment and the next segment's slope (0 after the last), set
-    /// at the first update and at every switch.
-    fn ahead(&self) -> (Option<Fillet>, f64) {
-        let corner = self.segment + 1;
-        (self.fillet_at(corner), self.path.segment(corner).map_or(0.0, |n| n.slope()))
     }
 
     /// The drift law's state (crab-angle estimate, ILOS integral, current estimate).
@@ -654,7 +656,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
             GuidanceMode::Projection => {
                 if first {
                     self.on_arc = false;
-                    (self.fillet, self.slope_out) = self.ahead();
+                    Self::ahead(&mut self.fillet, &mut self.slope_out, &self.path, cfg, self.segment + 1);
                     self.warm = WarmStart::default();
                 }
                 // Switch on the vehicle's along-track progress or its entering the circle of acceptance; with
@@ -693,7 +695,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
                     self.segment += 1;
                     seg = next;
                     loc = local(&seg, x, y);
-                    (self.fillet, self.slope_out) = self.ahead();
+                    Self::ahead(&mut self.fillet, &mut self.slope_out, &self.path, cfg, self.segment + 1);
                     self.warm = WarmStart::default();
                     switched = true;
                 }
