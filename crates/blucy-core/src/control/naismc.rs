@@ -61,7 +61,9 @@
 //! (In the code, the weight step of 4 shares one pass over the weights with `Delta_hat` of 3: it needs
 //! only `E_x` and `mu`, and `Delta_hat` is taken from the weights before the step, so the result is the
 //! same. One update of the default 5x5x5 network costs four exponentials and three tanh, evaluated side by
-//! side, and about 1500 flops.)
+//! side, and about 1500 flops. For that grid the basis values are formed inside the pass from the three
+//! axes' Gaussians and never stored, the weights kept in the order the pass forms them; `Delta_hat`'s
+//! sums take the nodes in that order, so they differ from a sum in node order in the last bits.)
 //!
 //! # Discrete-time chattering condition (docs/pitfalls.md)
 //! At the control period the loop is a sampled system; keep `(lambda1 + K1) dt`, `(lambda2 + K0) dt` and
@@ -243,7 +245,10 @@ pub struct Naismc {
     /// Network weights `W_hat` (`L x 3`), stored by column (channel) so that eqs 26 and 33 are
     /// contiguous dot products and scaled additions.
     w: [[f64; MAX_NODES]; 3],
-    /// Basis values of the last update.
+    /// The default grid's last node `(4, 4, 4)` of every channel side by side (lanes `u, w, r` and `r`
+    /// again), where [`weight_pass_5_on`] keeps it; unused for any other grid.
+    w_tail: Quad,
+    /// Basis values of the last update (any grid but the default one).
     mu: [f64; MAX_NODES],
     d_hat: Quad,
     int_e: Quad,
@@ -287,6 +292,7 @@ impl Naismc {
             m22: model.m22,
             m11_m22: model.m11 - model.m22,
             w: [[0.0; MAX_NODES]; 3],
+            w_tail: [0.0; 4],
             mu: [0.0; MAX_NODES],
             d_hat: [0.0; 4],
             int_e: [0.0; 4],
@@ -312,11 +318,16 @@ impl Naismc {
         &self.model
     }
 
-    /// Column `channel` (0, 1, 2 for `u, w, r`) of the network weights `W_hat`: one weight per node
-    /// (empty for a channel beyond 2).
+    /// Column `channel` (0, 1, 2 for `u, w, r`) of the network weights `W_hat`: one weight per node, in
+    /// node order (`r` fastest, then `w`, then `u`; empty for a channel beyond 2).
     pub fn weights(&self, channel: usize) -> impl Iterator<Item = f64> + '_ {
         let s = self.w_scale.get(channel).copied().unwrap_or(0.0);
-        self.w.get(channel).and_then(|c| c.get(..self.n)).unwrap_or(&[]).iter().map(move |v| s * v)
+        let col = self.w.get(channel).and_then(|c| c.get(..self.n)).unwrap_or(&[]);
+        let (five, tail) = (self.basis.is_five(), self.w_tail.get(channel).copied().unwrap_or(0.0));
+        (0..col.len()).map(move |j| {
+            let slot = if five { block_slot(j).unwrap_or(j) } else { j };
+            s * if five && slot == TAIL_SLOT { tail } else { col.get(slot).copied().unwrap_or(0.0) }
+        })
     }
 
     /// `||W_hat||_F`, computed from the weights (the controller's output carries an incrementally
@@ -350,8 +361,6 @@ impl Naismc {
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
     fn network_step<L: Lanes>(&mut self, l: L, x: [f64; 3], e_x: L::V, active: L::V, dt: f64) -> (L::V, f64) {
-        let (n, mu2) = self.basis.eval_on(l, x, &mut self.mu);
-        let mu = self.mu.get(..n).unwrap_or(&[]);
         let c = |x: f64| l.splat(x);
         let gamma = self.cfg.gamma;
         let rate = l.mul(l.mul(e_x, c(dt * gamma)), active);
@@ -366,10 +375,23 @@ impl Naismc {
         let big = l.le(c(0.25), s_new);
         let (one, zero) = (c(1.0), c(0.0));
         self.w_scale = l.store(l.select(on, l.select(big, s_new, one), s_old));
-        let [k0, k1, k2, _] = l.store(l.select(on, l.select(big, one, s_new), one));
-        let [a0, a1, a2, _] = l.store(l.select(on, l.select(big, l.div(rate, s_new), rate), zero));
-        let [v0, v1, v2] = weight_pass_on(l, &mut self.w, n, mu, [k0, k1, k2], [a0, a1, a2]);
-        let delta = l.mul(s_old, l.load([v0, v1, v2, v2]));
+        let (keep_v, add_v) =
+            (l.select(on, l.select(big, one, s_new), one), l.select(on, l.select(big, l.div(rate, s_new), rate), zero));
+        let [k0, k1, k2, _] = l.store(keep_v);
+        let [a0, a1, a2, _] = l.store(add_v);
+        let (keep_c, add_c) = ([k0, k1, k2], [a0, a1, a2]);
+        // The default grid's basis is formed inside the pass ([`weight_pass_5_on`]); any other grid's is
+        // evaluated into `mu` first.
+        let (dots, mu2) = if let Some((nodes, mu2)) = self.basis.nodes_5_on(l, x) {
+            let tail = &mut self.w_tail;
+            (weight_pass_5_on(l, &mut self.w, tail, &nodes, (keep_c, keep_v), (add_c, add_v)), mu2)
+        } else {
+            let (n, mu2) = self.basis.eval_on(l, x, &mut self.mu);
+            let mu = self.mu.get(..n).unwrap_or(&[]);
+            let [v0, v1, v2] = weight_pass_on(l, &mut self.w, n, mu, keep_c, add_c);
+            (l.load([v0, v1, v2, v2]), mu2)
+        };
+        let delta = l.mul(s_old, dots);
         // Squared column norms by the identity |k W + r mu|^2 = k^2 |W|^2 + 2 k r (W . mu) + r^2 |mu|^2,
         // where W . mu is the column's Delta_hat: no extra pass over the weights. Recomputed exactly
         // every RESYNC updates so that rounding cannot accumulate.
@@ -406,9 +428,20 @@ impl Naismc {
     /// Recomputes the squared column norms of `W_hat` exactly.
     fn resync_norms(&mut self) {
         let n = self.n;
-        for (col, n2) in self.w.iter().zip(self.col_norm2.iter_mut()) {
+        let five = self.basis.is_five();
+        for ((col, n2), &tail) in self.w.iter().zip(self.col_norm2.iter_mut()).zip(&self.w_tail) {
             let c = col.get(..n).unwrap_or(&[]);
-            *n2 = dot(c, c);
+            *n2 = if five {
+                // The column in slot order, its last node from `w_tail`.
+                let mut full = [0.0; 125];
+                full.iter_mut().zip(c).for_each(|(f, v)| *f = *v);
+                if let Some(last) = full.get_mut(TAIL_SLOT) {
+                    *last = tail;
+                }
+                dot(&full, &full)
+            } else {
+                dot(c, c)
+            };
         }
         for (n2, s) in self.col_norm2.iter_mut().zip(self.w_scale).take(3) {
             *n2 *= s * s;
@@ -479,7 +512,20 @@ fn quad<L: Lanes, const SCALE: bool>(
     acc: &mut [L::V; 3],
 ) {
     let Ok(m) = <[f64; 4]>::try_from(m) else { return };
-    let m = l.load(m);
+    quad_of::<L, SCALE>(l, l.load(m), x, keep, add, acc);
+}
+
+/// [`quad`] with the four basis values `m` in a register.
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+fn quad_of<L: Lanes, const SCALE: bool>(
+    l: L,
+    m: L::V,
+    x: [&mut [f64]; 3],
+    keep: [L::V; 3],
+    add: [L::V; 3],
+    acc: &mut [L::V; 3],
+) {
     for (((v, k), a), s) in x.into_iter().zip(keep).zip(add).zip(acc.iter_mut()) {
         if let Ok(v) = <&mut [f64; 4]>::try_from(v) {
             let old = l.load(*v);
@@ -558,6 +604,103 @@ fn pass<L: Lanes, const SCALE: bool>(
     };
     let [s0, s1, s2] = acc;
     [sum(s0, tail[0]), sum(s1, tail[1]), sum(s2, tail[2])]
+}
+
+/// The slot of the default grid's last node `(4, 4, 4)` in [`block_slot`]'s order; [`weight_pass_5_on`]
+/// keeps that node's weights in `Naismc::w_tail`, the three channels side by side.
+const TAIL_SLOT: usize = 124;
+
+/// Storage slot of node `j` (node order: `r` fastest, then `w`, then `u`) in the weight columns of the
+/// default 5 x 5 x 5 grid, laid out in the order [`weight_pass_5_on`] forms the basis: per `u` node `i`
+/// a block of 24, the `(w, r)` plane's rows `j < 5` without their last node (`k < 4`, four quads) and
+/// then those last nodes of the rows `j < 4` (one quad); after the five blocks the nodes `(i, 4, 4)`,
+/// `i < 4`, and last ([`TAIL_SLOT`]) the node `(4, 4, 4)`. `None` past the grid.
+fn block_slot(j: usize) -> Option<usize> {
+    let (i, p) = (j / 25, j % 25);
+    let (jw, k) = (p / 5, p % 5);
+    (i < 5).then_some(if k < 4 {
+        24 * i + 4 * jw + k
+    } else if jw < 4 {
+        24 * i + 20 + jw
+    } else {
+        120 + i
+    })
+}
+
+/// [`weight_pass_on`] for the default 5 x 5 x 5 grid with the basis formed in the pass, from the
+/// per-axis values `nodes` of [`RbfBasis::nodes_5_on`] (per index `j` the lanes
+/// `[G g_u[j], g_w[j], g_r[j], _]`), the weights in the slots of [`block_slot`] (the last one in `tail`,
+/// the channels side by side), `keep` and `add` as arrays and as lanes (`u, w, r, r`): the plane's six
+/// quads `g_w[j] g_r[..4]` and `g_w[..4] g_r[4]` stay in registers, each block's quads are `g_u[i]` times
+/// them, then `g_u[..4] (g_w[4] g_r[4])` and `g_u[4] (g_w[4] g_r[4])`: every `mu_(i,j,k)` the same product
+/// `g_u[i] (g_w[j] g_r[k])` as [`RbfBasis::eval`] (so every weight takes the same step), never stored.
+/// Returns the lanes `V_c . mu` (`u, w, r, r`): lane `q` of each channel's sum takes the slots
+/// `s = q mod 4` below [`TAIL_SLOT`], and the last slot is added after the lanes' sum (the order of
+/// [`pass`] over the slots).
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+fn weight_pass_5_on<L: Lanes>(
+    l: L,
+    w: &mut [[f64; MAX_NODES]; 3],
+    tail: &mut Quad,
+    nodes: &[[f64; 4]; 5],
+    keep: ([f64; 3], L::V),
+    add: ([f64; 3], L::V),
+) -> L::V {
+    // `keep == [1, 1, 1]` as one lane mask (NaN is not equal, as with the array).
+    if l.bits(l.eq(keep.1, l.splat(1.0))) == 0b1111 {
+        pass_5::<L, false>(l, w, tail, nodes, keep, add)
+    } else {
+        pass_5::<L, true>(l, w, tail, nodes, keep, add)
+    }
+}
+
+/// The body of [`weight_pass_5_on`].
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+fn pass_5<L: Lanes, const SCALE: bool>(
+    l: L,
+    [w0, w1, w2]: &mut [[f64; MAX_NODES]; 3],
+    tail: &mut Quad,
+    nodes: &[[f64; 4]; 5],
+    (keep, keep_v): ([f64; 3], L::V),
+    (add, add_v): ([f64; 3], L::V),
+) -> L::V {
+    let (Some(w0), Some(w1), Some(w2)) = (w0.get_mut(..124), w1.get_mut(..124), w2.get_mut(..124)) else {
+        return l.splat(0.0);
+    };
+    let [n0, n1, n2, n3, n4] = nodes;
+    let gu4 = l.load([n0[0], n1[0], n2[0], n3[0]]);
+    let gw4 = l.load([n0[1], n1[1], n2[1], n3[1]]);
+    let gr4 = l.load([n0[2], n1[2], n2[2], n3[2]]);
+    let row = |b: f64| l.mul(l.splat(b), gr4);
+    let plane = [row(n0[1]), row(n1[1]), row(n2[1]), row(n3[1]), row(n4[1]), l.mul(gw4, l.splat(n4[2]))];
+    let p44 = n4[1] * n4[2];
+    let (kv, av) = (keep.map(|k| l.splat(k)), add.map(|a| l.splat(a)));
+    let mut acc = [l.splat(0.0); 3];
+    let (b0, t0) = w0.split_at_mut(120);
+    let (b1, t1) = w1.split_at_mut(120);
+    let (b2, t2) = w2.split_at_mut(120);
+    let blocks = b0.chunks_exact_mut(24).zip(b1.chunks_exact_mut(24)).zip(b2.chunks_exact_mut(24));
+    for (node, ((x0, x1), x2)) in nodes.iter().zip(blocks) {
+        let a = l.splat(node[0]);
+        let quads = x0.chunks_exact_mut(4).zip(x1.chunks_exact_mut(4)).zip(x2.chunks_exact_mut(4));
+        for (p, ((q0, q1), q2)) in plane.iter().zip(quads) {
+            quad_of::<L, SCALE>(l, l.mul(a, *p), [q0, q1, q2], kv, av, &mut acc);
+        }
+    }
+    quad_of::<L, SCALE>(l, l.mul(gu4, l.splat(p44)), [t0, t1, t2], kv, av, &mut acc);
+    // The last node, every channel at once: `0 + V mu` (the scalar remainder's sum) and its step.
+    let m = l.splat(n4[0] * p44);
+    let old = l.load(*tail);
+    let last = l.add(l.splat(0.0), l.mul(old, m));
+    *tail = l.store(if SCALE { l.add(l.mul(old, keep_v), l.mul(add_v, m)) } else { l.add(old, l.mul(add_v, m)) });
+    let sum = |a: L::V| {
+        let [p0, p1, p2, p3] = l.store(a);
+        (p0 + p1) + (p2 + p3)
+    };
+    let [s0, s1, s2] = acc.map(sum);
+    l.add(l.load([s0, s1, s2, s2]), last)
 }
 
 impl Naismc {
@@ -688,6 +831,7 @@ impl Controller for Naismc {
 
     fn reset(&mut self) {
         self.w.iter_mut().flatten().for_each(|x| *x = 0.0);
+        self.w_tail = [0.0; 4];
         self.mu.iter_mut().for_each(|m| *m = 0.0);
         self.d_hat = [0.0; 4];
         self.int_e = [0.0; 4];
@@ -861,7 +1005,9 @@ mod tests {
         let out = c.update(&input([0.3, 0.0, 0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0]));
         assert!(out.e_x.x < 0.0);
         let sum_u: f64 = c.weights(0).sum();
-        let mu_sum: f64 = c.mu.iter().take(c.n).sum();
+        let mut mu = [0.0; MAX_NODES];
+        let n = c.basis.eval(&[0.3, 0.0, 0.0], &mut mu);
+        let mu_sum: f64 = mu.iter().take(n).sum();
         let expect = 0.05 * 2.0 * out.e_x.x * mu_sum;
         assert!(sum_u < 0.0 && (sum_u - expect).abs() < 1e-12 * expect.abs(), "{sum_u} vs {expect}");
         assert!((c.d_hat().x - 0.05 * 0.5 * out.e_x.x.abs()).abs() < 1e-15);
@@ -1038,16 +1184,21 @@ mod tests {
             assert_eq!(bits(&oa), bits(&ob), "update {k}");
         }
         assert!(a.w.iter().flatten().zip(b.w.iter().flatten()).all(|(x, y)| x.to_bits() == y.to_bits()));
+        assert_eq!(a.w_tail.map(f64::to_bits), b.w_tail.map(f64::to_bits));
         assert!(a.weight_norm() > 0.04, "the projection must have been active");
     }
 
     /// A plain scalar transcription of eqs 24-34 in the update order of the module docs, channel by
-    /// channel, with the network's pass as four partial sums (node `j` in sum `j mod 4`, the nodes past
-    /// the last multiple of four in a fifth) and the same kernels for `exp` and `tanh`.
+    /// channel, with the network's pass as four partial sums over the nodes in the controller's storage
+    /// order (the node in slot `s` in sum `s mod 4`, the slots past the last multiple of four in a
+    /// fifth; for the default grid the slots of [`block_slot`], otherwise node order) and the same
+    /// kernels for `exp` and `tanh`.
     struct Reference {
         cfg: NaismcConfig,
         model: DesignModel,
         basis: RbfBasis,
+        /// The node in each storage slot.
+        order: Vec<usize>,
         w: Vec<[f64; 3]>,
         mu: Box<[f64; MAX_NODES]>,
         w_scale: [f64; 3],
@@ -1064,7 +1215,14 @@ mod tests {
     impl Reference {
         fn new(cfg: &NaismcConfig) -> Self {
             let basis = RbfBasis::new(&cfg.rbf).unwrap();
+            let mut order: Vec<usize> = (0..basis.len()).collect();
+            if basis.is_five() {
+                for j in 0..basis.len() {
+                    order[block_slot(j).unwrap()] = j;
+                }
+            }
             Self {
+                order,
                 cfg: cfg.clone(),
                 model: model(),
                 w: vec![[0.0; 3]; basis.len()],
@@ -1111,10 +1269,10 @@ mod tests {
             let mut delta = [0.0; 3];
             for c in 0..3 {
                 let (mut part, mut tail) = ([0.0; 4], 0.0);
-                for j in 0..n {
+                for (slot, &j) in self.order.iter().enumerate().take(n) {
                     let (old, m) = (self.w[j][c], self.mu[j]);
-                    if j < quads {
-                        part[j % 4] += old * m;
+                    if slot < quads {
+                        part[slot % 4] += old * m;
                     } else {
                         tail += old * m;
                     }
@@ -1129,7 +1287,7 @@ mod tests {
             self.since_resync += 1;
             if self.since_resync >= RESYNC {
                 for c in 0..3 {
-                    let col: Vec<f64> = self.w.iter().map(|w| w[c]).collect();
+                    let col: Vec<f64> = self.order.iter().map(|&j| self.w[j][c]).collect();
                     self.col_norm2[c] = dot(&col, &col) * (self.w_scale[c] * self.w_scale[c]);
                 }
                 self.since_resync = 0;
@@ -1274,6 +1432,19 @@ mod tests {
                         "config {k}, step {step}: {want:?} vs {g:?}"
                     );
                 }
+                if step % 50 == 0 {
+                    // The weights in node order, whatever the storage.
+                    for c in [&lanes, &base] {
+                        for ch in 0..3 {
+                            let want: Vec<f64> = reference.w.iter().map(|w| reference.w_scale[ch] * w[ch]).collect();
+                            let got: Vec<f64> = c.weights(ch).collect();
+                            assert!(
+                                want.len() == got.len() && want.iter().zip(&got).all(|(a, b)| same(*a, *b)),
+                                "config {k}, step {step}, channel {ch}"
+                            );
+                        }
+                    }
+                }
                 if poison {
                     // After NaN the state stays NaN: start over from the initial state.
                     reference = Reference::new(cfg);
@@ -1282,6 +1453,19 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The default grid's storage slots are a permutation of its 125 nodes.
+    #[test]
+    fn block_slots_are_a_permutation() {
+        let mut seen = [false; 125];
+        for j in 0..125 {
+            let s = block_slot(j).unwrap();
+            assert!(!seen[s], "slot {s} twice");
+            seen[s] = true;
+        }
+        assert!(seen.iter().all(|&b| b));
+        assert_eq!(block_slot(125), None);
     }
 
     #[test]

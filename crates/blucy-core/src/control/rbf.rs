@@ -335,6 +335,21 @@ impl RbfBasis {
         self.eval_exp_on(l, &a, e, mu)
     }
 
+    /// For the default grid (5 nodes on every axis), the per-axis values the basis is the products of,
+    /// without the products: per node index `j` the lanes `[G g_u[j], g_w[j], g_r[j], g_r[j]]`, so that
+    /// `mu_(i,j,k)` is `G g_u[i] (g_w[j] g_r[k])` to the bit of [`RbfBasis::eval_on`], and `|mu|^2`.
+    /// `None` for any other grid.
+    #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
+    #[inline(always)]
+    pub(crate) fn nodes_5_on<L: Lanes>(&self, l: L, x: [f64; 3]) -> Option<([[f64; 4]; 5], f64)> {
+        self.five.as_ref().map(|k| nodes_5_on(l, k, x))
+    }
+
+    /// Whether the grid has 5 nodes on every axis ([`RbfBasis::nodes_5_on`] gives its values).
+    pub(crate) fn is_five(&self) -> bool {
+        self.five.is_some()
+    }
+
     /// [`RbfBasis::eval_exp`] for any grid.
     #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
     #[inline(always)]
@@ -410,7 +425,19 @@ const SHIFT: f64 = 6_755_399_441_055_744.0;
 /// the same results to the bit (tested). `None` if `mu` is too short (never).
 #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
 #[inline(always)]
-fn eval_5_on<L: Lanes>(l: L, k: &Lanes5, [xu, xw, xr]: [f64; 3], mu: &mut [f64; MAX_NODES]) -> Option<(usize, f64)> {
+fn eval_5_on<L: Lanes>(l: L, k: &Lanes5, x: [f64; 3], mu: &mut [f64; MAX_NODES]) -> Option<(usize, f64)> {
+    let (nodes, mu2) = nodes_5_on(l, k, x);
+    let n = 125;
+    products_5x5(l, &nodes, mu.get_mut(..n)?);
+    Some((n, mu2))
+}
+
+/// The per-axis values of [`eval_5_on`] before the products: per node index `j` the lanes
+/// `[G g_u[j], g_w[j], g_r[j], g_r[j]]` (the nearest node's Gaussian `G` scaling the `u` axis), and
+/// `|mu|^2` as the product of the three axes' sums of squares.
+#[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
+#[inline(always)]
+fn nodes_5_on<L: Lanes>(l: L, k: &Lanes5, [xu, xw, xr]: [f64; 3]) -> ([[f64; 4]; 5], f64) {
     let c = |v: f64| l.splat(v);
     let (add, sub, mul) = (|a, b| l.add(a, b), |a, b| l.sub(a, b), |a, b| l.mul(a, b));
     let x = l.load([xu, xw, xr, xr]);
@@ -451,10 +478,8 @@ fn eval_5_on<L: Lanes>(l: L, k: &Lanes5, [xu, xw, xr]: [f64; 3], mu: &mut [f64; 
         sq = add(sq, mul(v, v));
         *node = l.store(v);
     }
-    let n = 125;
-    products_5x5(l, &nodes, mu.get_mut(..n)?);
     let [su, sw, sr, _] = l.store(sq);
-    Some((n, su * sw * sr))
+    (nodes, su * sw * sr)
 }
 
 /// [`products`] of a 5x5x5 grid on the lanes `l`, from the nodes' values `[g_u, g_w, g_r, _]`: each row
