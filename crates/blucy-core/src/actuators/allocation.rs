@@ -359,22 +359,30 @@ impl Allocator {
     /// Allocates the command `tau_cmd = [X, Z, N]` [N, N, N m] (module docs for the mapping and the
     /// priorities). A non-finite command (NaN or infinite component) gives all thrusters idle (zero
     /// thrust and rpm, `tau = 0`) with every channel marked saturated; it never panics.
+    #[inline]
     pub fn allocate(&self, tau_cmd: &Vector3<f64>) -> Allocation {
-        self.allocate_impl(tau_cmd, None)
+        let mut out = Allocation::idle();
+        self.allocate_impl(tau_cmd, None, &mut out);
+        out
     }
 
     /// As [`Allocator::allocate`], but each thrust is turned into rpm through the thruster's
     /// characteristic at its current axial inflow (from the body velocity `nu`, relative to the water as
     /// far as the host knows it) instead of the bollard one, so that the thrust delivered in motion
     /// matches the allocation (docs/model.md, "current-J characteristic").
+    #[inline]
     pub fn allocate_with_inflow(&self, tau_cmd: &Vector3<f64>, nu: &Vector6<f64>) -> Allocation {
-        self.allocate_impl(tau_cmd, Some(nu))
+        // The result is built where the caller keeps it (the idle allocation, then the allocated
+        // thrusters' entries written in place), not on the dispatched function's stack and copied out.
+        let mut out = Allocation::idle();
+        self.allocate_impl(tau_cmd, Some(nu), &mut out);
+        out
     }
 
     /// [`Allocator::allocate_here`], on x86-64 with AVX2 (detected at run time, with `std`; `pulp`'s
     /// dispatch) compiled for it: the same operations in the same order (no fused multiply-add), so the
-    /// same results to the bit (tested), in fewer instructions.
-    fn allocate_impl(&self, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>) -> Allocation {
+    /// same results to the bit (tested), in fewer instructions. `out` is idle on entry.
+    fn allocate_impl(&self, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>, out: &mut Allocation) {
         #[cfg(all(feature = "std", target_arch = "x86_64"))]
         if let Some(simd) = pulp::x86::V3::try_new() {
             // A shared reference is `Copy`, so the allocator goes in by a wrapper that is not: moving the
@@ -388,19 +396,19 @@ impl Allocator {
                 move || {
                     let moved = moved;
                     let Moved(this) = moved;
-                    this.allocate_here(simd, tau_cmd, nu)
+                    this.allocate_here(simd, tau_cmd, nu, out);
                 },
             );
         }
-        self.allocate_baseline(tau_cmd, nu)
+        self.allocate_baseline(tau_cmd, nu, out);
     }
 
     /// [`Allocator::allocate_here`] on the baseline lanes. Where the allocation dispatches to AVX2 it is
     /// kept out of line, so that the dispatching function is a test and a jump rather than the frame of a
     /// whole allocation.
     #[cfg_attr(all(feature = "std", target_arch = "x86_64"), inline(never))]
-    fn allocate_baseline(&self, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>) -> Allocation {
-        self.allocate_here(Sse2, tau_cmd, nu)
+    fn allocate_baseline(&self, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>, out: &mut Allocation) {
+        self.allocate_here(Sse2, tau_cmd, nu, out);
     }
 
     /// The priority stages in full (module docs) for a command whose heave and yaw part does not fit at full
@@ -436,24 +444,24 @@ impl Allocator {
     }
 
     /// The allocation (module docs) for whatever instruction set the caller is compiled for, the thrust
-    /// inversion on the lanes `l`.
+    /// inversion on the lanes `l`, into `out` (idle on entry; left idle for a non-finite command).
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
-    fn allocate_here<L: Lanes>(&self, l: L, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>) -> Allocation {
+    fn allocate_here<L: Lanes>(&self, l: L, tau_cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>, out: &mut Allocation) {
         // Any of `X`, `Z`, `N` infinite or NaN, the three tested side by side.
         if l.bits(l.not_finite(l.load([tau_cmd.x, tau_cmd.y, tau_cmd.z, 0.0]))) != 0 {
-            return Allocation::idle();
+            return;
         }
         // The number of lane groups known to the compiler: one for up to four allocated thrusters.
         if self.inverse.used() <= 1 {
-            self.allocate_groups::<L, 1>(l, tau_cmd, nu)
+            self.allocate_groups::<L, 1>(l, tau_cmd, nu, out);
         } else {
-            self.allocate_groups::<L, GROUPS>(l, tau_cmd, nu)
+            self.allocate_groups::<L, GROUPS>(l, tau_cmd, nu, out);
         }
     }
 
     /// [`Allocator::allocate_here`] for a finite command, on the first `U` lane groups of the allocated
-    /// thrusters (those that hold all of them).
+    /// thrusters (those that hold all of them), into `out` (idle on entry).
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
     fn allocate_groups<L: Lanes, const U: usize>(
@@ -461,7 +469,8 @@ impl Allocator {
         l: L,
         tau_cmd: &Vector3<f64>,
         nu: Option<&Vector6<f64>>,
-    ) -> Allocation {
+        out: &mut Allocation,
+    ) {
         // When the heave + yaw part fits at full scale with some share of surge (the usual command), stage 1
         // keeps it whole (`s = 1`, no stage 2) and stage 3 takes the largest share of surge on top of it: the
         // stages reduce to one interval test, done on the lanes.
@@ -471,7 +480,6 @@ impl Allocator {
         };
         // The allocated thrusters' thrust clamped to the limits (against the last-ulp overshoot of the
         // stages), their rpm and saturation flags; the others stay idle.
-        let mut out = Allocation::idle();
         let parts = (&mut out.thrust, &mut out.rpm, &mut out.saturated);
         self.inverse.finish_here::<L, U>(l, &self.thrusters, &t, nu, parts);
         // The achieved `[X, Z, N] = B_c T`, the rows side by side (lanes 0 to 2), summed over the thrusters
@@ -493,7 +501,6 @@ impl Allocator {
         let [x, z, n, _] = l.store(tau);
         out.tau = Vector3::new(x, z, n);
         out.channel_saturated = [off & 1 != 0, off & 2 != 0, off & 4 != 0];
-        out
     }
 }
 
@@ -676,6 +683,11 @@ mod tests {
                 a.channel_saturated,
             )
         };
+        let baseline = |al: &Allocator, cmd: &Vector3<f64>, nu: Option<&Vector6<f64>>| {
+            let mut out = Allocation::idle();
+            al.allocate_here(Sse2, cmd, nu, &mut out);
+            out
+        };
         for al in [&nominal, &failed] {
             for i in -4..=4 {
                 for j in -4..=4 {
@@ -684,11 +696,11 @@ mod tests {
                         for nu in &nus {
                             assert_eq!(
                                 bits(&al.allocate_with_inflow(&cmd, nu)),
-                                bits(&al.allocate_here(Sse2, &cmd, Some(nu))),
+                                bits(&baseline(al, &cmd, Some(nu))),
                                 "{cmd:?}, {nu:?}"
                             );
                         }
-                        assert_eq!(bits(&al.allocate(&cmd)), bits(&al.allocate_here(Sse2, &cmd, None)), "{cmd:?}");
+                        assert_eq!(bits(&al.allocate(&cmd)), bits(&baseline(al, &cmd, None)), "{cmd:?}");
                     }
                 }
             }
