@@ -109,17 +109,12 @@ pub(crate) fn step_on<L: Lanes>(
     let external_mid = world.external_tau(t + h2);
     let external = [world.external_tau(t), external_mid, external_mid, world.external_tau(t + dt)];
     let stages = [(h2, &rpm0), (h2, &rpm_half), (dt, &rpm_half), (0.0, &rpm_end)];
-    let mut ks = [[0.0; 12]; 4];
-    // The state of the stage, `x + k h` entry by entry with the previous stage's `k` (`x` itself first).
-    let mut state = body;
-    let mut first = kept;
-    for ((k_out, ext), &(h, rpm)) in ks.iter_mut().zip(&external).zip(&stages) {
-        let k = world.body_derivative_here(l, ext, &SVector::from(state), rpm, first.take()).data.0[0];
-        *k_out = k;
-        for ((s, &b), &k) in state.iter_mut().zip(&body).zip(&k) {
-            *s = b + k * h;
-        }
-    }
+    // Still water or not, decided once for the four stages (the water is held over the step).
+    let ks = if world.in_still_water() {
+        stages_in::<L, true>(l, world, &body, &external, &stages, kept)
+    } else {
+        stages_in::<L, false>(l, world, &body, &external, &stages, kept)
+    };
     let [k1, k2, k3, k4] = &ks;
     let sixth = dt / 6.0;
     let mut out = [0.0; STATE_DIM];
@@ -131,4 +126,31 @@ pub(crate) fn step_on<L: Lanes>(
         *o = r;
     }
     SVector::from(out)
+}
+
+/// RK4's four stages from the rigid body's state `body`: each stage's derivative with its disturbance,
+/// shaft speeds and the first stage's kept attitude and thrust, at the stage's state `body + k h` with the
+/// previous stage's `k` and `h`; in still water (`STILL`, [`ClosedLoopPlant::in_still_water`]) or not.
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+fn stages_in<L: Lanes, const STILL: bool>(
+    l: L,
+    world: &ClosedLoopPlant,
+    body: &[f64; 12],
+    external: &[nalgebra::Vector6<f64>; 4],
+    stages: &[(f64, &[f64; N_THRUSTERS]); 4],
+    kept: Option<&FirstStage>,
+) -> [[f64; 12]; 4] {
+    let mut ks = [[0.0; 12]; 4];
+    // The state of the stage, `x + k h` entry by entry with the previous stage's `k` (`x` itself first).
+    let mut state = *body;
+    let mut first = kept;
+    for ((k_out, ext), &(h, rpm)) in ks.iter_mut().zip(external).zip(stages) {
+        let k = world.body_derivative_in::<L, STILL>(l, ext, &SVector::from(state), rpm, first.take()).data.0[0];
+        *k_out = k;
+        for ((s, &b), &k) in state.iter_mut().zip(body).zip(&k) {
+            *s = b + k * h;
+        }
+    }
+    ks
 }

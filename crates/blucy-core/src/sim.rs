@@ -178,8 +178,13 @@ impl ClosedLoopPlant {
         // The same sines and cosines as the plant's derivative (side by side).
         let trig = EulerTrig::side_by_side(phi, theta, psi);
         let rot = trig.rotation();
-        let vc = self.current_in_body(&rot);
-        let nu_r = Vector6::new(u - vc[0], v - vc[1], w - vc[2], p, q, r);
+        // In still water nu_r = nu, as the derivative takes it ([`Self::in_still_water`]).
+        let nu_r = if self.in_still_water() {
+            Vector6::new(u, v, w, p, q, r)
+        } else {
+            let vc = self.current_in_body(&rot);
+            Vector6::new(u - vc[0], v - vc[1], w - vc[2], p, q, r)
+        };
         let wet = self.surface.thruster_immersion(self.depth_below_surface(pz), &trig.down_in_body());
         let wrench = self.thrusters.wrench_immersed(&[n0, n1, n2, n3, n4, n5], &nu_r, &wet);
         let kept = FirstStage {
@@ -189,6 +194,16 @@ impl ClosedLoopPlant {
             thrust: [wrench.tau.x, wrench.tau.y, wrench.tau.z, wrench.tau.w, wrench.tau.a, wrench.tau.b],
         };
         (wrench, kept)
+    }
+
+    /// Whether the water is still: no current and no waves' velocity over the step (every component of
+    /// [`Self::current`] zero, of either sign). Then `v_c^b = R^T v_c` and the current's terms are zeros
+    /// (Fossen 2021, eq 10.4), and the derivative takes `nu_r = nu` and leaves them out: subtracting a
+    /// zero changes at most the sign of a result that is itself exactly zero, so the values are the
+    /// general form's.
+    #[inline]
+    pub fn in_still_water(&self) -> bool {
+        self.current == Vector3::zeros()
     }
 
     /// The bits of what the thrusters' wrench depends on besides the state: the water's velocity and the
@@ -258,6 +273,25 @@ impl ClosedLoopPlant {
         rpm: &[f64; N_THRUSTERS],
         kept: Option<&FirstStage>,
     ) -> SVector<f64, 12> {
+        if self.in_still_water() {
+            self.body_derivative_in::<L, true>(l, external, x, rpm, kept)
+        } else {
+            self.body_derivative_in::<L, false>(l, external, x, rpm, kept)
+        }
+    }
+
+    /// [`Self::body_derivative_here`] in still water (`STILL`, [`Self::in_still_water`], checked by the
+    /// caller: `nu_r = nu`, no current's terms) or in moving water.
+    #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+    #[inline(always)]
+    pub(crate) fn body_derivative_in<L: Lanes, const STILL: bool>(
+        &self,
+        l: L,
+        external: &Vector6<f64>,
+        x: &SVector<f64, 12>,
+        rpm: &[f64; N_THRUSTERS],
+        kept: Option<&FirstStage>,
+    ) -> SVector<f64, 12> {
         let [_, _, pz, phi, theta, psi, u, v, w, p, q, r] = x.data.0[0];
         let nu = [u, v, w, p, q, r];
         // The attitude's sines and cosines, and R(Theta) (Fossen 2021, eq 2.18), once for the current, the
@@ -271,9 +305,9 @@ impl ClosedLoopPlant {
             (trig, trig.rotation())
         };
         let down = trig.down_in_body();
-        // Body-frame current nu_c = [R^T v_c; 0] (Fossen 2021, eq 10.4, irrotational).
-        let vc = self.current_in_body(&rot);
-        let nu_r = [u - vc[0], v - vc[1], w - vc[2], p, q, r];
+        // Body-frame current nu_c = [R^T v_c; 0] (Fossen 2021, eq 10.4, irrotational); none in still water.
+        let vc = if STILL { None } else { Some(self.current_in_body(&rot)) };
+        let nu_r = if let Some(vc) = &vc { [u - vc[0], v - vc[1], w - vc[2], p, q, r] } else { nu };
         // Depth below the (wave-displaced) free surface.
         let z = self.depth_below_surface(pz);
         let thrust = if let Some(k) = kept {
@@ -297,7 +331,7 @@ impl ClosedLoopPlant {
                 *o += fi;
             }
         }
-        let nu_dot = self.plant.accelerations_on(l, &trig, &nu, &vc, &tau);
+        let nu_dot = self.plant.accelerations_on(l, &trig, &nu, vc.as_ref(), &tau);
         // Fossen 2021, eq 2.40: eta_dot = J_Theta(eta) nu, block-wise.
         let eta_dot = kinematics_eta_dot_rotated(&trig, &rot, &nu);
         let [e0, e1, e2, e3, e4, e5] = eta_dot;

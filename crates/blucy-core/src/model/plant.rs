@@ -503,7 +503,9 @@ impl Plant {
     /// surge-pitch and sway-roll couplings with [`InversePattern::SurgePitchSwayRoll`], as the sum of its
     /// columns' packs that are not zero otherwise ([`InversePattern::Columns`]). The same operations in
     /// the same order on every lane, so the same bits as [`Plant::accelerations_body_current`] for a
-    /// finite state (tested, with Blucy, a vehicle with other couplings and a full `M^-1`).
+    /// finite state (tested, with Blucy, a vehicle with other couplings and a full `M^-1`). `vc_b`
+    /// `None` is still water: `v_r = v` and no current's term, the values of `vc_b = [0, 0, 0]` (a result
+    /// that is exactly zero may differ in its sign).
     #[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
     #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
     #[inline(always)]
@@ -512,15 +514,17 @@ impl Plant {
         l: L,
         trig: &EulerTrig,
         nu: &[f64; 6],
-        vc_b: &[f64; 3],
+        vc_b: Option<&[f64; 3]>,
         tau: &[f64; 6],
     ) -> [f64; 6] {
         let rows = &self.rows;
         let [u, v, w, p, q, r] = *nu;
         let vel = l.load([u, v, w, w]);
         let om = l.load([p, q, r, r]);
-        let vc = l.load([vc_b[0], vc_b[1], vc_b[2], vc_b[2]]);
-        let vr = l.sub(vel, vc);
+        // In still water (`vc_b` none) v_r = v and the current's term is left out: the terms with
+        // v_c^b = 0, whose subtractions change at most the sign of a result that is exactly zero.
+        let vc = vc_b.map(|c| l.load([c[0], c[1], c[2], c[2]]));
+        let vr = if let Some(vc) = vc { l.sub(vel, vc) } else { vel };
         let m = l.splat(self.mass);
         let rg = l.load(rows.r_g);
         // C_RB(nu) nu = [omega x p; v x p + omega x h], p = m (v + omega x r_g), h = m r_g x v + I_b omega.
@@ -540,18 +544,16 @@ impl Plant {
         let k = l.load([-trig.sth, trig.cth * trig.sphi, cc, cc]);
         let wb = l.splat(self.weight - self.buoyancy);
         let mom = cross_lanes(l, l.load(rows.arm), k);
-        // The current's term A11 (omega x v_c^b) (see accelerations_trig).
-        let current = l.mul(l.load(rows.a11), cross_lanes(l, om, vc));
         let t_lin = l.load([tau[0], tau[1], tau[2], tau[2]]);
         let t_ang = l.load([tau[3], tau[4], tau[5], tau[5]]);
         // D(nu_r) nu_r element-wise in the sums.
-        let rhs_lin = l.sub(
-            l.add(
-                l.sub(l.sub(l.sub(t_lin, crb_lin), ca_lin), damping_lanes(l, rows.d_lin[0], rows.d_quad[0], vr)),
-                l.mul(k, wb),
-            ),
-            current,
+        let rhs_lin = l.add(
+            l.sub(l.sub(l.sub(t_lin, crb_lin), ca_lin), damping_lanes(l, rows.d_lin[0], rows.d_quad[0], vr)),
+            l.mul(k, wb),
         );
+        // The current's term A11 (omega x v_c^b) (see accelerations_trig).
+        let rhs_lin =
+            if let Some(vc) = vc { l.sub(rhs_lin, l.mul(l.load(rows.a11), cross_lanes(l, om, vc))) } else { rhs_lin };
         let rhs_ang = l
             .add(l.sub(l.sub(l.sub(t_ang, crb_ang), ca_ang), damping_lanes(l, rows.d_lin[1], rows.d_quad[1], om)), mom);
         if let InversePattern::Columns(mask) = self.m_inv_pattern {
@@ -686,7 +688,7 @@ impl Plant {
             (rot.m13 * c.x + rot.m23 * c.y) + rot.m33 * c.z,
         ];
         let tau = [tau.x, tau.y, tau.z, tau.w, tau.a, tau.b];
-        let [a0, a1, a2, a3, a4, a5] = self.accelerations_on(l, &trig, &nu, &vc_b, &tau);
+        let [a0, a1, a2, a3, a4, a5] = self.accelerations_on(l, &trig, &nu, Some(&vc_b), &tau);
         // Fossen 2021, eq 2.40: eta_dot = J_Theta(eta) nu, block-wise.
         let [e0, e1, e2, e3, e4, e5] = eta_dot_rotated(&trig, &rot, &nu);
         SVector::<f64, 12>::from([e0, e1, e2, e3, e4, e5, a0, a1, a2, a3, a4, a5])
@@ -839,11 +841,20 @@ mod tests {
                 let f = f64::from(k);
                 let trig = EulerTrig::new(0.3 * (f * 0.7).sin(), 0.2 * (f * 1.3).cos(), 0.1 * f - 3.0);
                 let scalar = plant.accelerations_body_current(&trig, &nu, &vc, &tau).map(f64::to_bits);
-                assert_eq!(plant.accelerations_on(Sse2, &trig, &nu, &vc, &tau).map(f64::to_bits), scalar);
+                assert_eq!(plant.accelerations_on(Sse2, &trig, &nu, Some(&vc), &tau).map(f64::to_bits), scalar);
+                // Still water: the current's terms with v_c^b = +0 left out, the same values (a result
+                // that is exactly zero may differ in its sign).
+                let with_zero = plant.accelerations_body_current(&trig, &nu, &[0.0; 3], &tau);
+                let still = plant.accelerations_on(Sse2, &trig, &nu, None, &tau);
+                for (a, b) in still.iter().zip(&with_zero) {
+                    assert!(a.to_bits() == b.to_bits() || (*a == 0.0 && *b == 0.0), "{nu:?} {tau:?}");
+                }
                 #[cfg(all(feature = "std", target_arch = "x86_64"))]
                 if let Some(v3) = pulp::x86::V3::try_new() {
-                    let lanes = v3.vectorize(|| plant.accelerations_on(v3, &trig, &nu, &vc, &tau));
+                    let lanes = v3.vectorize(|| plant.accelerations_on(v3, &trig, &nu, Some(&vc), &tau));
                     assert_eq!(lanes.map(f64::to_bits), scalar, "{nu:?} {vc:?} {tau:?}");
+                    let lanes = v3.vectorize(|| plant.accelerations_on(v3, &trig, &nu, None, &tau));
+                    assert_eq!(lanes.map(f64::to_bits), still.map(f64::to_bits), "{nu:?} {tau:?}");
                 }
             }
         }
