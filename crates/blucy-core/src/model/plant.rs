@@ -67,14 +67,17 @@ pub struct Plant {
 /// loads).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct LaneRows {
-    r_g: [f64; 4],
-    /// The columns of `I_b`.
-    i_b: [[f64; 4]; 3],
+    /// `r_g` as `[y, z, x, 0]` and `[z, x, y, 0]` (the permutations of its cross products).
+    r_g_yzx: [f64; 4],
+    r_g_zxy: [f64; 4],
+    /// The columns of `I_b + A22` (the angular momentum of the body and of the added mass).
+    i_b_a22: [[f64; 4]; 3],
     a11: [f64; 4],
-    a22: [f64; 4],
     d_lin: [[f64; 4]; 2],
     d_quad: [[f64; 4]; 2],
-    arm: [f64; 4],
+    /// The restoring moment's arm as `[y, z, x, 0]` and `[z, x, y, 0]`.
+    arm_yzx: [f64; 4],
+    arm_zxy: [f64; 4],
     /// `M^-1`'s diagonal in two rows, and the surge-pitch and sway-roll couplings `[m15, m24, 0]`,
     /// `[m42, m51, 0]` (used with [`InversePattern::SurgePitchSwayRoll`]).
     m_inv_diag: [[f64; 4]; 2],
@@ -98,17 +101,25 @@ impl LaneRows {
     ) -> Self {
         let row = |v: &Vector3<f64>| [v.x, v.y, v.z, 0.0];
         let [g0, g1, g2] = params.r_g;
+        // I_b + diag(A22), column by column.
+        let ia = |j: usize| {
+            let c = |i: usize| {
+                i_b.get((i, j)).copied().unwrap_or(0.0) + if i == j { a22.get(j).copied().unwrap_or(0.0) } else { 0.0 }
+            };
+            [c(0), c(1), c(2), 0.0]
+        };
         let [l0, l1, l2, l3, l4, l5] = params.linear_damping;
         let [q0, q1, q2, q3, q4, q5] = params.quadratic_damping;
         let m = m_inv;
         Self {
-            r_g: [g0, g1, g2, 0.0],
-            i_b: [[i_b.m11, i_b.m21, i_b.m31, 0.0], [i_b.m12, i_b.m22, i_b.m32, 0.0], [i_b.m13, i_b.m23, i_b.m33, 0.0]],
+            r_g_yzx: [g1, g2, g0, 0.0],
+            r_g_zxy: [g2, g0, g1, 0.0],
+            i_b_a22: [ia(0), ia(1), ia(2)],
             a11: row(a11),
-            a22: row(a22),
             d_lin: [[l0, l1, l2, 0.0], [l3, l4, l5, 0.0]],
             d_quad: [[q0, q1, q2, 0.0], [q3, q4, q5, 0.0]],
-            arm: row(arm),
+            arm_yzx: [arm.y, arm.z, arm.x, 0.0],
+            arm_zxy: [arm.z, arm.x, arm.y, 0.0],
             m_inv_diag: [[m.m11, m.m22, m.m33, 0.0], [m.m44, m.m55, m.m66, 0.0]],
             m_inv_lin_ang: [m.m15, m.m24, 0.0, 0.0],
             m_inv_ang_lin: [m.m42, m.m51, 0.0, 0.0],
@@ -195,6 +206,25 @@ fn cross_lanes<L: Lanes>(l: L, a: L::V, b: L::V) -> L::V {
         l.mul(l.load([ay, az, ax, aw]), l.load([bz, bx, by, bw])),
         l.mul(l.load([az, ax, ay, aw]), l.load([by, bz, bx, bw])),
     )
+}
+
+/// `a x b` with `b` constant, given as its permutations `b_yzx`, `b_zxy` (lanes `[y, z, x, 0]`,
+/// `[z, x, y, 0]`): `a_yzx b_zxy - a_zxy b_yzx`, the operations of [`cross`] lane by lane.
+#[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
+#[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
+#[inline(always)]
+fn cross_by_const<L: Lanes>(l: L, a: L::V, b_yzx: [f64; 4], b_zxy: [f64; 4]) -> L::V {
+    let [ax, ay, az, aw] = l.store(a);
+    l.sub(l.mul(l.load([ay, az, ax, aw]), l.load(b_zxy)), l.mul(l.load([az, ax, ay, aw]), l.load(b_yzx)))
+}
+
+/// `a x b` with `a` constant, given as its permutations `a_yzx`, `a_zxy` (as [`cross_by_const`]).
+#[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
+#[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
+#[inline(always)]
+fn const_cross<L: Lanes>(l: L, a_yzx: [f64; 4], a_zxy: [f64; 4], b: L::V) -> L::V {
+    let [bx, by, bz, bw] = l.store(b);
+    l.sub(l.mul(l.load(a_yzx), l.load([bz, bx, by, bw])), l.mul(l.load(a_zxy), l.load([by, bz, bx, bw])))
 }
 
 /// `D(nu_r) nu_r` element-wise on four lanes, `(d_lin + d_quad |x|) x` (Fossen 2021, §6.4).
@@ -430,9 +460,10 @@ impl Plant {
     /// [`Plant::accelerations_trig`] in the per-step form: the current already in body axes, `vc_b = R^T
     /// v_c` (Fossen 2021, §10.3), and every term written out over scalars, the cross products of `C_RB(nu)
     /// nu` and `C_A(nu_r) nu_r` (eqs 3.63, 6.51 / 6.43), `D(nu_r) nu_r` (§6.4), `g(eta)` (eq 4.5) and the
-    /// current's `M_A [omega x v_c^b; 0]`, then `M^-1` times their sum. The same operations in the same
-    /// order as [`Plant::c_rb_times`], [`Plant::c_a_times`], [`Plant::damping_times`] and the restoring
-    /// vector, so the result is that of [`Plant::accelerations_trig`] to the last bit (tested); it only
+    /// current's `M_A [omega x v_c^b; 0]`, then `M^-1` times their sum. `C_RB(nu) nu + C_A(nu_r) nu_r` is
+    /// summed by momenta, `[omega x (p + a); (v x p + v_r x a) + omega x (h + b)]` with `h + b = m r_g x v
+    /// + (I_b + A22) omega` (fewer cross products than [`Plant::c_rb_times`] plus [`Plant::c_a_times`]):
+    /// the values of [`Plant::accelerations_trig`] up to the round-off of those sums (tested); it also
     /// skips the 6-vector joins and the second evaluation of `R^T v_c`.
     #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
     #[inline(always)]
@@ -454,22 +485,22 @@ impl Plant {
         let wxrg = cross(&om, &rg);
         let pm = [(u + wxrg[0]) * m, (v + wxrg[1]) * m, (w + wxrg[2]) * m];
         let rgxv = cross(&rg, &vel);
-        let ib = &self.i_b;
-        let ibw = [
-            (ib.m11 * p + ib.m12 * q) + ib.m13 * r,
-            (ib.m21 * p + ib.m22 * q) + ib.m23 * r,
-            (ib.m31 * p + ib.m32 * q) + ib.m33 * r,
+        // C_A(nu_r) nu_r = [omega x a; v_r x a + omega x b], a = A11 v_r, b = A22 omega: with C_RB(nu) nu,
+        // [omega x (p + a); v x p + v_r x a + omega x (h + b)], h + b = m r_g x v + (I_b + A22) omega.
+        let [i0, i1, i2] = &self.rows.i_b_a22;
+        let iw = [
+            (i0[0] * p + i1[0] * q) + i2[0] * r,
+            (i0[1] * p + i1[1] * q) + i2[1] * r,
+            (i0[2] * p + i1[2] * q) + i2[2] * r,
         ];
-        let h = [rgxv[0] * m + ibw[0], rgxv[1] * m + ibw[1], rgxv[2] * m + ibw[2]];
-        let crb_lin = cross(&om, &pm);
-        let vxp = cross(&vel, &pm);
-        let wxh = cross(&om, &h);
-        // C_A(nu_r) nu_r = [omega x a; v_r x a + omega x b], a = A11 v_r, b = A22 omega.
+        let hb = [rgxv[0] * m + iw[0], rgxv[1] * m + iw[1], rgxv[2] * m + iw[2]];
         let a = [self.a11.x * vr[0], self.a11.y * vr[1], self.a11.z * vr[2]];
-        let b = [self.a22.x * p, self.a22.y * q, self.a22.z * r];
-        let ca_lin = cross(&om, &a);
+        let pa = [pm[0] + a[0], pm[1] + a[1], pm[2] + a[2]];
+        let lin = cross(&om, &pa);
+        let vxp = cross(&vel, &pm);
         let vrxa = cross(&vr, &a);
-        let wxb = cross(&om, &b);
+        let wxhb = cross(&om, &hb);
+        let ang = [(vxp[0] + vrxa[0]) + wxhb[0], (vxp[1] + vrxa[1]) + wxhb[1], (vxp[2] + vrxa[2]) + wxhb[2]];
         // D(nu_r) nu_r element-wise.
         let nu_r = [vr[0], vr[1], vr[2], p, q, r];
         let mut damp = [0.0; 6];
@@ -487,12 +518,12 @@ impl Plant {
         let [t0, t1, t2, t3, t4, t5] = *tau;
         // tau - C_RB nu - C_A nu_r - D nu_r - g - A11 (omega x v_c^b), with -g = [(W - B) k; arm x k].
         let rhs = [
-            ((((t0 - crb_lin[0]) - ca_lin[0]) - damp[0]) + k[0] * wb) - a11[0] * wxc[0],
-            ((((t1 - crb_lin[1]) - ca_lin[1]) - damp[1]) + k[1] * wb) - a11[1] * wxc[1],
-            ((((t2 - crb_lin[2]) - ca_lin[2]) - damp[2]) + k[2] * wb) - a11[2] * wxc[2],
-            (((t3 - (vxp[0] + wxh[0])) - (vrxa[0] + wxb[0])) - damp[3]) + mom[0],
-            (((t4 - (vxp[1] + wxh[1])) - (vrxa[1] + wxb[1])) - damp[4]) + mom[1],
-            (((t5 - (vxp[2] + wxh[2])) - (vrxa[2] + wxb[2])) - damp[5]) + mom[2],
+            (((t0 - lin[0]) - damp[0]) + k[0] * wb) - a11[0] * wxc[0],
+            (((t1 - lin[1]) - damp[1]) + k[1] * wb) - a11[1] * wxc[1],
+            (((t2 - lin[2]) - damp[2]) + k[2] * wb) - a11[2] * wxc[2],
+            ((t3 - ang[0]) - damp[3]) + mom[0],
+            ((t4 - ang[1]) - damp[4]) + mom[1],
+            ((t5 - ang[2]) - damp[5]) + mom[2],
         ];
         self.m_inv_times(&rhs)
     }
@@ -504,8 +535,8 @@ impl Plant {
     /// columns' packs that are not zero otherwise ([`InversePattern::Columns`]). The same operations in
     /// the same order on every lane, so the same bits as [`Plant::accelerations_body_current`] for a
     /// finite state (tested, with Blucy, a vehicle with other couplings and a full `M^-1`). `vc_b`
-    /// `None` is still water: `v_r = v` and no current's term, the values of `vc_b = [0, 0, 0]` (a result
-    /// that is exactly zero may differ in its sign).
+    /// `None` is still water: `v_r = v`, no current's term and `v x p + v x a` as `v x (p + a)`, the
+    /// values of `vc_b = [0, 0, 0]` up to the round-off of that sum.
     #[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
     #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
     #[inline(always)]
@@ -526,36 +557,37 @@ impl Plant {
         let vc = vc_b.map(|c| l.load([c[0], c[1], c[2], c[2]]));
         let vr = if let Some(vc) = vc { l.sub(vel, vc) } else { vel };
         let m = l.splat(self.mass);
-        let rg = l.load(rows.r_g);
-        // C_RB(nu) nu = [omega x p; v x p + omega x h], p = m (v + omega x r_g), h = m r_g x v + I_b omega.
-        let pm = l.mul(l.add(vel, cross_lanes(l, om, rg)), m);
-        let [c0, c1, c2] = [l.load(rows.i_b[0]), l.load(rows.i_b[1]), l.load(rows.i_b[2])];
-        let ibw = l.add(l.add(l.mul(c0, l.splat(p)), l.mul(c1, l.splat(q))), l.mul(c2, l.splat(r)));
-        let h = l.add(l.mul(cross_lanes(l, rg, vel), m), ibw);
-        let crb_lin = cross_lanes(l, om, pm);
-        let crb_ang = l.add(cross_lanes(l, vel, pm), cross_lanes(l, om, h));
-        // C_A(nu_r) nu_r = [omega x a; v_r x a + omega x b], a = A11 v_r, b = A22 omega.
+        // C_RB(nu) nu = [omega x p; v x p + omega x h], p = m (v + omega x r_g), h = m r_g x v + I_b omega,
+        // and C_A(nu_r) nu_r = [omega x a; v_r x a + omega x b], a = A11 v_r, b = A22 omega, summed as
+        // [omega x (p + a); v x p + v_r x a + omega x (h + b)] with h + b = m r_g x v + (I_b + A22) omega
+        // (in still water v x (p + a) for the first two); the cross products with the constant r_g take
+        // its permutations as stored.
+        let pm = l.mul(l.add(vel, cross_by_const(l, om, rows.r_g_yzx, rows.r_g_zxy)), m);
+        let [c0, c1, c2] = [l.load(rows.i_b_a22[0]), l.load(rows.i_b_a22[1]), l.load(rows.i_b_a22[2])];
+        let iw = l.add(l.add(l.mul(c0, l.splat(p)), l.mul(c1, l.splat(q))), l.mul(c2, l.splat(r)));
+        let hb = l.add(l.mul(const_cross(l, rows.r_g_yzx, rows.r_g_zxy, vel), m), iw);
         let a = l.mul(l.load(rows.a11), vr);
-        let b = l.mul(l.load(rows.a22), om);
-        let ca_lin = cross_lanes(l, om, a);
-        let ca_ang = l.add(cross_lanes(l, vr, a), cross_lanes(l, om, b));
+        let pa = l.add(pm, a);
+        let lin = cross_lanes(l, om, pa);
+        let ang = if vc.is_some() {
+            l.add(l.add(cross_lanes(l, vel, pm), cross_lanes(l, vr, a)), cross_lanes(l, om, hb))
+        } else {
+            l.add(cross_lanes(l, vel, pa), cross_lanes(l, om, hb))
+        };
         // g(eta) = -[(W - B) k; (W r_g - B r_b) x k], k = R^T e_z.
         let cc = trig.cth * trig.cphi;
         let k = l.load([-trig.sth, trig.cth * trig.sphi, cc, cc]);
         let wb = l.splat(self.weight - self.buoyancy);
-        let mom = cross_lanes(l, l.load(rows.arm), k);
+        let mom = const_cross(l, rows.arm_yzx, rows.arm_zxy, k);
         let t_lin = l.load([tau[0], tau[1], tau[2], tau[2]]);
         let t_ang = l.load([tau[3], tau[4], tau[5], tau[5]]);
         // D(nu_r) nu_r element-wise in the sums.
-        let rhs_lin = l.add(
-            l.sub(l.sub(l.sub(t_lin, crb_lin), ca_lin), damping_lanes(l, rows.d_lin[0], rows.d_quad[0], vr)),
-            l.mul(k, wb),
-        );
+        let rhs_lin =
+            l.add(l.sub(l.sub(t_lin, lin), damping_lanes(l, rows.d_lin[0], rows.d_quad[0], vr)), l.mul(k, wb));
         // The current's term A11 (omega x v_c^b) (see accelerations_trig).
         let rhs_lin =
             if let Some(vc) = vc { l.sub(rhs_lin, l.mul(l.load(rows.a11), cross_lanes(l, om, vc))) } else { rhs_lin };
-        let rhs_ang = l
-            .add(l.sub(l.sub(l.sub(t_ang, crb_ang), ca_ang), damping_lanes(l, rows.d_lin[1], rows.d_quad[1], om)), mom);
+        let rhs_ang = l.add(l.sub(l.sub(t_ang, ang), damping_lanes(l, rows.d_lin[1], rows.d_quad[1], om)), mom);
         if let InversePattern::Columns(mask) = self.m_inv_pattern {
             return self.m_inv_columns_on(l, mask, rhs_lin, rhs_ang);
         }
@@ -640,8 +672,9 @@ impl Plant {
     ///
     /// The simulator's per-step arithmetic: the attitude's sines and cosines side by side
     /// ([`crate::math::sincos::sin_cos3`], within one ulp of libm's), `R(Theta)` once for the current and
-    /// `J(eta)`, and the accelerations of [`Plant::accelerations_trig`] on four-lane registers (the same
-    /// operations in the same order, so the same bits for a finite state and the same sines and cosines).
+    /// `J(eta)`, and the accelerations of [`Plant::accelerations_body_current`] on four-lane registers (the
+    /// same operations in the same order, so the same bits for a finite state and the same sines and
+    /// cosines; those of [`Plant::accelerations_trig`] up to round-off).
     /// On x86-64 with AVX2 (detected at run time, with `std`) the same code is compiled for it (no fused
     /// multiply-add: the same results to the bit).
     #[inline]
@@ -791,8 +824,10 @@ mod tests {
         }
     }
 
+    /// The per-step form sums `C_RB(nu) nu + C_A(nu_r) nu_r` by momenta (`omega x (p + a)`, `omega x (h +
+    /// b)`), the vector form term by term: the same values up to the round-off of those sums.
     #[test]
-    fn the_scalar_accelerations_equal_the_vector_form_to_the_last_bit() {
+    fn the_scalar_accelerations_equal_the_vector_form_to_round_off() {
         let v_c = Vector3::new(0.3, -0.25, 0.05);
         let tau = Vector6::new(20.0, -5.0, 10.0, 1.0, -2.0, 3.0);
         for plant in [Plant::new(&coupled_params()).unwrap(), plant()] {
@@ -807,8 +842,11 @@ mod tests {
                     &[tau[0], tau[1], tau[2], tau[3], tau[4], tau[5]],
                 );
                 let slow = plant.accelerations_trig(&trig, nu, &tau, &v_c);
+                // The sums' terms are at most ~1e4 (forces on a 1 m/s, 1 rad/s vehicle); each rounds at
+                // 1.1e-16 of that, and M^-1 is ~1e-2.
+                let scale = 1e-11 * (1.0 + slow.norm());
                 for i in 0..6 {
-                    assert_eq!(fast[i].to_bits(), slow[i].to_bits(), "nu_dot[{i}] at {nu}");
+                    assert!((fast[i] - slow[i]).abs() <= scale, "nu_dot[{i}] at {nu}: {} vs {}", fast[i], slow[i]);
                 }
             }
         }
@@ -842,12 +880,13 @@ mod tests {
                 let trig = EulerTrig::new(0.3 * (f * 0.7).sin(), 0.2 * (f * 1.3).cos(), 0.1 * f - 3.0);
                 let scalar = plant.accelerations_body_current(&trig, &nu, &vc, &tau).map(f64::to_bits);
                 assert_eq!(plant.accelerations_on(Sse2, &trig, &nu, Some(&vc), &tau).map(f64::to_bits), scalar);
-                // Still water: the current's terms with v_c^b = +0 left out, the same values (a result
-                // that is exactly zero may differ in its sign).
+                // Still water: the current's terms with v_c^b = 0 left out and v x p + v x a as
+                // v x (p + a): the values of v_c^b = 0 up to the round-off of that sum.
                 let with_zero = plant.accelerations_body_current(&trig, &nu, &[0.0; 3], &tau);
                 let still = plant.accelerations_on(Sse2, &trig, &nu, None, &tau);
+                let size = with_zero.iter().chain(&nu).chain(&tau).fold(1.0_f64, |m, x| m.max(x.abs()));
                 for (a, b) in still.iter().zip(&with_zero) {
-                    assert!(a.to_bits() == b.to_bits() || (*a == 0.0 && *b == 0.0), "{nu:?} {tau:?}");
+                    assert!((a - b).abs() <= 1e-9 * size * size, "{nu:?} {tau:?}: {a} vs {b}");
                 }
                 #[cfg(all(feature = "std", target_arch = "x86_64"))]
                 if let Some(v3) = pulp::x86::V3::try_new() {
@@ -860,11 +899,12 @@ mod tests {
         }
     }
 
-    /// The state derivative is `[J(eta) nu; nu_dot]` of the reference forms ([`eta_dot`] and
-    /// [`Plant::accelerations_trig`]) evaluated with the side-by-side sines and cosines, to the bit; and
-    /// within a few ulps of the same with libm's sines and cosines (its only departure from them).
+    /// The state derivative is `[J(eta) nu; nu_dot]` of [`eta_dot`] and the per-step scalar form
+    /// [`Plant::accelerations_body_current`] evaluated with the side-by-side sines and cosines, to the bit;
+    /// within round-off of the reference form [`Plant::accelerations_trig`] with them, and within a few
+    /// ulps of both with libm's sines and cosines.
     #[test]
-    fn the_state_derivative_is_the_reference_form_to_the_last_bit() {
+    fn the_state_derivative_is_the_per_step_form_to_the_last_bit() {
         use crate::model::kinematics::eta_dot;
         let currents = [Vector3::zeros(), Vector3::new(0.3, -0.25, 0.05), Vector3::new(-1.1, 0.0, -0.2)];
         let tau = Vector6::new(20.0, -5.0, 10.0, 1.0, -2.0, 3.0);
@@ -877,14 +917,26 @@ mod tests {
                     let xd = plant.state_derivative(&x, &tau, v_c);
                     let trig = EulerTrig::side_by_side(eta.w, eta.a, eta.b);
                     let e = eta_dot(&trig, nu);
-                    let a = plant.accelerations_trig(&trig, nu, &tau, v_c);
+                    let rot = trig.rotation();
+                    let vc_b = [
+                        (rot.m11 * v_c.x + rot.m21 * v_c.y) + rot.m31 * v_c.z,
+                        (rot.m12 * v_c.x + rot.m22 * v_c.y) + rot.m32 * v_c.z,
+                        (rot.m13 * v_c.x + rot.m23 * v_c.y) + rot.m33 * v_c.z,
+                    ];
+                    let nu_a = [nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]];
+                    let tau_a = [tau[0], tau[1], tau[2], tau[3], tau[4], tau[5]];
+                    let a = plant.accelerations_body_current(&trig, &nu_a, &vc_b, &tau_a);
                     for i in 0..6 {
                         assert_eq!(xd[i].to_bits(), e[i].to_bits(), "eta_dot[{i}] at {eta} {nu}");
                         assert_eq!(xd[6 + i].to_bits(), a[i].to_bits(), "nu_dot[{i}] at {eta} {nu}");
                     }
+                    let scale = 1.0 + nu.norm() + tau.norm();
+                    let reference = plant.accelerations_trig(&trig, nu, &tau, v_c);
+                    for i in 0..6 {
+                        assert!((xd[6 + i] - reference[i]).abs() <= 1e-14 * scale, "nu_dot[{i}] vs the reference form");
+                    }
                     let libm = EulerTrig::from_eta(&eta);
                     let (e, a) = (eta_dot(&libm, nu), plant.accelerations_trig(&libm, nu, &tau, v_c));
-                    let scale = 1.0 + nu.norm() + tau.norm();
                     for i in 0..6 {
                         assert!((xd[i] - e[i]).abs() <= 1e-14 * scale, "eta_dot[{i}] {} vs {}", xd[i], e[i]);
                         assert!((xd[6 + i] - a[i]).abs() <= 1e-14 * scale, "nu_dot[{i}] {} vs {}", xd[6 + i], a[i]);
@@ -1002,7 +1054,8 @@ mod tests {
                 + plant.restoring(&eta)
                 - tau;
             assert!(residual.norm() < 1e-6, "residual {residual}");
-            assert!((plant.accelerations(&eta, nu, &tau, &v_c) - nu_dot).norm() == 0.0);
+            let reference = plant.accelerations(&eta, nu, &tau, &v_c);
+            assert!((reference - nu_dot).norm() <= 1e-13 * (1.0 + reference.norm()), "{reference} vs {nu_dot}");
         }
     }
 
