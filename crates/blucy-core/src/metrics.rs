@@ -156,7 +156,7 @@ metrics_struct! {
 }
 
 /// An RMS accumulator with the running maximum of `|x|`.
-#[derive(Default, Clone, Copy)]
+#[derive(Default, Clone, Copy, Debug)]
 struct Acc {
     rms: Rms,
     max: f64,
@@ -192,7 +192,7 @@ impl Acc {
 
 /// An RMS accumulator: the sum of squares and the count (alone for the metrics that report only the RMS,
 /// inside [`Acc`] for those that report the maximum too).
-#[derive(Default, Clone, Copy)]
+#[derive(Default, Clone, Copy, Debug)]
 struct Rms {
     sum2: f64,
     n: usize,
@@ -213,26 +213,42 @@ impl Rms {
     }
 }
 
+/// A sum of squares alone, for RMS values whose count is kept once for every accumulator over the same
+/// rows ([`MetricsStream`]).
+#[derive(Default, Clone, Copy, Debug)]
+struct Sum2(f64);
+
+impl Sum2 {
+    #[inline]
+    fn add(&mut self, x: f64) {
+        self.0 += x * x;
+    }
+    /// The RMS over `n` values (NaN for none): [`Rms::rms`].
+    fn rms(self, n: usize) -> f64 {
+        Rms { sum2: self.0, n }.rms()
+    }
+}
+
 /// One logged row, the columns [`Metrics::from_log`] reads.
-struct Row<'a> {
-    t: f64,
-    s: f64,
-    segment: f64,
-    y_e: f64,
-    z_e: f64,
-    psi_e: f64,
-    saturated: f64,
-    power: f64,
-    w_norm: f64,
-    eta: &'a [f64; 6],
-    nu: &'a [f64; 6],
-    eta_nav: &'a [f64; 6],
-    nu_nav: &'a [f64; 6],
-    rpm: &'a [f64; 6],
-    thrust: &'a [f64; 6],
-    rpm_cmd: &'a [f64; 6],
-    x_r: &'a [f64; 3],
-    d_hat: &'a [f64; 3],
+pub(crate) struct Row<'a> {
+    pub(crate) t: f64,
+    pub(crate) s: f64,
+    pub(crate) segment: f64,
+    pub(crate) y_e: f64,
+    pub(crate) z_e: f64,
+    pub(crate) psi_e: f64,
+    pub(crate) saturated: f64,
+    pub(crate) power: f64,
+    pub(crate) w_norm: f64,
+    pub(crate) eta: &'a [f64; 6],
+    pub(crate) nu: &'a [f64; 6],
+    pub(crate) eta_nav: &'a [f64; 6],
+    pub(crate) nu_nav: &'a [f64; 6],
+    pub(crate) rpm: &'a [f64; 6],
+    pub(crate) thrust: &'a [f64; 6],
+    pub(crate) rpm_cmd: &'a [f64; 6],
+    pub(crate) x_r: &'a [f64; 3],
+    pub(crate) d_hat: &'a [f64; 3],
 }
 
 impl<'a> Row<'a> {
@@ -295,7 +311,7 @@ fn norm3(a: f64, b: f64, c: f64) -> f64 {
 /// evaluated at once. The minimum is that of every distance, to the bit: the vehicle's distance to a
 /// waypoint falls or rises by far more than the margin from row to row, so `hypot` runs about once per
 /// waypoint instead of at every row of the approach.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 struct Closest {
     /// The minimum of the distances evaluated.
     min: f64,
@@ -373,141 +389,268 @@ impl Metrics {
         config: &MetricsConfig,
         legs: &mut LegSums,
     ) -> Self {
-        let n = log.n;
-        let mut m = Self::nan();
-        m.path_length = path.total_length();
-        if n == 0 {
-            return m;
-        }
-        let turns = TurnWindows::new(path, config);
-
-        let (mut xs, mut xt, mut depth, mut head) = (Acc::default(), Acc::default(), Rms::default(), Rms::default());
-        let mut depth_straight = Acc::default();
-        let mut err = [Rms::default(); 3];
-        let mut err_straight = [Rms::default(); 3];
-        let (mut peak_rpm, mut peak_thrust, mut sat, mut energy, mut drpm) = (0.0f64, 0.0f64, 0usize, 0.0, 0.0);
-        let (mut wmax, mut dmax, mut vmax, mut rollmax, mut pitchmax, mut smax) =
-            (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
-        // Closest approach to each waypoint, from the rows on the segments that start or end there.
-        let wps = path.waypoints();
-        let mut closest = vec![Closest::default(); wps.len()];
-        let (mut nav_p, mut nav_v, mut nav_psi, mut chatter) =
-            (Rms::default(), Rms::default(), Rms::default(), Rms::default());
-        // The previous two rows' commands, and the previous row's time and power.
-        let mut cmd_1 = [f64::NAN; 6];
-        let mut cmd_2 = [f64::NAN; 6];
-        let (mut t_1, mut power_1) = (f64::NAN, f64::NAN);
-        let mut cursor = 0;
-        // The row's segment as an index (`None`: no segment), converted again only where the column
-        // changes (once per leg).
-        let (mut seg_bits, mut seg_index) = (f64::NAN.to_bits(), None);
-        for i in 0..n {
+        let mut stream = MetricsStream::new(path, config);
+        for i in 0..log.n {
             let Some(r) = Row::of(log, i) else { break };
-            let seg = r.segment;
-            if seg.to_bits() != seg_bits {
-                seg_bits = seg.to_bits();
-                seg_index = (seg.is_finite() && seg >= 0.0).then_some(seg as usize);
-            }
-            if let Some(k) = seg_index {
-                let (x, y) = (r.eta[0], r.eta[1]);
-                for j in [k, k + 1] {
-                    if let (Some(w), Some(c)) = (wps.get(j), closest.get_mut(j)) {
-                        c.add(x - w[0], y - w[1]);
-                    }
-                }
-            }
-            let t = r.t;
-            let s = r.s;
-            smax = fmax(smax, s);
-            let turn = turns.contains_from(s, &mut cursor);
-            let y = r.y_e;
-            if turn {
-                xt.add(y);
-            } else {
-                xs.add(y);
-            }
-            if t >= config.settle_time {
-                let [dx, dy, dz, _, _, dpsi] = difference(r.eta_nav, r.eta);
-                nav_p.add(norm3(dx, dy, dz));
-                let [du, dv, dw, ..] = difference(r.nu_nav, r.nu);
-                nav_v.add(norm3(du, dv, dw));
-                nav_psi.add(crate::guidance::wrap_angle(dpsi).to_degrees());
-                depth.add(r.z_e);
-                if !turn {
-                    depth_straight.add(r.z_e);
-                    legs.add_at(seg_index, r.z_e, y);
-                }
-                head.add(r.psi_e);
-                let measured = [r.nu[0], r.nu[2], r.nu[5]];
-                for (((a, a_straight), &x), &x_r) in err.iter_mut().zip(&mut err_straight).zip(&measured).zip(r.x_r) {
-                    let e = x - x_r;
-                    a.add(e);
-                    if !turn {
-                        a_straight.add(e);
-                    }
-                }
-            }
-            for ((((&n, &f), &c), &c1), &c2) in r.rpm.iter().zip(r.thrust).zip(r.rpm_cmd).zip(&cmd_1).zip(&cmd_2) {
-                peak_rpm = fmax(peak_rpm, n.abs());
-                peak_thrust = fmax(peak_thrust, f.abs());
-                if i > 0 {
-                    drpm += (c - c1).abs() / 6.0;
-                }
-                if i > 1 {
-                    chatter.add(0.25 * (c - 2.0 * c1 + c2));
-                }
-            }
-            cmd_2 = cmd_1;
-            cmd_1 = *r.rpm_cmd;
-            if r.saturated > 0.5 {
-                sat += 1;
-            }
-            if i > 0 {
-                energy += 0.5 * (r.power + power_1) * (t - t_1);
-            }
-            (t_1, power_1) = (t, r.power);
-            wmax = fmax(wmax, r.w_norm);
-            for &dk in r.d_hat {
-                dmax = fmax(dmax, dk);
-            }
-            vmax = fmax(vmax, r.nu[1].abs());
-            rollmax = fmax(rollmax, r.eta[3].abs().to_degrees());
-            pitchmax = fmax(pitchmax, r.eta[4].abs().to_degrees());
+            stream.add(&r);
         }
-        m.duration = t_1;
-        m.progress = if m.path_length > 0.0 { (smax / m.path_length).min(1.0) } else { f64::NAN };
-        m.xte_rms_straight = xs.rms();
-        m.xte_max_straight = xs.max();
-        m.xte_rms_turn = xt.rms();
-        m.xte_max_turn = xt.max();
-        let interior = closest.get(1..wps.len().saturating_sub(1)).unwrap_or(&[]);
-        m.corner_cut_max = interior.iter().map(Closest::get).filter(|c| c.is_finite()).fold(f64::NAN, f64::max);
-        m.depth_rms = depth.rms();
-        m.depth_rms_straight = depth_straight.rms();
-        m.depth_max_straight = depth_straight.max();
-        m.u_rms = err[0].rms();
-        m.w_rms = err[1].rms();
-        m.r_rms = err[2].rms();
-        m.u_rms_straight = err_straight[0].rms();
-        m.w_rms_straight = err_straight[1].rms();
-        m.r_rms_straight = err_straight[2].rms();
-        m.heading_rms = head.rms();
-        m.peak_rpm = peak_rpm;
-        m.peak_thrust = peak_thrust;
-        m.saturated_fraction = sat as f64 / n as f64;
-        m.energy = energy;
-        m.rpm_smoothness = if n > 1 { drpm / (n - 1) as f64 } else { 0.0 };
-        m.w_norm_max = wmax;
-        m.w_norm_final = log.w_norm.get(n - 1).copied().unwrap_or(f64::NAN);
-        m.d_hat_max = dmax;
-        m.v_max = vmax;
-        m.roll_max_deg = rollmax;
-        m.pitch_max_deg = pitchmax;
-        m.nav_position_rms = nav_p.rms();
-        m.nav_velocity_rms = nav_v.rms();
-        m.nav_heading_rms_deg = nav_psi.rms();
-        m.rpm_chatter = chatter.rms();
+        let (m, sums) = stream.finish_sums(log.n);
+        *legs = sums;
         m
+    }
+}
+
+/// The metrics of a run accumulated row by row as the rows are logged ([`Metrics::with_legs`] of the
+/// finished log, the same sums in the same order, without reading the log back).
+#[derive(Clone, Debug)]
+pub(crate) struct MetricsStream {
+    turns: TurnWindows,
+    waypoints: Vec<[f64; 3]>,
+    path_length: f64,
+    settle_time: f64,
+    legs: LegSums,
+    /// Closest approach to each waypoint, from the rows on the segments that start or end there.
+    closest: Vec<Closest>,
+    /// Rows added.
+    rows: usize,
+    xs: Acc,
+    xt: Acc,
+    /// Rows after the settle time: the count of `depth`, `head`, `err` and the navigation errors.
+    settled: usize,
+    /// Of those, the rows on straight legs: the count of `depth_straight` and `err_straight`.
+    settled_straight: usize,
+    depth: Sum2,
+    head: Sum2,
+    depth_straight: Sum2,
+    depth_straight_max: f64,
+    err: [Sum2; 3],
+    err_straight: [Sum2; 3],
+    peak_rpm: f64,
+    peak_thrust: f64,
+    sat: usize,
+    energy: f64,
+    drpm: f64,
+    wmax: f64,
+    dmax: f64,
+    vmax: f64,
+    rollmax: f64,
+    pitchmax: f64,
+    smax: f64,
+    nav_p: Sum2,
+    nav_v: Sum2,
+    nav_psi: Sum2,
+    /// Its count is six per row from the third.
+    chatter: Sum2,
+    /// The previous two rows' commands, and the previous row's time, power and `||W_hat||`.
+    cmd_1: [f64; 6],
+    cmd_2: [f64; 6],
+    t_1: f64,
+    power_1: f64,
+    w_norm_1: f64,
+    cursor: usize,
+    /// The row's segment as an index (`None`: no segment), converted again only where the column changes
+    /// (once per leg).
+    seg_bits: u64,
+    seg_index: Option<usize>,
+}
+
+impl MetricsStream {
+    /// No rows yet, on `path` with `config`.
+    pub(crate) fn new<W: AsRef<[[f64; 3]]>>(path: &Path<W>, config: &MetricsConfig) -> Self {
+        let waypoints = path.waypoints().to_vec();
+        Self {
+            turns: TurnWindows::new(path, config),
+            closest: vec![Closest::default(); waypoints.len()],
+            waypoints,
+            path_length: path.total_length(),
+            settle_time: config.settle_time,
+            legs: LegSums::new(path.num_segments()),
+            rows: 0,
+            xs: Acc::default(),
+            xt: Acc::default(),
+            settled: 0,
+            settled_straight: 0,
+            depth: Sum2::default(),
+            head: Sum2::default(),
+            depth_straight: Sum2::default(),
+            depth_straight_max: 0.0,
+            err: [Sum2::default(); 3],
+            err_straight: [Sum2::default(); 3],
+            peak_rpm: 0.0,
+            peak_thrust: 0.0,
+            sat: 0,
+            energy: 0.0,
+            drpm: 0.0,
+            wmax: 0.0,
+            dmax: 0.0,
+            vmax: 0.0,
+            rollmax: 0.0,
+            pitchmax: 0.0,
+            smax: 0.0,
+            nav_p: Sum2::default(),
+            nav_v: Sum2::default(),
+            nav_psi: Sum2::default(),
+            chatter: Sum2::default(),
+            cmd_1: [f64::NAN; 6],
+            cmd_2: [f64::NAN; 6],
+            t_1: f64::NAN,
+            power_1: f64::NAN,
+            w_norm_1: f64::NAN,
+            cursor: 0,
+            seg_bits: f64::NAN.to_bits(),
+            seg_index: None,
+        }
+    }
+
+    /// The next row of the log.
+    #[inline]
+    pub(crate) fn add(&mut self, r: &Row<'_>) {
+        let i = self.rows;
+        self.rows += 1;
+        let seg = r.segment;
+        if seg.to_bits() != self.seg_bits {
+            self.seg_bits = seg.to_bits();
+            self.seg_index = (seg.is_finite() && seg >= 0.0).then_some(seg as usize);
+        }
+        let seg_index = self.seg_index;
+        if let Some(k) = seg_index {
+            let (x, y) = (r.eta[0], r.eta[1]);
+            for j in [k, k + 1] {
+                if let (Some(w), Some(c)) = (self.waypoints.get(j), self.closest.get_mut(j)) {
+                    c.add(x - w[0], y - w[1]);
+                }
+            }
+        }
+        let t = r.t;
+        let s = r.s;
+        self.smax = fmax(self.smax, s);
+        let turn = self.turns.contains_from(s, &mut self.cursor);
+        let y = r.y_e;
+        if turn {
+            self.xt.add(y);
+        } else {
+            self.xs.add(y);
+        }
+        if t >= self.settle_time {
+            self.settled += 1;
+            let [dx, dy, dz, _, _, dpsi] = difference(r.eta_nav, r.eta);
+            let [du, dv, dw, ..] = difference(r.nu_nav, r.nu);
+            // Navigation errors all zero (a run on the true state) add +0 to each sum (`norm3` gives 0,
+            // `wrap_angle` and the degrees keep the zero, its square is +0): only the count moves.
+            if !(dx == 0.0 && dy == 0.0 && dz == 0.0 && du == 0.0 && dv == 0.0 && dw == 0.0 && dpsi == 0.0) {
+                self.nav_p.add(norm3(dx, dy, dz));
+                self.nav_v.add(norm3(du, dv, dw));
+                self.nav_psi.add(crate::guidance::wrap_angle(dpsi).to_degrees());
+            }
+            self.depth.add(r.z_e);
+            if !turn {
+                self.settled_straight += 1;
+                self.depth_straight.add(r.z_e);
+                self.depth_straight_max = fmax(self.depth_straight_max, r.z_e.abs());
+                self.legs.add_at(seg_index, r.z_e, y);
+            }
+            self.head.add(r.psi_e);
+            let measured = [r.nu[0], r.nu[2], r.nu[5]];
+            for (((a, a_straight), &x), &x_r) in
+                self.err.iter_mut().zip(&mut self.err_straight).zip(&measured).zip(r.x_r)
+            {
+                let e = x - x_r;
+                a.add(e);
+                if !turn {
+                    a_straight.add(e);
+                }
+            }
+        }
+        for (&n, &f) in r.rpm.iter().zip(r.thrust) {
+            self.peak_rpm = fmax(self.peak_rpm, n.abs());
+            self.peak_thrust = fmax(self.peak_thrust, f.abs());
+        }
+        if i > 1 {
+            // Each thruster's terms side by side, then the two sums in the thrusters' order.
+            let (mut d, mut ch) = ([0.0; 6], [0.0; 6]);
+            for ((((d, ch), &c), &c1), &c2) in
+                d.iter_mut().zip(&mut ch).zip(r.rpm_cmd).zip(&self.cmd_1).zip(&self.cmd_2)
+            {
+                *d = (c - c1).abs() / 6.0;
+                *ch = 0.25 * (c - 2.0 * c1 + c2);
+            }
+            for (&d, &ch) in d.iter().zip(&ch) {
+                self.drpm += d;
+                self.chatter.add(ch);
+            }
+        } else if i == 1 {
+            for (&c, &c1) in r.rpm_cmd.iter().zip(&self.cmd_1) {
+                self.drpm += (c - c1).abs() / 6.0;
+            }
+        }
+        self.cmd_2 = self.cmd_1;
+        self.cmd_1 = *r.rpm_cmd;
+        if r.saturated > 0.5 {
+            self.sat += 1;
+        }
+        if i > 0 {
+            self.energy += 0.5 * (r.power + self.power_1) * (t - self.t_1);
+        }
+        (self.t_1, self.power_1, self.w_norm_1) = (t, r.power, r.w_norm);
+        self.wmax = fmax(self.wmax, r.w_norm);
+        for &dk in r.d_hat {
+            self.dmax = fmax(self.dmax, dk);
+        }
+        self.vmax = fmax(self.vmax, r.nu[1].abs());
+        self.rollmax = fmax(self.rollmax, r.eta[3].abs().to_degrees());
+        self.pitchmax = fmax(self.pitchmax, r.eta[4].abs().to_degrees());
+    }
+
+    /// The metrics and the per-leg metrics of the rows added.
+    pub(crate) fn finish(self) -> (Metrics, Vec<LegMetrics>) {
+        let rows = self.rows;
+        let (m, legs) = self.finish_sums(rows);
+        (m, legs.legs())
+    }
+
+    /// The metrics of the rows added, over a log of `n` rows (the rows added, but for a log that is cut
+    /// short), and the legs' sums.
+    fn finish_sums(self, n: usize) -> (Metrics, LegSums) {
+        let mut m = Metrics::nan();
+        m.path_length = self.path_length;
+        if n == 0 {
+            return (m, self.legs);
+        }
+        m.duration = self.t_1;
+        m.progress = if m.path_length > 0.0 { (self.smax / m.path_length).min(1.0) } else { f64::NAN };
+        m.xte_rms_straight = self.xs.rms();
+        m.xte_max_straight = self.xs.max();
+        m.xte_rms_turn = self.xt.rms();
+        m.xte_max_turn = self.xt.max();
+        let interior = self.closest.get(1..self.waypoints.len().saturating_sub(1)).unwrap_or(&[]);
+        m.corner_cut_max = interior.iter().map(Closest::get).filter(|c| c.is_finite()).fold(f64::NAN, f64::max);
+        let (settled, straight) = (self.settled, self.settled_straight);
+        m.depth_rms = self.depth.rms(settled);
+        m.depth_rms_straight = self.depth_straight.rms(straight);
+        m.depth_max_straight = if straight == 0 { f64::NAN } else { self.depth_straight_max };
+        m.u_rms = self.err[0].rms(settled);
+        m.w_rms = self.err[1].rms(settled);
+        m.r_rms = self.err[2].rms(settled);
+        m.u_rms_straight = self.err_straight[0].rms(straight);
+        m.w_rms_straight = self.err_straight[1].rms(straight);
+        m.r_rms_straight = self.err_straight[2].rms(straight);
+        m.heading_rms = self.head.rms(settled);
+        m.peak_rpm = self.peak_rpm;
+        m.peak_thrust = self.peak_thrust;
+        m.saturated_fraction = self.sat as f64 / n as f64;
+        m.energy = self.energy;
+        m.rpm_smoothness = if n > 1 { self.drpm / (n - 1) as f64 } else { 0.0 };
+        m.w_norm_max = self.wmax;
+        m.w_norm_final = if self.rows == n { self.w_norm_1 } else { f64::NAN };
+        m.d_hat_max = self.dmax;
+        m.v_max = self.vmax;
+        m.roll_max_deg = self.rollmax;
+        m.pitch_max_deg = self.pitchmax;
+        m.nav_position_rms = self.nav_p.rms(settled);
+        m.nav_velocity_rms = self.nav_v.rms(settled);
+        m.nav_heading_rms_deg = self.nav_psi.rms(settled);
+        m.rpm_chatter = self.chatter.rms(6 * self.rows.saturating_sub(2));
+        (m, self.legs)
     }
 }
 
@@ -762,6 +905,39 @@ mod tests {
                 assert_same_legs(&legs, &LegMetrics::from_log(&r.log, &path, &mc));
                 assert!(legs.iter().any(|l| l.samples > 0));
             }
+        }
+    }
+
+    /// The metrics a run accumulates as it logs its rows are those of its finished log, to the bit: Case 1
+    /// and 2, Case 3 on the sensors at sea, every third row logged, a thruster that fails, the tether, a
+    /// run that diverges.
+    #[test]
+    fn the_metrics_streamed_by_a_run_are_those_of_its_log() {
+        use crate::config::{FailureMode, ThrusterFailure};
+        let mut decimated = RunConfig::case1();
+        decimated.sim.decimation = 3;
+        let mut failing = RunConfig::case1();
+        failing.scenario.thruster_failures =
+            vec![ThrusterFailure { thruster: 2, time: 30.0, mode: FailureMode::Dead, stuck_rpm: 0.0 }];
+        let mut tethered = RunConfig::case1();
+        tethered.scenario.tether.enabled = true;
+        let mut shallow = RunConfig::case1();
+        shallow.sim.envelope.max_depth = 5.2;
+        let runs = [
+            (RunConfig::case1(), 150.0),
+            (RunConfig::case2(), 90.0),
+            (RunConfig::case3(), 90.0),
+            (decimated, 100.0),
+            (failing, 80.0),
+            (tethered, 40.0),
+            (shallow, 200.0),
+        ];
+        for (config, duration) in &runs {
+            let r = run(config, *duration);
+            let path = Path::new(PAPER_SURVEY.to_vec()).expect("the survey is a valid path");
+            let (m, legs) = Metrics::with_legs(&r.log, &path, &config.metrics);
+            assert_same(&r.metrics, &m);
+            assert_same_legs(&r.legs, &legs);
         }
     }
 

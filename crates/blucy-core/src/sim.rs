@@ -23,7 +23,7 @@ use crate::integrate::System;
 use crate::lag_step;
 use crate::leg_metrics::LegMetrics;
 use crate::log::{Log, LogBlock};
-use crate::metrics::Metrics;
+use crate::metrics::{Metrics, MetricsStream, Row};
 use crate::model::design::DesignModel;
 use crate::model::kinematics::{eta_dot_rotated as kinematics_eta_dot_rotated, rotation, EulerTrig};
 use crate::model::plant::Plant;
@@ -717,8 +717,9 @@ impl Simulation {
     /// Appends one row to `log` through `block` (the row waits there until the block is full or appended,
     /// [`LogBlock::append_to`]): the state, the guidance's and the controller's outputs, the thrusters'
     /// wrench at the state (evaluated once, its thrusts and torques giving the power), the disturbance
-    /// (evaluated once for its wrench and its accelerations), the sea, the navigation and the tether.
-    fn record(&mut self, log: &mut Log, block: &mut LogBlock, g: &GuidanceOutput) {
+    /// (evaluated once for its wrench and its accelerations), the sea, the navigation and the tether; the
+    /// row's metrics added to `metrics` (the values written to the log, in the order of its rows).
+    fn record(&mut self, log: &mut Log, block: &mut LogBlock, metrics: &mut MetricsStream, g: &GuidanceOutput) {
         let state: [f64; STATE_DIM] = self.x.data.0[0];
         let [x, y, depth, phi, theta, psi, u, v, w, p, q, r, n0, n1, n2, n3, n4, n5] = state;
         let eta = [x, y, depth, phi, theta, psi];
@@ -732,6 +733,35 @@ impl Simulation {
         let flag = |b: bool| if b { 1.0 } else { 0.0 };
         let v3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
         let v6 = |v: &Vector6<f64>| [v.x, v.y, v.z, v.w, v.a, v.b];
+        let x_r = [g.u_r, g.w_r, g.r_r];
+        let segment = g.segment as f64;
+        let rpm_cmd = a.rpm;
+        let thrust = wr.thrust;
+        let d_hat = v3(&c.d_hat);
+        let saturated = flag(a.saturated.iter().any(|&s| s));
+        let power = crate::actuators::thruster::shaft_power(&rpm, &wr.torque);
+        let (eta_nav, nu_nav) =
+            if let Some(n) = &self.navigation { (v6(&n.output().eta), v6(&n.output().nu)) } else { (eta, nu) };
+        metrics.add(&Row {
+            t: self.t,
+            s: g.s,
+            segment,
+            y_e: g.y_e,
+            z_e: g.z_e,
+            psi_e: g.psi_e,
+            saturated,
+            power,
+            w_norm: c.w_norm,
+            eta: &eta,
+            nu: &nu,
+            eta_nav: &eta_nav,
+            nu_nav: &nu_nav,
+            rpm: &rpm,
+            thrust: &thrust,
+            rpm_cmd: &rpm_cmd,
+            x_r: &x_r,
+            d_hat: &d_hat,
+        });
         let k = block.next_row(log);
         let Some(b) = block.row_mut(k) else {
             return; // unreachable: `next_row` is within the block
@@ -739,7 +769,7 @@ impl Simulation {
         *b.t = [self.t];
         *b.eta = eta;
         *b.nu = nu;
-        *b.x_r = [g.u_r, g.w_r, g.r_r];
+        *b.x_r = x_r;
         *b.x_r_dot = v3(&g.x_r_dot);
         *b.psi_d = [g.psi_d];
         *b.psi_p = [g.psi_p];
@@ -748,30 +778,25 @@ impl Simulation {
         *b.z_e = [g.z_e];
         *b.psi_e = [g.psi_e];
         *b.s = [g.s];
-        *b.segment = [g.segment as f64];
+        *b.segment = [segment];
         *b.tau_cmd = v3(&c.tau);
         *b.tau_achieved = [wr.tau.x, wr.tau.z, wr.tau.b];
         *b.rpm = rpm;
-        *b.rpm_cmd = a.rpm;
-        *b.thrust = wr.thrust;
+        *b.rpm_cmd = rpm_cmd;
+        *b.thrust = thrust;
         *b.w_norm = [c.w_norm];
-        *b.d_hat = v3(&c.d_hat);
+        *b.d_hat = d_hat;
         *b.estimate = v3(&c.estimate);
         *b.x_hat = v3(&c.x_hat);
         *b.tau_dist = v6(&ext);
         *b.d_true = v3(&self.world.channel_accelerations(&ext));
-        *b.saturated = [flag(a.saturated.iter().any(|&s| s))];
-        *b.power = [crate::actuators::thruster::shaft_power(&rpm, &wr.torque)];
+        *b.saturated = [saturated];
+        *b.power = [power];
         *b.thruster_ok = self.autopilot.monitor().healthy().map(flag);
         *b.failsafe = [flag(self.autopilot.failsafe_since().is_some())];
         *b.emerged = [self.world.surface.emerged_fraction(self.world.depth_below_surface(depth))];
-        if let Some(n) = &self.navigation {
-            *b.eta_nav = v6(&n.output().eta);
-            *b.nu_nav = v6(&n.output().nu);
-        } else {
-            *b.eta_nav = eta;
-            *b.nu_nav = nu;
-        }
+        *b.eta_nav = eta_nav;
+        *b.nu_nav = nu_nav;
         *b.current = v3(&self.flow.current);
         *b.wave_velocity = v3(&self.flow.wave_velocity);
         *b.tether_force = self.tether.as_ref().map_or([0.0; 3], |t| v3(&t.force()));
@@ -801,8 +826,9 @@ impl Simulation {
             ((reserve_time / sim.dt).ceil() as usize / sim.decimation + 2).min(n_max / sim.decimation + 2),
         );
         let mut block = LogBlock::boxed();
+        let mut metrics = MetricsStream::new(self.autopilot.guidance.path(), &self.config.metrics);
         let mut g = self.control_update();
-        self.record(&mut log, &mut block, &g);
+        self.record(&mut log, &mut block, &mut metrics, &g);
         let mut shapes = Vec::new();
         let mut next_shape = 0.0;
         self.keep_shape(&mut shapes, &mut next_shape);
@@ -828,7 +854,7 @@ impl Simulation {
             self.plant_step();
             if let Some(reason) = self.divergence() {
                 // Keep the diverged row: it shows where the state left the envelope.
-                self.record(&mut log, &mut block, &g);
+                self.record(&mut log, &mut block, &mut metrics, &g);
                 break (StatusKind::Diverged, reason);
             }
             if self.step % ratio == 0 {
@@ -841,7 +867,7 @@ impl Simulation {
                 floating_since = Some(self.t);
             }
             if self.step % sim.decimation == 0 {
-                self.record(&mut log, &mut block, &g);
+                self.record(&mut log, &mut block, &mut metrics, &g);
             }
             self.keep_shape(&mut shapes, &mut next_shape);
         };
@@ -851,7 +877,7 @@ impl Simulation {
                 shapes.push(tether.snapshot(self.t));
             }
         }
-        let (metrics, legs) = Metrics::with_legs(&log, self.autopilot.guidance.path(), &self.config.metrics);
+        let (metrics, legs) = metrics.finish();
         SimResult {
             legs,
             status: Status { kind: status.0, step: self.step, time: self.t, reason: status.1 },
@@ -1050,12 +1076,13 @@ mod tests {
         let mut sim = Simulation::new(&PAPER_SURVEY, &VehicleParams::blucy_default(), &RunConfig::case3()).unwrap();
         let mut log = Log::with_capacity(4);
         let mut block = LogBlock::boxed();
+        let mut metrics = MetricsStream::new(sim.autopilot.guidance.path(), &sim.config.metrics);
         let mut g = sim.control_update();
         for _ in 0..steps {
             sim.plant_step();
             g = sim.control_update();
         }
-        sim.record(&mut log, &mut block, &g);
+        sim.record(&mut log, &mut block, &mut metrics, &g);
         block.append_to(&mut log);
         (sim, log)
     }
