@@ -59,6 +59,14 @@ macro_rules! log_struct {
             }
         }
 
+        /// The columns of a [`LogBlock`] that hold `+0.0` in every row (a quantity the run does not have: no
+        /// tether, no disturbance, still water): their rows are not gathered, the block's rows of them stay
+        /// `+0.0` and are appended as they are ([`LogBlock::set_zeros`]).
+        #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+        pub struct LogZeros {
+            $( $(#[$doc])* pub $name: bool, )*
+        }
+
         /// Rows of a [`Log`] gathered column by column in fixed arrays and appended to the log
         /// [`LogBlock::ROWS`] at a time ([`LogBlock::append_to`]): one capacity check and one copy per column
         /// and block instead of one per column and row.
@@ -66,6 +74,8 @@ macro_rules! log_struct {
         pub struct LogBlock {
             /// Rows gathered, at most [`LogBlock::ROWS`].
             n: usize,
+            /// The columns whose rows stay `+0.0` and are not gathered (none unless set).
+            zeros: LogZeros,
             $( $(#[$doc])* pub $name: [[f64; $width]; LOG_BLOCK_ROWS], )*
         }
 
@@ -75,7 +85,7 @@ macro_rules! log_struct {
 
             /// An empty block, on the heap (it holds `ROWS` rows of every column).
             pub fn boxed() -> Box<Self> {
-                Box::new(Self { n: 0, $( $name: [[0.0; $width]; LOG_BLOCK_ROWS], )* })
+                Box::new(Self { n: 0, zeros: LogZeros::default(), $( $name: [[0.0; $width]; LOG_BLOCK_ROWS], )* })
             }
 
             /// The index of a new row to fill in every column (the block's rows are appended to `log` first
@@ -89,6 +99,21 @@ macro_rules! log_struct {
                 let k = self.n & (LOG_BLOCK_ROWS - 1);
                 self.n = k + 1;
                 k
+            }
+
+            /// The columns whose rows are not gathered ([`LogBlock::set_zeros`]).
+            #[inline]
+            pub fn zeros(&self) -> LogZeros {
+                self.zeros
+            }
+
+            /// Marks the columns of `zeros` as holding `+0.0` in every row: their rows in the block are set
+            /// to `+0.0` and stay so (whoever fills the rows leaves them alone), and are appended as such.
+            pub fn set_zeros(&mut self, zeros: LogZeros) {
+                $( if zeros.$name {
+                    self.$name = [[0.0; $width]; LOG_BLOCK_ROWS];
+                } )*
+                self.zeros = zeros;
             }
 
             /// Appends the rows gathered to `log`, in order, and empties the block.

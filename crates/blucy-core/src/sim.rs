@@ -22,7 +22,7 @@ use crate::guidance::path::Path;
 use crate::integrate::System;
 use crate::lag_step;
 use crate::leg_metrics::LegMetrics;
-use crate::log::{Log, LogBlock};
+use crate::log::{Log, LogBlock, LogZeros};
 use crate::metrics::{Metrics, MetricsStream, Row};
 use crate::model::design::DesignModel;
 use crate::model::kinematics::{eta_dot_rotated as kinematics_eta_dot_rotated, rotation, EulerTrig};
@@ -729,7 +729,6 @@ impl Simulation {
         self.kept = Some(kept);
         let c = self.autopilot.last_control();
         let a = self.autopilot.last_allocation();
-        let ext = self.world.external_tau(self.t);
         let flag = |b: bool| if b { 1.0 } else { 0.0 };
         let v3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
         let v6 = |v: &Vector6<f64>| [v.x, v.y, v.z, v.w, v.a, v.b];
@@ -762,6 +761,8 @@ impl Simulation {
             x_r: &x_r,
             d_hat: &d_hat,
         });
+        // The columns of the run's zeros stay +0 in the block (`LogBlock::set_zeros`).
+        let z = block.zeros();
         let k = block.next_row(log);
         let Some(b) = block.row_mut(k) else {
             return; // unreachable: `next_row` is within the block
@@ -788,8 +789,11 @@ impl Simulation {
         *b.d_hat = d_hat;
         *b.estimate = v3(&c.estimate);
         *b.x_hat = v3(&c.x_hat);
-        *b.tau_dist = v6(&ext);
-        *b.d_true = v3(&self.world.channel_accelerations(&ext));
+        if !(z.tau_dist && z.d_true) {
+            let ext = self.world.external_tau(self.t);
+            *b.tau_dist = v6(&ext);
+            *b.d_true = v3(&self.world.channel_accelerations(&ext));
+        }
         *b.saturated = [saturated];
         *b.power = [power];
         *b.thruster_ok = self.autopilot.monitor().healthy().map(flag);
@@ -797,11 +801,45 @@ impl Simulation {
         *b.emerged = [self.world.surface.emerged_fraction(self.world.depth_below_surface(depth))];
         *b.eta_nav = eta_nav;
         *b.nu_nav = nu_nav;
-        *b.current = v3(&self.flow.current);
-        *b.wave_velocity = v3(&self.flow.wave_velocity);
-        *b.tether_force = self.tether.as_ref().map_or([0.0; 3], |t| v3(&t.force()));
-        *b.tether_tau = v6(&self.world.tether_tau);
-        *b.d_tether = v3(&self.world.channel_accelerations(&self.world.tether_tau));
+        if !z.current {
+            *b.current = v3(&self.flow.current);
+        }
+        if !z.wave_velocity {
+            *b.wave_velocity = v3(&self.flow.wave_velocity);
+        }
+        if !(z.tether_force && z.tether_tau && z.d_tether) {
+            *b.tether_force = self.tether.as_ref().map_or([0.0; 3], |t| v3(&t.force()));
+            *b.tether_tau = v6(&self.world.tether_tau);
+            *b.d_tether = v3(&self.world.channel_accelerations(&self.world.tether_tau));
+        }
+    }
+
+    /// The log columns that hold `+0.0` in every row of this run, whose rows [`Simulation::record`] need
+    /// not gather ([`LogBlock::set_zeros`]): the tether's without a tether (its wrench zero), the disturbance's
+    /// without a disturbance or tether, the current's in water without a current (no Gauss–Markov part, a
+    /// zero constant), the waves' velocity in calm water. Each holds for the whole run: nothing the run
+    /// does changes the tether, the disturbance, the current's model or the waves.
+    fn zero_columns(&self) -> LogZeros {
+        let zero = |v: &[f64]| v.iter().all(|x| x.to_bits() == 0);
+        let tether = &self.world.tether_tau;
+        let no_tether = self.tether.is_none()
+            && zero(tether.as_slice())
+            && zero(self.world.channel_accelerations(tether).as_slice());
+        let no_disturbance = no_tether && !self.world.disturbance.enabled;
+        let no_current = self.sea.current().is_constant()
+            && zero(self.sea.current().velocity(0.0).as_slice())
+            && zero(self.flow.current.as_slice());
+        let calm = self.sea.waves().is_calm() && zero(self.flow.wave_velocity.as_slice());
+        LogZeros {
+            tau_dist: no_disturbance,
+            d_true: no_disturbance,
+            current: no_current,
+            wave_velocity: calm,
+            tether_force: no_tether,
+            tether_tau: no_tether,
+            d_tether: no_tether,
+            ..LogZeros::default()
+        }
     }
 
     /// Runs to the end (path complete, time limit, divergence, fail-safe at the surface or interruption)
@@ -809,7 +847,14 @@ impl Simulation {
     ///
     /// `progress` is called with the fraction of the time limit done every `chunk` steps; when it
     /// returns `false` the run stops with status `interrupted`.
-    pub fn run(mut self, progress: &mut dyn FnMut(f64) -> bool) -> SimResult {
+    pub fn run(self, progress: &mut dyn FnMut(f64) -> bool) -> SimResult {
+        self.run_logging(progress, true)
+    }
+
+    /// [`Simulation::run`], the run's zero columns left at `+0.0` in the log's block without gathering
+    /// their rows when `zero_columns` ([`Simulation::zero_columns`]), gathered row by row as the others
+    /// otherwise (the same log).
+    fn run_logging(mut self, progress: &mut dyn FnMut(f64) -> bool, zero_columns: bool) -> SimResult {
         const CHUNK: usize = 2000;
         let sim = self.config.sim.clone();
         let n_max = (self.time_limit / sim.dt).ceil() as usize;
@@ -826,6 +871,9 @@ impl Simulation {
             ((reserve_time / sim.dt).ceil() as usize / sim.decimation + 2).min(n_max / sim.decimation + 2),
         );
         let mut block = LogBlock::boxed();
+        if zero_columns {
+            block.set_zeros(self.zero_columns());
+        }
         let mut metrics = MetricsStream::new(self.autopilot.guidance.path(), &self.config.metrics);
         let mut g = self.control_update();
         self.record(&mut log, &mut block, &mut metrics, &g);
@@ -1169,6 +1217,44 @@ mod tests {
             }
             let c = [1500.0, -1500.0, 800.0 * (f * 0.3).sin(), -20.0, 0.0, 2900.0 - 100.0 * f];
             same(&x, &c, None);
+        }
+    }
+
+    /// The run's zero columns left at +0 in the block give the log gathered row by row, byte for byte, in
+    /// runs with and without a tether, a disturbance, a current and waves.
+    #[test]
+    fn the_zero_columns_left_in_the_block_give_the_same_log() {
+        let bits = |log: Log| -> Vec<(&'static str, Vec<u64>)> {
+            log.into_columns().into_iter().map(|(name, _, c)| (name, c.iter().map(|v| v.to_bits()).collect())).collect()
+        };
+        let mut tethered = RunConfig::case1();
+        tethered.scenario.tether.enabled = true;
+        let mut steady = RunConfig::case1();
+        steady.scenario.current.constant = [0.1, -0.05, 0.0];
+        let mut decimated = RunConfig::case1();
+        decimated.sim.decimation = 3;
+        let configs = [
+            (RunConfig::case1(), 7),
+            (RunConfig::case2(), 5),
+            (RunConfig::case3(), 5),
+            (tethered, 2),
+            (steady, 6),
+            (decimated, 7),
+        ];
+        for (mut config, zeros) in configs {
+            config.sim.duration = Some(30.0);
+            let sim = Simulation::new(&PAPER_SURVEY, &VehicleParams::blucy_default(), &config).unwrap();
+            let z = sim.zero_columns();
+            let count = [z.tau_dist, z.d_true, z.current, z.wave_velocity, z.tether_force, z.tether_tau, z.d_tether]
+                .iter()
+                .filter(|&&b| b)
+                .count();
+            assert_eq!(count, zeros, "{z:?}");
+            let filled = sim.clone().run_logging(&mut |_| true, true);
+            let gathered = sim.run_logging(&mut |_| true, false);
+            assert!(filled.log.n > LogBlock::ROWS && filled.log.is_complete());
+            assert_eq!(filled.log.n, gathered.log.n);
+            assert!(bits(filled.log) == bits(gathered.log));
         }
     }
 

@@ -480,6 +480,12 @@ impl Current {
         self.direction.value()
     }
 
+    /// Whether the current is its constant part alone, the same at every depth and time (no Gauss–Markov
+    /// part; [`Current::set_constant`] can still replace it between steps).
+    pub fn is_constant(&self) -> bool {
+        !self.active
+    }
+
     /// The current's velocity in NED at depth `depth` [m/s].
     #[inline]
     pub fn velocity(&self, depth: f64) -> Vector3<f64> {
