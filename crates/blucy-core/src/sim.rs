@@ -661,8 +661,10 @@ impl Simulation {
         // The common case, every check passed, tested first; the reason is worked out only when one fails.
         let env = &self.config.sim.envelope;
         let x = &self.x.data.0[0];
-        let finite = x.iter().fold(true, |ok, v| ok & v.is_finite())
-            && self.autopilot.last_control().tau.iter().fold(true, |ok, v| ok & v.is_finite());
+        // `v * 0` is a zero (of `v`'s sign) for a finite `v`, NaN otherwise: the bits of the products or-ed
+        // together are at most the sign bit when every value is finite (side by side, without branches).
+        let products = |v: &[f64]| v.iter().fold(0u64, |bits, &v| bits | (v * 0.0).to_bits());
+        let finite = (products(x) | products(self.autopilot.last_control().tau.as_slice())) & !(1u64 << 63) == 0;
         let speed = self.x.fixed_rows::<3>(6).norm();
         let [_, _, depth, roll, pitch, ..] = *x;
         let inside = roll.to_degrees().abs() <= env.max_roll_deg
@@ -881,6 +883,10 @@ impl Simulation {
         let mut next_shape = 0.0;
         self.keep_shape(&mut shapes, &mut next_shape);
         let mut floating_since: Option<f64> = None;
+        // Plant steps to the next control update and the next log row (`step % ratio == 0`,
+        // `step % decimation == 0`), counted down instead of divided.
+        let mut to_control = ratio - self.step % ratio;
+        let mut to_record = sim.decimation - self.step % sim.decimation;
         let status = loop {
             if sim.stop_at_end && g.finished && self.autopilot.failsafe_since().is_none() {
                 break (StatusKind::Completed, "the path is complete".to_string());
@@ -905,7 +911,9 @@ impl Simulation {
                 self.record(&mut log, &mut block, &mut metrics, &g);
                 break (StatusKind::Diverged, reason);
             }
-            if self.step % ratio == 0 {
+            to_control -= 1;
+            if to_control == 0 {
+                to_control = ratio;
                 g = self.control_update();
             }
             if self.autopilot.failsafe_since().is_some()
@@ -914,7 +922,9 @@ impl Simulation {
             {
                 floating_since = Some(self.t);
             }
-            if self.step % sim.decimation == 0 {
+            to_record -= 1;
+            if to_record == 0 {
+                to_record = sim.decimation;
                 self.record(&mut log, &mut block, &mut metrics, &g);
             }
             self.keep_shape(&mut shapes, &mut next_shape);
@@ -1255,6 +1265,28 @@ mod tests {
             assert!(filled.log.n > LogBlock::ROWS && filled.log.is_complete());
             assert_eq!(filled.log.n, gathered.log.n);
             assert!(bits(filled.log) == bits(gathered.log));
+        }
+    }
+
+    /// The divergence check's test of finiteness finds any non-finite entry of the state (NaN of either
+    /// sign, either infinity) and passes finite extremes (the largest, the smallest subnormal, signed zeros).
+    #[test]
+    fn the_divergence_check_finds_every_non_finite_entry() {
+        let sim = Simulation::new(&PAPER_SURVEY, &VehicleParams::blucy_default(), &RunConfig::case1()).unwrap();
+        assert!(sim.divergence().is_none());
+        for k in 0..STATE_DIM {
+            for bad in [f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let mut s = sim.clone();
+                s.x[k] = bad;
+                assert_eq!(s.divergence().as_deref(), Some("the state became non-finite"), "x[{k}] = {bad}");
+            }
+        }
+        for k in [0, 1, 12, 17] {
+            for fine in [f64::MAX, -f64::MAX, f64::MIN_POSITIVE, 5e-324, -5e-324, -0.0, 0.0] {
+                let mut s = sim.clone();
+                s.x[k] = fine;
+                assert!(s.divergence().is_none(), "x[{k}] = {fine:e}");
+            }
         }
     }
 
