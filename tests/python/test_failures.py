@@ -202,17 +202,31 @@ def test_text_failing_mid_write_keeps_the_old_file(short, tmp_path, monkeypatch)
     target = tmp_path / "run.csv"
     target.write_text("old content\n")
 
-    def fsync_fails(fd: int) -> None:
-        raise OSError(5, "Input/output error")
-
     def csv_fails(path: Path, header: str, columns: list[Any]) -> None:
         with open(path, "w") as fh:
             fh.write(header + "\n0,1")
         raise OSError(5, "Input/output error")
 
-    # The CSV text is written to the temporary file, then the flush to disk fails.
-    monkeypatch.setattr("blucy._io.os.fsync", fsync_fails)
+    real_open = open
+
+    class _HalfWritten:
+        # A file whose write stores half of the text, then fails (a full disk, an I/O error).
+        def __init__(self, fh: Any) -> None:
+            self._fh = fh
+
+        def write(self, text: str) -> int:
+            self._fh.write(text[: len(text) // 2])
+            raise OSError(5, "Input/output error")
+
+        def __enter__(self) -> _HalfWritten:
+            return self
+
+        def __exit__(self, *exc: object) -> None:
+            self._fh.close()
+
+    # The CSV text is half written to the temporary file when the write fails; so are the small files'.
     monkeypatch.setattr("blucy._core.write_csv", csv_fails)
+    monkeypatch.setattr("blucy._io.open", lambda *a, **k: _HalfWritten(real_open(*a, **k)), raising=False)
     with pytest.raises(OSError, match="Input/output"):
         short.to_csv(target)
     assert target.read_text() == "old content\n"
