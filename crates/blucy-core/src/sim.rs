@@ -25,7 +25,7 @@ use crate::leg_metrics::LegMetrics;
 use crate::log::{Log, LogBlock, LogZeros};
 use crate::metrics::{Metrics, MetricsStream, Row};
 use crate::model::design::DesignModel;
-use crate::model::kinematics::{eta_dot_rotated as kinematics_eta_dot_rotated, rotation, EulerTrig};
+use crate::model::kinematics::{eta_dot_rotated as kinematics_eta_dot_rotated, ned_to_body, rotation, EulerTrig};
 use crate::model::plant::Plant;
 use crate::model::surface::FreeSurface;
 use crate::model::uncertainty::{perturbation, Disturbance};
@@ -216,12 +216,7 @@ impl ClosedLoopPlant {
     /// the sums in the order of the matrix product.
     #[inline]
     fn current_in_body(&self, rot: &nalgebra::Matrix3<f64>) -> [f64; 3] {
-        let c = &self.current;
-        [
-            (rot.m11 * c.x + rot.m21 * c.y) + rot.m31 * c.z,
-            (rot.m12 * c.x + rot.m22 * c.y) + rot.m32 * c.z,
-            (rot.m13 * c.x + rot.m23 * c.y) + rot.m33 * c.z,
-        ]
+        ned_to_body(rot, &self.current)
     }
 
     /// `[eta_dot; nu_dot]` of the rigid body at time `t`, state `x = [eta; nu]` and shaft speeds `rpm`:

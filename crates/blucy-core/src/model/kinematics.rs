@@ -103,6 +103,17 @@ pub fn rotation(phi: f64, theta: f64, psi: f64) -> Matrix3<f64> {
     EulerTrig::new(phi, theta, psi).rotation()
 }
 
+/// `R(Theta)^T v`: a NED vector (the water's velocity) in body axes, with `rot = R(Theta)` (Fossen 2021,
+/// eq 10.4), the sums in the order of nalgebra's `rot.transpose() * v` written out.
+#[inline]
+pub fn ned_to_body(rot: &Matrix3<f64>, v: &Vector3<f64>) -> [f64; 3] {
+    [
+        (rot.m11 * v.x + rot.m21 * v.y) + rot.m31 * v.z,
+        (rot.m12 * v.x + rot.m22 * v.y) + rot.m32 * v.z,
+        (rot.m13 * v.x + rot.m23 * v.y) + rot.m33 * v.z,
+    ]
+}
+
 /// Angular-velocity transformation `T(Theta)`, `Theta_dot = T(Theta) omega` (Fossen 2021, eq 2.28).
 /// Independent of `psi`; singular at `theta = ±90°`.
 #[inline]
@@ -170,6 +181,21 @@ mod tests {
             let r = rotation(phi, theta, psi);
             assert!((r.transpose() * r - Matrix3::identity()).norm() < 1e-14, "{phi} {theta} {psi}");
             assert!((r.determinant() - 1.0).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn ned_to_body_is_the_transposed_product_to_the_bit() {
+        let vs = [Vector3::new(0.3, -0.25, 0.05), Vector3::new(-1.1, 0.0, -0.2), Vector3::new(-0.0, 2.5e3, 1e-300)];
+        for (phi, theta, psi) in attitudes() {
+            let r = rotation(phi, theta, psi);
+            for v in &vs {
+                let want = r.transpose() * v;
+                let got = ned_to_body(&r, v);
+                for i in 0..3 {
+                    assert_eq!(got[i].to_bits(), want[i].to_bits(), "{phi} {theta} {psi} {v}");
+                }
+            }
         }
     }
 

@@ -18,7 +18,7 @@ use crate::control::lanes::Lanes;
 use crate::error::{Error, Result};
 use crate::integrate::System;
 use crate::math::smtrx;
-use crate::model::kinematics::{eta_dot_rotated, EulerTrig};
+use crate::model::kinematics::{eta_dot_rotated, ned_to_body, EulerTrig};
 use crate::model::params::VehicleParams;
 
 /// Input of the plant held over one integration step.
@@ -713,13 +713,8 @@ impl Plant {
         let nu = [u, v, w, p, q, r];
         let trig = EulerTrig::side_by_side_on(l, phi, theta, psi);
         let rot = trig.rotation();
-        // v_c^b = R^T v_c (Fossen 2021, eq 10.4), the sums in the order of the matrix product.
-        let c = v_c_ned;
-        let vc_b = [
-            (rot.m11 * c.x + rot.m21 * c.y) + rot.m31 * c.z,
-            (rot.m12 * c.x + rot.m22 * c.y) + rot.m32 * c.z,
-            (rot.m13 * c.x + rot.m23 * c.y) + rot.m33 * c.z,
-        ];
+        // v_c^b = R^T v_c (Fossen 2021, eq 10.4).
+        let vc_b = ned_to_body(&rot, v_c_ned);
         let tau = [tau.x, tau.y, tau.z, tau.w, tau.a, tau.b];
         let [a0, a1, a2, a3, a4, a5] = self.accelerations_on(l, &trig, &nu, Some(&vc_b), &tau);
         // Fossen 2021, eq 2.40: eta_dot = J_Theta(eta) nu, block-wise.
