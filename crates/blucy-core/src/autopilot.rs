@@ -118,8 +118,9 @@ impl<W: AsRef<[[f64; 3]]>, C: Controller> Autopilot<W, C> {
             self.stop();
             return g;
         }
-        self.last_control = self.controller.update(&control_input(&g, nu, &self.last, dt));
-        self.last = self.allocator.allocate_with_inflow(&self.last_control.tau, nu);
+        // The controller's output and the allocation built where they are kept (not returned and copied).
+        self.controller.update_into(&control_input(&g, nu, &self.last, dt), &mut self.last_control);
+        self.allocator.allocate_with_inflow_into(&self.last_control.tau, nu, &mut self.last);
         g
     }
 

@@ -81,6 +81,17 @@ impl Allocation {
         }
     }
 
+    /// Sets every field to [`Allocation::idle`]'s, field by field (an assignment of a whole idle value is
+    /// built on the stack and copied over).
+    #[inline]
+    fn set_idle(&mut self) {
+        self.rpm = [0.0; N_THRUSTERS];
+        self.thrust = [0.0; N_THRUSTERS];
+        self.tau = Vector3::zeros();
+        self.saturated = [false; N_THRUSTERS];
+        self.channel_saturated = [true; 3];
+    }
+
     /// Whether any thruster is saturated.
     pub fn any_saturated(&self) -> bool {
         self.saturated.iter().any(|&s| s)
@@ -372,11 +383,19 @@ impl Allocator {
     /// matches the allocation (docs/model.md, "current-J characteristic").
     #[inline]
     pub fn allocate_with_inflow(&self, tau_cmd: &Vector3<f64>, nu: &Vector6<f64>) -> Allocation {
-        // The result is built where the caller keeps it (the idle allocation, then the allocated
-        // thrusters' entries written in place), not on the dispatched function's stack and copied out.
         let mut out = Allocation::idle();
-        self.allocate_impl(tau_cmd, Some(nu), &mut out);
+        self.allocate_with_inflow_into(tau_cmd, nu, &mut out);
         out
+    }
+
+    /// [`Allocator::allocate_with_inflow`] written into `out` (whatever it held before): for a caller that
+    /// keeps the allocation in its own state, so that the result is built where it is kept (the idle
+    /// allocation, then the allocated thrusters' entries written in place) instead of built elsewhere and
+    /// copied there.
+    #[inline]
+    pub fn allocate_with_inflow_into(&self, tau_cmd: &Vector3<f64>, nu: &Vector6<f64>, out: &mut Allocation) {
+        out.set_idle();
+        self.allocate_impl(tau_cmd, Some(nu), out);
     }
 
     /// [`Allocator::allocate_here`], on x86-64 with AVX2 (detected at run time, with `std`; `pulp`'s
@@ -664,7 +683,9 @@ mod tests {
     }
 
     /// The allocation compiled for AVX2 (where the machine has it) gives every field of the baseline one to
-    /// the bit, with and without the inflow, saturating or not, on the nominal and a reconfigured set.
+    /// the bit, with and without the inflow, saturating or not, on the nominal and a reconfigured set; so
+    /// does the allocation written over the previous command's (`allocate_with_inflow_into`: nothing of
+    /// the old value, e.g. a failed thruster's entries or a saturation flag, survives).
     #[test]
     fn allocation_is_the_same_on_every_instruction_set() {
         let nominal = alloc();
@@ -688,17 +709,20 @@ mod tests {
             al.allocate_here(Sse2, cmd, nu, &mut out);
             out
         };
+        // Starts as the nominal set's saturated allocation, so that the reconfigured set writes over a
+        // failed thruster's nonzero entries.
+        let mut reused = nominal.allocate(&Vector3::new(500.0, -300.0, 80.0));
+        assert!(reused.any_saturated() && reused.rpm[1] != 0.0);
         for al in [&nominal, &failed] {
             for i in -4..=4 {
                 for j in -4..=4 {
                     for k in -4..=4 {
                         let cmd = Vector3::new(21.0 * f64::from(i), 13.0 * f64::from(j), 3.5 * f64::from(k));
                         for nu in &nus {
-                            assert_eq!(
-                                bits(&al.allocate_with_inflow(&cmd, nu)),
-                                bits(&baseline(al, &cmd, Some(nu))),
-                                "{cmd:?}, {nu:?}"
-                            );
+                            let expected = bits(&baseline(al, &cmd, Some(nu)));
+                            assert_eq!(bits(&al.allocate_with_inflow(&cmd, nu)), expected, "{cmd:?}, {nu:?}");
+                            al.allocate_with_inflow_into(&cmd, nu, &mut reused);
+                            assert_eq!(bits(&reused), expected, "in place: {cmd:?}, {nu:?}");
                         }
                         assert_eq!(bits(&al.allocate(&cmd)), bits(&baseline(al, &cmd, None)), "{cmd:?}");
                     }

@@ -74,6 +74,12 @@ pub trait Controller {
     /// One control period: reads the measurements and references, advances the controller's state,
     /// returns the command. Never panics; non-finite input gives non-finite output.
     fn update(&mut self, input: &ControlInput) -> ControlOutput;
+    /// [`Controller::update`] written into `out` (whatever it held before), for a caller that keeps the
+    /// output in its own state: a controller may build it there instead of returning it to be copied.
+    #[inline]
+    fn update_into(&mut self, input: &ControlInput, out: &mut ControlOutput) {
+        *out = self.update(input);
+    }
     /// Returns to the initial state (integrals, estimator, weights and bounds zeroed).
     fn reset(&mut self);
     /// Short name for logs and tables (`"naismc"`, `"fel"`, `"ismc"`, `"pid"`).
@@ -166,6 +172,15 @@ impl Controller for AnyController {
             Self::Naismc(c) => c.update(input),
             Self::Ismc(c) => c.update(input),
             Self::Pid(c) => c.update(input),
+        }
+    }
+
+    #[inline]
+    fn update_into(&mut self, input: &ControlInput, out: &mut ControlOutput) {
+        match self {
+            Self::Naismc(c) => c.update_into(input, out),
+            Self::Ismc(c) => c.update_into(input, out),
+            Self::Pid(c) => c.update_into(input, out),
         }
     }
 

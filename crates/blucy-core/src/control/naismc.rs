@@ -803,8 +803,8 @@ impl Naismc {
     /// line, so that the dispatching function is a test and a jump rather than the frame of a whole
     /// update.
     #[cfg_attr(all(feature = "std", target_arch = "x86_64"), inline(never))]
-    fn update_baseline(&mut self, input: &ControlInput) -> ControlOutput {
-        self.update_on(Sse2, input)
+    fn update_baseline(&mut self, input: &ControlInput, out: &mut ControlOutput) {
+        *out = self.update_on(Sse2, input);
     }
 }
 
@@ -813,20 +813,28 @@ impl Controller for Naismc {
     /// the whole update is compiled for it: the same operations in the same order (no fused
     /// multiply-add), so the same results to the bit as on the baseline instruction set (tested).
     fn update(&mut self, input: &ControlInput) -> ControlOutput {
+        let mut out = ControlOutput::default();
+        self.update_into(input, &mut out);
+        out
+    }
+
+    /// [`Naismc::update`] with the output written straight into `out` by the dispatched update (a
+    /// returned output would be built on its stack and copied out).
+    fn update_into(&mut self, input: &ControlInput, out: &mut ControlOutput) {
         #[cfg(all(feature = "std", target_arch = "x86_64"))]
         if let Some(simd) = pulp::x86::V3::try_new() {
-            // Moving the reference out makes the closure `FnOnce` only, so that its body is the
+            // Moving the references out makes the closure `FnOnce` only, so that its body is the
             // `call_once` the dispatch inlines (an `FnMut` closure's `call_once` is a shim that the
             // optimiser may keep out of line, outside the AVX2 context).
             return simd.vectorize(
                 #[inline(always)]
                 move || {
-                    let this = self;
-                    this.update_on(simd, input)
+                    let (this, out) = (self, out);
+                    *out = this.update_on(simd, input);
                 },
             );
         }
-        self.update_baseline(input)
+        self.update_baseline(input, out);
     }
 
     fn reset(&mut self) {
@@ -1153,11 +1161,17 @@ mod tests {
     }
 
     /// The update compiled for AVX2 (where the machine has it) gives the bits of the baseline one, over a
-    /// recorded-like sequence of inputs that saturates, freezes and projects.
+    /// recorded-like sequence of inputs that saturates, freezes and projects; so does the update written
+    /// over the previous output (`update_into`).
     #[test]
     fn update_is_the_same_on_every_instruction_set() {
         let cfg = NaismcConfig { w_max: 0.05, gamma: 20.0, ..NaismcConfig::default() };
         let (mut a, mut b) = (Naismc::new(cfg.clone(), model()).unwrap(), Naismc::new(cfg, model()).unwrap());
+        // A third one writes each output over the previous (`update_into`), starting from NaNs.
+        let mut c = a.clone();
+        let nan = Vector3::repeat(f64::NAN);
+        let mut oc =
+            ControlOutput { tau: nan, w_norm: f64::NAN, d_hat: nan, estimate: nan, x_hat: nan, s: nan, e_x: nan };
         for k in 0..600 {
             let t = f64::from(k) * 0.05;
             let inp = ControlInput {
@@ -1182,6 +1196,8 @@ mod tests {
                 (v.map(|x| [x.x, x.y, x.z].map(f64::to_bits)), o.w_norm.to_bits())
             };
             assert_eq!(bits(&oa), bits(&ob), "update {k}");
+            c.update_into(&inp, &mut oc);
+            assert_eq!(bits(&oc), bits(&oa), "update_into {k}");
         }
         assert!(a.w.iter().flatten().zip(b.w.iter().flatten()).all(|(x, y)| x.to_bits() == y.to_bits()));
         assert_eq!(a.w_tail.map(f64::to_bits), b.w_tail.map(f64::to_bits));
