@@ -105,8 +105,16 @@ def write_csv(path: str | os.PathLike[str], header: str, columns: Sequence[npt.N
     """Write a table as CSV: ``header``, then the rows of ``columns`` side by side, each value as ``%.10g``.
 
     ``columns`` are float64 arrays of shape ``(n,)`` or ``(n, k)``; the text is byte for byte
-    ``numpy.savetxt(fmt="%.10g")``'s, formatted with the GIL released and synced to disk. A bad column
-    raises ``ParameterError`` naming ``columns[i]``.
+    ``numpy.savetxt(fmt="%.10g")``'s, formatted and written with the GIL released. A bad column raises
+    ``ParameterError`` naming ``columns[i]``.
+    """
+
+def encode_png(rgba: npt.NDArray[np.uint8], dpi: float, software: str) -> bytes:
+    """Encode a ``(height, width, 4)`` uint8 RGBA image (row 0 at the top) as PNG; return the file's bytes.
+
+    8-bit RGBA, ``dpi`` recorded as pixels per metre, ``software`` as the ``Software`` text; encoded with
+    the GIL released (the pixels are copied first). A bad shape or resolution raises ``ParameterError``
+    naming ``rgba`` or ``dpi``.
     """
 
 def time_components(window: int = 1024, repeat: int = 20) -> dict[str, float]:

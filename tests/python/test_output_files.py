@@ -139,6 +139,9 @@ def test_result_npz_holds_what_numpy_savez_holds(short, tmp_path, compressed):
 
 
 def test_one_pass_png_is_the_savefig_png(short, tmp_path):
+    # The same image as savefig's file: pixels, size, mode, resolution and text (the compression differs).
+    from PIL import Image
+
     from blucy import plots
 
     for make in (plots.estimate, plots.rpm, plots.path):
@@ -146,7 +149,46 @@ def test_one_pass_png_is_the_savefig_png(short, tmp_path):
         fig.savefig(tmp_path / "savefig.png", dpi=120, pil_kwargs=dict(PNG_OPTIONS))
         fig = make([short])
         save_png(fig, tmp_path / "one.png", 120)
-        assert (tmp_path / "one.png").read_bytes() == (tmp_path / "savefig.png").read_bytes(), make.__name__
+        with Image.open(tmp_path / "one.png") as one, Image.open(tmp_path / "savefig.png") as ref:
+            assert (one.format, one.mode, one.size) == (ref.format, ref.mode, ref.size), make.__name__
+            assert one.info == ref.info, make.__name__
+            np.testing.assert_array_equal(np.asarray(one), np.asarray(ref), err_msg=make.__name__)
+
+
+@pytest.mark.parametrize("shape", [(1, 1, 4), (7, 3, 4), (40, 129, 4)])
+def test_encode_png_decodes_to_its_pixels(tmp_path, shape):
+    from PIL import Image
+
+    rng = np.random.default_rng(sum(shape))
+    pixels = rng.integers(0, 256, size=shape, dtype=np.uint8)
+    pixels[: shape[0] // 2] = 200  # flat rows beside noisy ones
+    for array in (pixels, np.asfortranarray(pixels), pixels[:, ::-1]):
+        (tmp_path / "p.png").write_bytes(_core.encode_png(array, 96.0, "blucy"))
+        with Image.open(tmp_path / "p.png") as im:
+            assert im.mode == "RGBA" and im.size == (shape[1], shape[0])
+            assert im.info["Software"] == "blucy"
+            # 96 dpi as whole pixels per metre, as Pillow writes and reads it back.
+            assert im.info["dpi"] == pytest.approx((round(96 / 0.0254) * 0.0254,) * 2)
+            np.testing.assert_array_equal(np.asarray(im), array)
+
+
+@pytest.mark.parametrize(
+    ("rgba", "dpi", "field"),
+    [
+        (np.zeros((4, 4, 3), np.uint8), 100.0, "rgba"),
+        (np.zeros((4, 4), np.uint8), 100.0, "rgba"),
+        (np.zeros((0, 4, 4), np.uint8), 100.0, "rgba"),
+        (np.zeros((4, 4, 4), np.float64), 100.0, "rgba"),
+        ([[[0, 0, 0, 0]]], 100.0, "rgba"),
+        (np.zeros((4, 4, 4), np.uint8), 0.0, "dpi"),
+        (np.zeros((4, 4, 4), np.uint8), float("nan"), "dpi"),
+        (np.zeros((4, 4, 4), np.uint8), float("inf"), "dpi"),
+    ],
+)
+def test_encode_png_names_the_bad_argument(rgba, dpi, field):
+    with pytest.raises(ParameterError) as err:
+        _core.encode_png(rgba, dpi, "blucy")
+    assert err.value.field == field
 
 
 def test_figures_from_workers_are_those_drawn_here(short, tmp_path):

@@ -11,6 +11,7 @@ mod csv;
 mod detached;
 mod errors;
 mod montecarlo;
+mod png_file;
 mod run;
 mod schema;
 mod timing;
@@ -42,6 +43,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(schema::metric_schema, m)?)?;
     m.add_function(wrap_pyfunction!(schema::log_columns, m)?)?;
     m.add_function(wrap_pyfunction!(csv::write_csv, m)?)?;
+    m.add_function(wrap_pyfunction!(png_file::encode_png, m)?)?;
     m.add_function(wrap_pyfunction!(timing::time_components, m)?)?;
     Ok(())
 }
