@@ -2,18 +2,19 @@
 
 - **closed-loop step**: Case 1 run for :data:`STEP_STEPS` plant steps with the log kept every
   :data:`STEP_DECIMATION`-th step, so that the time per step is guidance, NAISMC, allocation, thrusters
-  and RK4 (and the call from Python), best of a few.
+  and RK4 (and the call from Python).
 - **Case 1**: ``blucy.simulate(case=1)`` end to end (:func:`blucy.bench.bench_case1`).
 - **simulate** and **simulate --no-plots**: the command ``blucy simulate`` with its defaults (both
   cases, logs, maps and, without ``--no-plots``, the figures), a fresh process each time, wall clock from
-  start to exit, best of a few.
+  start to exit.
 - **derivative**: the statement ``vehicle.derivative(x, tau)`` in a Python loop (numpy arrays in and out), and
   ``Vehicle.derivative_batch`` per state for :data:`BATCH_STATES` states at once.
 - **components**: the NAISMC update and the allocation (and the closed loop's other parts) timed in Rust on
   a recorded window of Case 1 (:func:`blucy._core.time_components`, what ``cargo bench --bench step``
   times), so that an installed wheel shows them without a Rust toolchain.
 
-The instructions per step are counted by ``cargo bench --bench instructions`` (valgrind), not from here.
+Each figure is the best of a few rounds spread over the measurement (:func:`bench_floors`). The
+instructions per step are counted by ``cargo bench --bench instructions`` (valgrind), not from here.
 """
 
 from __future__ import annotations
@@ -190,44 +191,69 @@ def bench_components(repeat: int = 20) -> dict[str, float]:
 def bench_floors(case1: dict[str, Any], quick: bool = False) -> dict[str, Any]:
     """Every floor measurable from Python, with ``case1`` (from :func:`blucy.bench.bench_case1`).
 
+    The measurements run in rounds, each round every measurement once, and each figure is the best over
+    the rounds: the runs of one figure are spread over the whole measurement instead of made one after
+    another. A virtual machine's speed can drift by half over a few seconds (its host's other work, which
+    the load average does not show), and a figure whose runs all fall into one slow spell would be that
+    spell's.
+
     Parameters
     ----------
     case1 : dict
-        The Case 1 end-to-end measurement.
+        The Case 1 end-to-end measurement; each round runs Case 1 once more, and the best counts.
     quick : bool, optional
-        One run of each command and fewer repeats (a smoke test).
+        One round and fewer repeats (a smoke test).
 
     Returns
     -------
     dict
-        ``closed_loop_step``, ``simulate``, ``simulate_no_plots``, ``derivative``, ``values`` (each figure
-        of :data:`FLOORS` by name), ``repeat`` (runs of each, the best kept) and ``load`` (the 1-minute
-        load average ``before`` and ``after``, and the number of ``cpus``: wall-clock figures measured
-        beside other work are not the machine's).
+        ``closed_loop_step``, ``simulate``, ``simulate_no_plots``, ``derivative``, ``components``,
+        ``values`` (each figure of :data:`FLOORS` by name), ``repeat`` (the rounds) and ``load`` (the
+        1-minute load average ``before`` and ``after``, and the number of ``cpus``: wall-clock figures
+        measured beside other work are not the machine's).
     """
-    repeat = 1 if quick else 3
+    from blucy.bench import bench_case1
+
+    rounds = 1 if quick else 3
     load_before = _load()
-    step = bench_step(repeat=repeat)
-    sim = bench_simulate_command(no_plots=False, repeat=repeat)
-    sim_np = bench_simulate_command(no_plots=True, repeat=repeat)
-    der = bench_derivative(calls=2_000 if quick else 20_000, repeat=3 if quick else 5)
-    parts = bench_components(repeat=5 if quick else 20)
+    steps, sims, sims_np, ders, parts, case1s = [], [], [], [], [], [case1]
+    for _ in range(rounds):
+        steps.append(bench_step(repeat=1))
+        case1s.append(bench_case1(repeat=1))
+        ders.append(bench_derivative(calls=2_000 if quick else 20_000, repeat=3 if quick else 5))
+        parts.append(bench_components(repeat=5 if quick else 20))
+        sims.append(bench_simulate_command(no_plots=False, repeat=1))
+        sims_np.append(bench_simulate_command(no_plots=True, repeat=1))
+    step = min(steps, key=lambda r: r["us_per_step"])
+    best_case1 = min(case1s, key=lambda r: r["time_s"])
+    der = {
+        **min(ders, key=lambda r: r["per_call_us"]),
+        "batch_per_state_us": min(r["batch_per_state_us"] for r in ders),
+    }
+    # Each part of the closed loop its own best (they are timed one after another within a round).
+    components = {k: (min(p[k] for p in parts) if k.endswith("_ns") else v) for k, v in parts[0].items()}
+
+    def best_command(runs: list[dict[str, Any]]) -> dict[str, Any]:
+        times = [t for r in runs for t in r["times_s"]]
+        return {"time_s": min(times), "times_s": times, "files": runs[-1]["files"]}
+
+    sim, sim_np = best_command(sims), best_command(sims_np)
     return {
-        "repeat": repeat,
+        "repeat": rounds,
         "load": {"before": load_before, "after": _load(), "cpus": os.cpu_count() or 1},
         "closed_loop_step": step,
         "simulate": sim,
         "simulate_no_plots": sim_np,
         "derivative": der,
-        "components": parts,
+        "components": components,
         "values": {
             "closed_loop_step_us": step["us_per_step"],
-            "case1_ms": case1["time_s"] * 1e3,
+            "case1_ms": best_case1["time_s"] * 1e3,
             "simulate_s": sim["time_s"],
             "simulate_no_plots_s": sim_np["time_s"],
             "derivative_us": der["per_call_us"],
-            "naismc_update_us": parts["naismc_update_ns"] * 1e-3,
-            "allocation_us": parts["allocation_ns"] * 1e-3,
+            "naismc_update_us": components["naismc_update_ns"] * 1e-3,
+            "allocation_us": components["allocation_ns"] * 1e-3,
         },
     }
 
@@ -282,9 +308,9 @@ def floor_rows(floors: dict[str, Any]) -> list[tuple[str, str, str]]:
         (
             "machine load while measuring",
             f"{fmt_load(load['before'])} -> {fmt_load(load['after'])}",
-            f"1-minute load average before and after, {load['cpus']} CPUs; each wall-clock figure is the "
-            f"best of {floors['repeat']} run(s); a load above about half the CPUs means other work "
-            "inflated them",
+            f"1-minute load average before and after, {load['cpus']} CPUs; each figure is the best of "
+            f"{floors['repeat']} round(s) spread over the measurement; a load above about half the CPUs "
+            "means other work inflated them",
         )
     )
     parts = floors["components"]
