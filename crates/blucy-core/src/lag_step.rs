@@ -18,6 +18,9 @@
 use nalgebra::SVector;
 
 use crate::actuators::thruster::Thruster;
+#[cfg(doc)]
+use crate::actuators::thruster::ThrusterSet;
+use crate::actuators::thruster_lanes::Shafts;
 use crate::control::lanes::{Lanes, Sse2};
 use crate::model::N_THRUSTERS;
 use crate::sim::{ClosedLoopPlant, FirstStage, RpmCommand, STATE_DIM};
@@ -108,7 +111,13 @@ pub(crate) fn step_on<L: Lanes>(
     // The two middle stages share their time, hence the disturbance.
     let external_mid = world.external_tau(t + h2);
     let external = [world.external_tau(t), external_mid, external_mid, world.external_tau(t + dt)];
-    let stages = [(h2, &rpm0), (h2, &rpm_half), (dt, &rpm_half), (0.0, &rpm_end)];
+    // What the thrusters take from the shaft speeds alone, once per distinct speeds (the two middle
+    // stages share theirs).
+    let shafts_half = world.thrusters.shafts_on(l, &rpm_half);
+    let shafts_end = world.thrusters.shafts_on(l, &rpm_end);
+    // A kept first stage brings its thrust: its shafts are not read then.
+    let shafts0 = if kept.is_some() { shafts_half } else { world.thrusters.shafts_on(l, &rpm0) };
+    let stages = [(h2, &shafts0), (h2, &shafts_half), (dt, &shafts_half), (0.0, &shafts_end)];
     // Still water or not, decided once for the four stages (the water is held over the step).
     let ks = if world.in_still_water() {
         stages_in::<L, true>(l, world, &body, &external, &stages, kept)
@@ -129,7 +138,7 @@ pub(crate) fn step_on<L: Lanes>(
 }
 
 /// RK4's four stages from the rigid body's state `body`: each stage's derivative with its disturbance,
-/// shaft speeds and the first stage's kept attitude and thrust, at the stage's state `body + k h` with the
+/// shaft speeds' part of the thrusters' evaluation ([`ThrusterSet::shafts_on`]) and the first stage's kept attitude and thrust, at the stage's state `body + k h` with the
 /// previous stage's `k` and `h`; in still water (`STILL`, [`ClosedLoopPlant::in_still_water`]) or not.
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
 #[inline(always)]
@@ -138,15 +147,15 @@ fn stages_in<L: Lanes, const STILL: bool>(
     world: &ClosedLoopPlant,
     body: &[f64; 12],
     external: &[nalgebra::Vector6<f64>; 4],
-    stages: &[(f64, &[f64; N_THRUSTERS]); 4],
+    stages: &[(f64, &Shafts<L>); 4],
     kept: Option<&FirstStage>,
 ) -> [[f64; 12]; 4] {
     let mut ks = [[0.0; 12]; 4];
     // The state of the stage, `x + k h` entry by entry with the previous stage's `k` (`x` itself first).
     let mut state = *body;
     let mut first = kept;
-    for ((k_out, ext), &(h, rpm)) in ks.iter_mut().zip(external).zip(stages) {
-        let k = world.body_derivative_in::<L, STILL>(l, ext, &SVector::from(state), rpm, first.take()).data.0[0];
+    for ((k_out, ext), &(h, shafts)) in ks.iter_mut().zip(external).zip(stages) {
+        let k = world.body_derivative_in::<L, STILL>(l, ext, &SVector::from(state), shafts, first.take()).data.0[0];
         *k_out = k;
         for ((s, &b), &k) in state.iter_mut().zip(body).zip(&k) {
             *s = b + k * h;

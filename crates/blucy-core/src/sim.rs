@@ -269,14 +269,15 @@ impl ClosedLoopPlant {
         kept: Option<&FirstStage>,
     ) -> SVector<f64, 12> {
         if self.in_still_water() {
-            self.body_derivative_in::<L, true>(l, external, x, rpm, kept)
+            self.body_derivative_in::<L, true>(l, external, x, &self.thrusters.shafts_on(l, rpm), kept)
         } else {
-            self.body_derivative_in::<L, false>(l, external, x, rpm, kept)
+            self.body_derivative_in::<L, false>(l, external, x, &self.thrusters.shafts_on(l, rpm), kept)
         }
     }
 
     /// [`Self::body_derivative_here`] in still water (`STILL`, [`Self::in_still_water`], checked by the
-    /// caller: `nu_r = nu`, no current's terms) or in moving water.
+    /// caller: `nu_r = nu`, no current's terms) or in moving water, with the shaft speeds' part of the
+    /// thrusters' evaluation `shafts` ([`ThrusterSet::shafts_on`]).
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
     pub(crate) fn body_derivative_in<L: Lanes, const STILL: bool>(
@@ -284,7 +285,7 @@ impl ClosedLoopPlant {
         l: L,
         external: &Vector6<f64>,
         x: &SVector<f64, 12>,
-        rpm: &[f64; N_THRUSTERS],
+        shafts: &crate::actuators::thruster_lanes::Shafts<L>,
         kept: Option<&FirstStage>,
     ) -> SVector<f64, 12> {
         let [_, _, pz, phi, theta, psi, u, v, w, p, q, r] = x.data.0[0];
@@ -308,9 +309,9 @@ impl ClosedLoopPlant {
         let thrust = if let Some(k) = kept {
             k.thrust
         } else if self.surface.every_thruster_wet(z) {
-            self.thrusters.tau_submerged_on(l, rpm, &nu_r)
+            self.thrusters.tau_submerged_on(l, shafts, &nu_r)
         } else {
-            self.thrusters.tau_immersed_on(l, rpm, &nu_r, &self.surface.thruster_immersion(z, &down))
+            self.thrusters.tau_immersed_on(l, shafts, &nu_r, &self.surface.thruster_immersion(z, &down))
         };
         // Buoyancy B (1 - f(z)) in g(eta) (Fossen 2021, eqs 4.5-4.6): the lost part as a generalised force.
         let lost = self.surface.buoyancy_loss(z, &down);

@@ -41,7 +41,7 @@ use core::f64::consts::PI;
 use nalgebra::{Vector3, Vector6};
 
 use super::ka470;
-use super::thruster_lanes::ThrusterLanes;
+use super::thruster_lanes::{Shafts, ThrusterLanes};
 use crate::control::lanes::Lanes;
 use crate::math::{exp, powi, sat, sqrt};
 use crate::model::params::{ThrusterParams, VehicleParams, N_THRUSTERS};
@@ -588,28 +588,37 @@ impl ThrusterSet {
         self.lanes.tau_submerged(rpm, nu_r)
     }
 
-    /// [`ThrusterSet::tau_immersed`] on the four-lane registers `l` (the same bits on every instruction
-    /// set).
+    /// What the thrusters' wrench takes from the shaft speeds `rpm` alone, on the four-lane registers `l`
+    /// ([`Shafts`]): evaluated once for the RK4 stages that share them.
+    #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
+    #[inline(always)]
+    #[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
+    pub(crate) fn shafts_on<L: Lanes>(&self, l: L, rpm: &[f64; N_THRUSTERS]) -> Shafts<L> {
+        self.lanes.shafts(l, rpm)
+    }
+
+    /// [`ThrusterSet::tau_immersed`] on the four-lane registers `l` at the shaft speeds' part `shafts`
+    /// ([`ThrusterSet::shafts_on`]; the same bits on every instruction set).
     #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
     #[inline(always)]
     #[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
     pub(crate) fn tau_immersed_on<L: Lanes>(
         &self,
         l: L,
-        rpm: &[f64; N_THRUSTERS],
+        shafts: &Shafts<L>,
         nu_r: &[f64; 6],
         immersion: &[f64; N_THRUSTERS],
     ) -> [f64; 6] {
-        self.lanes.tau_on(l, rpm, nu_r, immersion)
+        self.lanes.tau_at(l, shafts, nu_r, immersion)
     }
 
-    /// [`ThrusterSet::tau_submerged`] on the four-lane registers `l` (the same bits on every instruction
-    /// set).
+    /// [`ThrusterSet::tau_submerged`] on the four-lane registers `l` at the shaft speeds' part `shafts`
+    /// ([`ThrusterSet::shafts_on`]; the same bits on every instruction set).
     #[allow(clippy::inline_always)] // the plant step's AVX2 dispatch compiles only what is inlined into it.
     #[inline(always)]
     #[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
-    pub(crate) fn tau_submerged_on<L: Lanes>(&self, l: L, rpm: &[f64; N_THRUSTERS], nu_r: &[f64; 6]) -> [f64; 6] {
-        self.lanes.tau_submerged_on(l, rpm, nu_r)
+    pub(crate) fn tau_submerged_on<L: Lanes>(&self, l: L, shafts: &Shafts<L>, nu_r: &[f64; 6]) -> [f64; 6] {
+        self.lanes.tau_submerged_at(l, shafts, nu_r)
     }
 
     /// First-order rpm dynamics of every thruster (see [`Thruster::rpm_rate`]) [rpm/s].

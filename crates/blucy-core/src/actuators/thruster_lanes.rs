@@ -26,6 +26,17 @@ pub type PerThruster = [f64; N_THRUSTERS];
 /// Six lanes as two packs of four: thrusters `0..4`, then `[4, 5, 4, 5]`.
 type Packs = [[f64; 4]; 2];
 
+/// The part of the thrusters' evaluation that depends on the shaft speeds alone, two packs each
+/// ([`ThrusterLanes::shafts`]): `n D` with `n = rpm / 60`, the lanes where it is zero, and the thrust's
+/// and the torque's gains times `n |n|` (eq 4).
+#[derive(Clone, Copy)]
+pub(crate) struct Shafts<L: Lanes> {
+    nd: [L::V; 2],
+    at_rest: [L::M; 2],
+    thrust: [L::V; 2],
+    torque: [L::V; 2],
+}
+
 // The packing below is written out for six thrusters.
 const _: () = assert!(N_THRUSTERS == 6);
 
@@ -232,30 +243,67 @@ impl ThrusterLanes {
         nu_r: &[f64; 6],
         wet: Option<&PerThruster>,
     ) -> ([L::V; 2], [L::V; 2]) {
-        let va = self.inflow(l, nu_r);
+        self.thrust_torque_at(l, &self.shafts(l, rpm), nu_r, wet)
+    }
+
+    /// What the thrust and torque take from the shaft speeds `rpm` alone ([`Shafts`]), on the lanes `l`:
+    /// `n = rpm / 60`, `n D`, whether `n D` is zero, and the gains times `n |n|` (ahead or astern for the
+    /// thrust), the operations of [`Thruster::thrust_torque`] on them.
+    #[inline(always)]
+    pub(crate) fn shafts<L: Lanes>(&self, l: L, rpm: &PerThruster) -> Shafts<L> {
         let rpm = pack(rpm);
+        let zero = l.splat(0.0);
+        let mut out = Shafts { nd: [zero; 2], at_rest: [l.eq(zero, zero); 2], thrust: [zero; 2], torque: [zero; 2] };
+        for (p, &rpm) in rpm.iter().enumerate() {
+            let pick = |c: &Packs| l.load(c.get(p).copied().unwrap_or([0.0; 4]));
+            let n = l.div(l.load(rpm), l.splat(60.0));
+            let nd = l.mul(n, pick(&self.diameter));
+            let nn = l.mul(n, l.abs(n));
+            let gain = l.select(l.lt(n, zero), pick(&self.thrust_gain_astern), pick(&self.thrust_gain));
+            if let (Some(o_nd), Some(o_rest), Some(o_t), Some(o_q)) =
+                (out.nd.get_mut(p), out.at_rest.get_mut(p), out.thrust.get_mut(p), out.torque.get_mut(p))
+            {
+                *o_nd = nd;
+                *o_rest = l.eq(nd, zero);
+                *o_t = l.mul(gain, nn);
+                *o_q = l.mul(pick(&self.torque_gain), nn);
+            }
+        }
+        out
+    }
+
+    /// [`ThrusterLanes::thrust_torque_on`] with the shaft speeds' part `shafts` evaluated before
+    /// ([`ThrusterLanes::shafts`]; RK4's stages share the shaft speeds of their times).
+    #[inline(always)]
+    pub(crate) fn thrust_torque_at<L: Lanes>(
+        &self,
+        l: L,
+        shafts: &Shafts<L>,
+        nu_r: &[f64; 6],
+        wet: Option<&PerThruster>,
+    ) -> ([L::V; 2], [L::V; 2]) {
+        let va = self.inflow(l, nu_r);
         let wet = wet.map(pack);
         let zero = l.splat(0.0);
         let mut thrust = [zero; 2];
         let mut torque = [zero; 2];
-        for (p, ((t_out, q_out), (&va, &rpm))) in
-            thrust.iter_mut().zip(&mut torque).zip(va.iter().zip(&rpm)).enumerate()
+        for (p, ((t_out, q_out), (&va, (((&nd, &at_rest), &thrust_gain), &torque_gain)))) in thrust
+            .iter_mut()
+            .zip(&mut torque)
+            .zip(va.iter().zip(shafts.nd.iter().zip(&shafts.at_rest).zip(&shafts.thrust).zip(&shafts.torque)))
+            .enumerate()
         {
             let pick = |c: &Packs| l.load(c.get(p).copied().unwrap_or([0.0; 4]));
-            let n = l.div(l.load(rpm), l.splat(60.0));
-            let nd = l.mul(n, pick(&self.diameter));
             // J = V_a / (n D), 0 for a shaft at rest (the quotient replaced by +0 where n D == 0; a NaN
             // stays NaN).
-            let j_raw = l.select(l.eq(nd, zero), zero, l.div(va, nd));
+            let j_raw = l.select(at_rest, zero, l.div(va, nd));
             // Clamped to the first quadrant as `sat(j, 0, J_0)`: MAXPD and MINPD return their second
             // operand when one is NaN, so `0 > j ? 0 : j` then `J_0 < j ? J_0 : j` let NaN through.
             let j = l.min(pick(&self.j_zero), l.max(zero, j_raw));
-            let nn = l.mul(n, l.abs(n));
-            let gain = l.select(l.lt(n, zero), pick(&self.thrust_gain_astern), pick(&self.thrust_gain));
             let kt = horner_lanes(l, &self.kt, p, j);
             let kq = horner_lanes(l, &self.kq, p, j);
-            let thrust = l.mul(l.mul(gain, nn), kt);
-            let torque = l.mul(l.mul(pick(&self.torque_gain), nn), kq);
+            let thrust = l.mul(thrust_gain, kt);
+            let torque = l.mul(torque_gain, kq);
             (*t_out, *q_out) = if let Some(wet) = &wet {
                 let w = pick(wet);
                 (l.mul(thrust, w), l.mul(torque, w))
@@ -346,7 +394,20 @@ impl ThrusterLanes {
     /// [`ThrusterLanes::tau_submerged`] on the lanes `l`.
     #[inline(always)]
     pub(crate) fn tau_submerged_on<L: Lanes>(&self, l: L, rpm: &PerThruster, nu_r: &[f64; 6]) -> [f64; 6] {
-        let (t, q) = self.thrust_torque_on(l, rpm, nu_r, None);
+        self.tau_submerged_at(l, &self.shafts(l, rpm), nu_r)
+    }
+
+    /// [`ThrusterLanes::tau_submerged_on`] with the shaft speeds' part evaluated before.
+    #[inline(always)]
+    pub(crate) fn tau_submerged_at<L: Lanes>(&self, l: L, shafts: &Shafts<L>, nu_r: &[f64; 6]) -> [f64; 6] {
+        let (t, q) = self.thrust_torque_at(l, shafts, nu_r, None);
+        self.wrench_on(l, &unpack(l, &t), &unpack(l, &q))
+    }
+
+    /// [`ThrusterLanes::tau_on`] with the shaft speeds' part evaluated before.
+    #[inline(always)]
+    pub(crate) fn tau_at<L: Lanes>(&self, l: L, shafts: &Shafts<L>, nu_r: &[f64; 6], wet: &PerThruster) -> [f64; 6] {
+        let (t, q) = self.thrust_torque_at(l, shafts, nu_r, Some(wet));
         self.wrench_on(l, &unpack(l, &t), &unpack(l, &q))
     }
 }
