@@ -66,7 +66,19 @@ pub(crate) trait Lanes: Copy {
     fn shl52(self, a: Self::V) -> Self::V;
     /// `|mag|` with the sign of `sign`.
     fn copy_sign(self, mag: Self::V, sign: Self::V) -> Self::V;
+    /// `floor(a)` for `0 <= a < 2^51` (exact, so the same bits however it is computed); by default the
+    /// nearest integer `(a + 1.5 2^52) - 1.5 2^52`, less one where it is above `a`.
+    #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+    #[inline(always)]
+    fn floor_small(self, a: Self::V) -> Self::V {
+        let shift = self.splat(ROUND_SHIFT);
+        let near = self.sub(self.add(a, shift), shift);
+        self.sub(near, self.select(self.gt(near, a), self.splat(1.0), self.splat(0.0)))
+    }
 }
+
+/// `1.5 2^52`: adding and subtracting it rounds a double of magnitude below `2^51` to the nearest integer.
+const ROUND_SHIFT: f64 = 6_755_399_441_055_744.0;
 
 /// A value that is not `Copy`, for a closure handed to `pulp`'s AVX2 dispatch to consume: a closure that
 /// consumes it is `FnOnce` only, so that its body is the `call_once` the dispatch inlines (the `call_once`
@@ -293,5 +305,10 @@ impl Lanes for pulp::x86::V3 {
     fn copy_sign(self, mag: pulp::f64x4, sign: pulp::f64x4) -> pulp::f64x4 {
         let s = self.splat_f64x4(-0.0);
         self.or_f64x4(self.andnot_f64x4(s, mag), self.and_f64x4(sign, s))
+    }
+    /// One `vroundpd` (toward negative infinity) instead of the default's five operations.
+    #[inline(always)]
+    fn floor_small(self, a: pulp::f64x4) -> pulp::f64x4 {
+        self.floor_f64x4(a)
     }
 }

@@ -360,7 +360,14 @@ impl Naismc {
     /// learning step is `V_c += (rate / s_c) mu`. When `s_c` falls below 1/4 it is folded back into `V_c`.
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
-    fn network_step<L: Lanes>(&mut self, l: L, x: [f64; 3], e_x: L::V, active: L::V, dt: f64) -> (L::V, f64) {
+    fn network_step<L: Lanes>(
+        &mut self,
+        l: L,
+        x: [f64; 3],
+        (e_x, th_arg): (L::V, L::V),
+        active: L::V,
+        dt: f64,
+    ) -> (L::V, f64, L::V) {
         let c = |x: f64| l.splat(x);
         let gamma = self.cfg.gamma;
         let rate = l.mul(l.mul(e_x, c(dt * gamma)), active);
@@ -382,14 +389,17 @@ impl Naismc {
         let (keep_c, add_c) = ([k0, k1, k2], [a0, a1, a2]);
         // The default grid's basis is formed inside the pass ([`weight_pass_5_on`]); any other grid's is
         // evaluated into `mu` first.
-        let (dots, mu2) = if let Some((nodes, mu2)) = self.basis.nodes_5_on(l, x) {
+        // The switching term's tanh is evaluated beside the default grid's exponentials (the two chains
+        // overlap ahead of the pass).
+        let (dots, mu2, th) = if let Some((nodes, mu2, th)) = self.basis.nodes_5_tanh_on(l, x, th_arg) {
             let tail = &mut self.w_tail;
-            (weight_pass_5_on(l, &mut self.w, tail, &nodes, (keep_c, keep_v), (add_c, add_v)), mu2)
+            (weight_pass_5_on(l, &mut self.w, tail, &nodes, (keep_c, keep_v), (add_c, add_v)), mu2, th)
         } else {
+            let th = tanh(l, th_arg);
             let (n, mu2) = self.basis.eval_on(l, x, &mut self.mu);
             let mu = self.mu.get(..n).unwrap_or(&[]);
             let [v0, v1, v2] = weight_pass_on(l, &mut self.w, n, mu, keep_c, add_c);
-            (l.load([v0, v1, v2, v2]), mu2)
+            (l.load([v0, v1, v2, v2]), mu2, th)
         };
         let delta = l.mul(s_old, dots);
         // Squared column norms by the identity |k W + r mu|^2 = k^2 |W|^2 + 2 k r (W . mu) + r^2 |mu|^2,
@@ -422,7 +432,7 @@ impl Naismc {
                 }
             }
         }
-        (delta, sqrt(norms(&self.col_norm2)))
+        (delta, sqrt(norms(&self.col_norm2)), th)
     }
 
     /// Recomputes the squared column norms of `W_hat` exactly.
@@ -628,7 +638,7 @@ fn block_slot(j: usize) -> Option<usize> {
 }
 
 /// [`weight_pass_on`] for the default 5 x 5 x 5 grid with the basis formed in the pass, from the
-/// per-axis values `nodes` of [`RbfBasis::nodes_5_on`] (per index `j` the lanes
+/// per-axis values `nodes` of [`RbfBasis::nodes_5_tanh_on`] (per index `j` the lanes
 /// `[G g_u[j], g_w[j], g_r[j], _]`), the weights in the slots of [`block_slot`] (the last one in `tail`,
 /// the channels side by side), `keep` and `add` as arrays and as lanes (`u, w, r, r`): the plane's six
 /// quads `g_w[j] g_r[..4]` and `g_w[..4] g_r[4]` stay in registers, each block's quads are `g_u[i]` times
@@ -748,13 +758,16 @@ impl Naismc {
         // Composite error E_x = S - K_E S0 (eq 28).
         let e_x = sub(s, mul(v(self.k_e), s0));
 
-        // The switching term's three tanh (paper §4.2).
-        let th = tanh(l, mul(e_x, v(self.inv_eps)));
+        // The switching term's three tanh (paper §4.2), evaluated with the network's basis when it runs.
+        let th_arg = mul(e_x, v(self.inv_eps));
 
         // 3. Network Delta_hat = W_hat^T mu(X) (eq 26) with the current weights; the same pass takes the
         // learning step of eq 33 (it needs E_x only, so the order within the update is unchanged).
-        let (delta_hat, w_norm) =
-            if self.cfg.use_network { self.network_step(l, [u, w, r], e_x, active, input.dt) } else { (c(0.0), 0.0) };
+        let (delta_hat, w_norm, th) = if self.cfg.use_network {
+            self.network_step(l, [u, w, r], (e_x, th_arg), active, input.dt)
+        } else {
+            (c(0.0), 0.0, tanh(l, th_arg))
+        };
         // Smoothed switching term D_hat ⊙ tanh(E_x / epsilon) (paper §4.2 replaces sgn).
         let d_hat = v(self.d_hat);
         let switching = mul(d_hat, th);

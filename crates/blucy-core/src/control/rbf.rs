@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use wide::f64x4;
 
 use super::lanes::{Lanes, Sse2};
-use super::vexp::exp as exp4;
+use super::vexp::{exp as exp4, exp_tanh_g};
 use crate::error::{each, finite, positive, Error, Result};
 use crate::math::exp;
 
@@ -338,14 +338,24 @@ impl RbfBasis {
     /// For the default grid (5 nodes on every axis), the per-axis values the basis is the products of,
     /// without the products: per node index `j` the lanes `[G g_u[j], g_w[j], g_r[j], g_r[j]]`, so that
     /// `mu_(i,j,k)` is `G g_u[i] (g_w[j] g_r[k])` to the bit of [`RbfBasis::eval_on`], and `|mu|^2`.
-    /// `None` for any other grid.
+    /// With them, `tanh(y)` in every lane: the tanh's evaluation beside the basis's exponentials
+    /// ([`exp_tanh_g`], `G`'s exponential in the tanh's spare lane, so that the up-ratios' arguments do
+    /// not wait for `G`'s sum) so that the dependency chains overlap, the same bits as
+    /// [`tanh`](super::vexp::tanh) alone. `None` for any other grid.
     #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
     #[inline(always)]
-    pub(crate) fn nodes_5_on<L: Lanes>(&self, l: L, x: [f64; 3]) -> Option<([[f64; 4]; 5], f64)> {
-        self.five.as_ref().map(|k| nodes_5_on(l, k, x))
+    pub(crate) fn nodes_5_tanh_on<L: Lanes>(&self, l: L, x: [f64; 3], y: L::V) -> Option<([[f64; 4]; 5], f64, L::V)> {
+        let k = self.five.as_ref()?;
+        let mut th = y;
+        let (nodes, mu2) = nodes_5_on(l, k, x, |up, g| {
+            let (e, t, eg) = exp_tanh_g(l, up, y, g);
+            th = t;
+            (e, eg)
+        });
+        Some((nodes, mu2, th))
     }
 
-    /// Whether the grid has 5 nodes on every axis ([`RbfBasis::nodes_5_on`] gives its values).
+    /// Whether the grid has 5 nodes on every axis ([`RbfBasis::nodes_5_tanh_on`] gives its values).
     pub(crate) fn is_five(&self) -> bool {
         self.five.is_some()
     }
@@ -414,9 +424,6 @@ impl RbfBasis {
     }
 }
 
-/// `1.5 2^52`: adding and subtracting it rounds a double of magnitude below `2^51` to the nearest integer.
-const SHIFT: f64 = 6_755_399_441_055_744.0;
-
 /// [`RbfBasis::eval_exp_5`] with [`RbfBasis::exp_args`] and the exponentials, the three axes side by
 /// side on the lanes `l` (lanes `u, w, r, r`): [`Axis::nearest`] with the saturating cast written as a
 /// clamp to `[0, 4]` and a floor, the centre `c_m = c_0 + h m` as [`Axis::new`] places it, both
@@ -426,7 +433,11 @@ const SHIFT: f64 = 6_755_399_441_055_744.0;
 #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
 #[inline(always)]
 fn eval_5_on<L: Lanes>(l: L, k: &Lanes5, x: [f64; 3], mu: &mut [f64; MAX_NODES]) -> Option<(usize, f64)> {
-    let (nodes, mu2) = nodes_5_on(l, k, x);
+    let (nodes, mu2) = nodes_5_on(l, k, x, |up, g| {
+        let [uu, uw, ur, _] = l.store(up);
+        let [g, up_u, up_w, up_r] = l.store(exp4(l, l.load([g, uu, uw, ur])));
+        (l.load([up_u, up_w, up_r, up_r]), g)
+    });
     let n = 125;
     products_5x5(l, &nodes, mu.get_mut(..n)?);
     Some((n, mu2))
@@ -437,7 +448,12 @@ fn eval_5_on<L: Lanes>(l: L, k: &Lanes5, x: [f64; 3], mu: &mut [f64; MAX_NODES])
 /// `|mu|^2` as the product of the three axes' sums of squares.
 #[allow(clippy::inline_always)] // The NAISMC's AVX2 dispatch compiles for it only what is inlined.
 #[inline(always)]
-fn nodes_5_on<L: Lanes>(l: L, k: &Lanes5, [xu, xw, xr]: [f64; 3]) -> ([[f64; 4]; 5], f64) {
+fn nodes_5_on<L: Lanes>(
+    l: L,
+    k: &Lanes5,
+    [xu, xw, xr]: [f64; 3],
+    exps: impl FnOnce(L::V, f64) -> (L::V, f64),
+) -> ([[f64; 4]; 5], f64) {
     let c = |v: f64| l.splat(v);
     let (add, sub, mul) = (|a, b| l.add(a, b), |a, b| l.sub(a, b), |a, b| l.mul(a, b));
     let x = l.load([xu, xw, xr, xr]);
@@ -445,14 +461,13 @@ fn nodes_5_on<L: Lanes>(l: L, k: &Lanes5, [xu, xw, xr]: [f64; 3]) -> ([[f64; 4];
     // `((x - c_0) / h + 0.5) as i32` clamped to the nodes: NaN and anything below the grid give 0 (the
     // clamp's `max` gives its second operand for NaN), and on `[0, 4]` the truncation is the floor.
     let t = l.min(l.max(add(mul(sub(x, c0), l.load(k.inv_h)), c(0.5)), c(0.0)), c(4.0));
-    let near = sub(add(t, c(SHIFT)), c(SHIFT));
-    let m = sub(near, l.select(l.gt(near, t), c(1.0), c(0.0)));
+    let m = l.floor_small(t);
     let d = sub(x, add(c0, mul(h, m)));
     let inv_b2 = l.load(k.inv_b2);
     let [gu, gw, gr, _] = l.store(mul(mul(l.neg(d), d), inv_b2));
-    let [uu, uw, ur, _] = l.store(mul(sub(mul(mul(c(2.0), h), d), mul(h, h)), inv_b2));
-    let [g, up_u, up_w, up_r] = l.store(exp4(l, l.load([(gu + gw) + gr, uu, uw, ur])));
-    let (up, q) = (l.load([up_u, up_w, up_r, up_r]), l.load(k.q));
+    // `exps` gives the exponentials of the up-ratios' arguments `[u_u, u_w, u_r, u_r]` (lanes) and of `G`'s.
+    let (up, g) = exps(mul(sub(mul(mul(c(2.0), h), d), mul(h, h)), inv_b2), (gu + gw) + gr);
+    let q = l.load(k.q);
     // The neighbours' ratios from the nearest node up and down (`1 * r` is `r`).
     let (u1, ru) = (up, mul(up, q));
     let (u2, ru) = (mul(u1, ru), mul(ru, q));

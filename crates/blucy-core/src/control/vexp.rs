@@ -66,21 +66,60 @@ fn reduce<L: Lanes>(l: L, x: L::V) -> (L::V, L::V, L::V) {
     (em, pow2(k1), pow2(k2))
 }
 
-/// `exp(x)` in every lane (NaN for NaN, 0 for `-inf`, `+inf` for `+inf` and beyond 709.78).
+/// [`reduce`] of two vectors, every step taken on both before the next, so that the two dependency
+/// chains are side by side in the instruction stream and overlap (the same operations on each: the same
+/// bits as two calls).
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
 #[inline(always)]
-pub(crate) fn exp<L: Lanes>(l: L, x: L::V) -> L::V {
-    let (em, s1, s2) = reduce(l, x);
+fn reduce2<L: Lanes>(l: L, x: [L::V; 2]) -> [(L::V, L::V, L::V); 2] {
+    let s = |c: f64| l.splat(c);
+    let (add, sub, mul) = (|a, b| l.add(a, b), |a, b| l.sub(a, b), |a, b| l.mul(a, b));
+    let x = x.map(|x| l.min(l.max(x, s(X_MIN)), s(X_MAX)));
+    let kf = x.map(|x| sub(add(mul(x, s(LOG2E)), s(SHIFT)), s(SHIFT)));
+    let [x0, x1] = x;
+    let [kf0, kf1] = kf;
+    let hi = [sub(x0, mul(kf0, s(LN2_HI))), sub(x1, mul(kf1, s(LN2_HI)))];
+    let lo = kf.map(|k| mul(k, s(LN2_LO)));
+    let [hi0, hi1] = hi;
+    let [lo0, lo1] = lo;
+    let r = [sub(hi0, lo0), sub(hi1, lo1)];
+    let t = r.map(|r| mul(r, r));
+    let horner = |t: [L::V; 2], c: f64, p: [L::V; 2]| {
+        let ([t0, t1], [p0, p1]) = (t, p);
+        [mul(t0, add(s(c), p0)), mul(t1, add(s(c), p1))]
+    };
+    let p = t.map(|t| mul(t, s(P5)));
+    let p = horner(t, P4, p);
+    let p = horner(t, P3, p);
+    let p = horner(t, P2, p);
+    let [p0, p1] = p.map(|p| add(s(P1), p));
+    let ([r0, r1], [t0, t1]) = (r, t);
+    let c = [sub(r0, mul(t0, p0)), sub(r1, mul(t1, p1))];
+    let [c0, c1] = c;
+    let q = [l.div(mul(r0, c0), sub(s(2.0), c0)), l.div(mul(r1, c1), sub(s(2.0), c1))];
+    let [q0, q1] = q;
+    let em = [sub(hi0, sub(lo0, q0)), sub(hi1, sub(lo1, q1))];
+    let k1 = kf.map(|k| sub(add(mul(k, s(0.5)), s(SHIFT)), s(SHIFT)));
+    let [k10, k11] = k1;
+    let k2 = [sub(kf0, k10), sub(kf1, k11)];
+    let pow2 = |k| l.shl52(add(k, s(BIAS)));
+    let [em0, em1] = em;
+    let [k20, k21] = k2;
+    [(em0, pow2(k10), pow2(k20)), (em1, pow2(k11), pow2(k21))]
+}
+
+/// `exp(x)` from [`reduce`]'s parts.
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+fn exp_of<L: Lanes>(l: L, x: L::V, (em, s1, s2): (L::V, L::V, L::V)) -> L::V {
     let y = l.mul(l.mul(l.add(l.splat(1.0), em), s1), s2);
     l.select(l.is_nan(x), x, y)
 }
 
-/// `tanh(y)` in every lane (NaN for NaN, `±1` for `±inf`, the sign of zero kept).
+/// `tanh(y)` from [`reduce`]'s parts of `x = -2 |y|`.
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
 #[inline(always)]
-pub(crate) fn tanh<L: Lanes>(l: L, y: L::V) -> L::V {
-    let x = l.mul(l.splat(-2.0), l.abs(y));
-    let (em_r, s1, s2) = reduce(l, x);
+fn tanh_of<L: Lanes>(l: L, y: L::V, x: L::V, (em_r, s1, s2): (L::V, L::V, L::V)) -> L::V {
     // expm1(x) = 2^k (expm1(r) + 1) - 1 = 2^k expm1(r) + (2^k - 1); 2^k - 1 is exact for k > -54 and
     // the sum does not cancel (k != 0 only where |expm1(x)| > 0.29).
     let s = l.mul(s1, s2);
@@ -88,6 +127,36 @@ pub(crate) fn tanh<L: Lanes>(l: L, y: L::V) -> L::V {
     let t = l.div(l.neg(em), l.add(em, l.splat(2.0)));
     let t = l.copy_sign(t, y);
     l.select(l.is_nan(x), y, t)
+}
+
+/// `exp(x)` in every lane (NaN for NaN, 0 for `-inf`, `+inf` for `+inf` and beyond 709.78).
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+pub(crate) fn exp<L: Lanes>(l: L, x: L::V) -> L::V {
+    exp_of(l, x, reduce(l, x))
+}
+
+/// `tanh(y)` in every lane (NaN for NaN, `±1` for `±inf`, the sign of zero kept).
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+pub(crate) fn tanh<L: Lanes>(l: L, y: L::V) -> L::V {
+    let x = l.mul(l.splat(-2.0), l.abs(y));
+    tanh_of(l, y, x, reduce(l, x))
+}
+
+/// `(exp(x), tanh(y), exp(g))`: `exp` in every lane of `x`, `tanh` in the first three lanes of `y` (the
+/// fourth a copy of the third) and `exp(g)` evaluated in `tanh`'s fourth lane, the two vectors' steps
+/// interleaved ([`reduce2`]) so that their latencies overlap: the same bits as [`exp`] and [`tanh`]
+/// (tested).
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+pub(crate) fn exp_tanh_g<L: Lanes>(l: L, x: L::V, y: L::V, g: f64) -> (L::V, L::V, f64) {
+    let [a, b, c, _] = l.store(l.mul(l.splat(-2.0), l.abs(y)));
+    let xt = l.load([a, b, c, g]);
+    let [re, rt] = reduce2(l, [x, xt]);
+    let [.., eg] = l.store(exp_of(l, xt, rt));
+    let [t0, t1, t2, _] = l.store(tanh_of(l, y, xt, rt));
+    (exp_of(l, x, re), l.load([t0, t1, t2, t2]), eg)
 }
 
 #[cfg(test)]
@@ -168,16 +237,32 @@ mod tests {
     }
 
     /// `exp` of four arguments and `tanh` of three, side by side (two vectors of four lanes), on the
-    /// lanes `l`. The fourth lane repeats the third (a constant there would have the upper half zeroed by
-    /// a `vmovq` that valgrind 3.19, which measures the instruction counts, cannot decode).
+    /// lanes `l`, by [`super::exp_tanh_g`] (`INTERLEAVED`, with `exp` of the first argument again in
+    /// the tanh's spare lane, which must equal the first lane) or by [`super::exp`] and [`super::tanh`].
+    /// The fourth lane repeats the third (a constant there would have the upper half zeroed by a `vmovq`
+    /// that valgrind 3.19, which measures the instruction counts, cannot decode).
     #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
     #[inline(always)]
-    fn exp_tanh<L: Lanes>(l: L, exp_args: [f64; 4], [t0, t1, t2]: [f64; 3]) -> ([f64; 4], [f64; 3]) {
-        let [a, b, c, _] = l.store(super::tanh(l, l.load([t0, t1, t2, t2])));
-        (l.store(super::exp(l, l.load(exp_args))), [a, b, c])
+    fn exp_tanh<L: Lanes, const INTERLEAVED: bool>(
+        l: L,
+        exp_args: [f64; 4],
+        [t0, t1, t2]: [f64; 3],
+    ) -> ([f64; 4], [f64; 3]) {
+        let (x, y) = (l.load(exp_args), l.load([t0, t1, t2, t2]));
+        let (e, t) = if INTERLEAVED {
+            let (e, t, eg) = super::exp_tanh_g(l, x, y, exp_args[0]);
+            let [_, e1, e2, e3] = l.store(e);
+            (l.load([eg, e1, e2, e3]), t)
+        } else {
+            (super::exp(l, x), super::tanh(l, y))
+        };
+        let [a, b, c, d] = l.store(t);
+        assert_eq!(c.to_bits(), d.to_bits(), "the fourth lane is a copy of the third");
+        (l.store(e), [a, b, c])
     }
 
-    /// The AVX2 path (where the machine has it) gives the bits of the baseline one.
+    /// The AVX2 path (where the machine has it) gives the bits of the baseline one, and the interleaved
+    /// `exp_tanh` those of `exp` and `tanh` apart.
     #[cfg(all(feature = "std", target_arch = "x86_64"))]
     #[test]
     fn every_instruction_set_gives_the_same_bits() {
@@ -187,12 +272,17 @@ mod tests {
         for w in xs.windows(7) {
             let (e, t) = ([w[0], w[1], w[2], w[3]], [w[4], w[5], w[6]]);
             let base = (exp(f64x4::from(e)).to_array(), tanh(f64x4::from([t[0], t[1], t[2], 0.0])).to_array());
-            let (ve, vt) = v3.vectorize(|| exp_tanh(v3, e, t));
-            let (se, st) = exp_tanh(Sse2, e, t);
-            assert_eq!(se.map(f64::to_bits), base.0.map(f64::to_bits));
-            assert_eq!(st.map(f64::to_bits), [base.1[0], base.1[1], base.1[2]].map(f64::to_bits));
-            assert_eq!(ve.map(f64::to_bits), base.0.map(f64::to_bits));
-            assert_eq!(vt.map(f64::to_bits), [base.1[0], base.1[1], base.1[2]].map(f64::to_bits));
+            let (ve, vt) = v3.vectorize(|| exp_tanh::<_, false>(v3, e, t));
+            let (vie, vit) = v3.vectorize(|| exp_tanh::<_, true>(v3, e, t));
+            let (se, st) = exp_tanh::<_, false>(Sse2, e, t);
+            let (sie, sit) = exp_tanh::<_, true>(Sse2, e, t);
+            let want_t = [base.1[0], base.1[1], base.1[2]].map(f64::to_bits);
+            for got in [se, ve, sie, vie] {
+                assert_eq!(got.map(f64::to_bits), base.0.map(f64::to_bits));
+            }
+            for got in [st, vt, sit, vit] {
+                assert_eq!(got.map(f64::to_bits), want_t);
+            }
         }
     }
 }
