@@ -8,6 +8,7 @@
 //! waypoint"); every other row is on a straight leg. Tracking errors are measured after `settle_time`.
 
 use serde::{Deserialize, Serialize};
+use wide::f64x2;
 
 use crate::error::{non_negative, positive, Result};
 use crate::guidance::path::Path;
@@ -279,6 +280,26 @@ impl<'a> Row<'a> {
             d_hat: wide(&log.d_hat, i)?,
         })
     }
+}
+
+/// Each thruster's `|c - c_1| / 6` (its term of the rpm smoothness) and `(c - 2 c_1 + c_2) / 4` (its
+/// second difference, the rpm chatter's term) from the commands of a row and the two before, two
+/// thrusters to a register: per lane the operations of the scalar forms, in their order.
+#[inline]
+fn rpm_terms(c: &[f64; 6], c1: &[f64; 6], c2: &[f64; 6]) -> ([f64; 6], [f64; 6]) {
+    let pairs = |a: &[f64; 6]| [f64x2::new([a[0], a[1]]), f64x2::new([a[2], a[3]]), f64x2::new([a[4], a[5]])];
+    let (c, c1, c2) = (pairs(c), pairs(c1), pairs(c2));
+    let (six, two, quarter) = (f64x2::splat(6.0), f64x2::splat(2.0), f64x2::splat(0.25));
+    let (mut d, mut ch) = ([0.0; 6], [0.0; 6]);
+    for (k, ((&c, &c1), &c2)) in c.iter().zip(&c1).zip(&c2).enumerate() {
+        let [d0, d1] = ((c - c1).abs() / six).to_array();
+        let [h0, h1] = (quarter * (c - two * c1 + c2)).to_array();
+        if let (Some(d), Some(ch)) = (d.get_mut(2 * k..2 * k + 2), ch.get_mut(2 * k..2 * k + 2)) {
+            d.copy_from_slice(&[d0, d1]);
+            ch.copy_from_slice(&[h0, h1]);
+        }
+    }
+    (d, ch)
 }
 
 /// `a - b` element by element.
@@ -566,14 +587,9 @@ impl MetricsStream {
             self.peak_thrust = fmax(self.peak_thrust, f.abs());
         }
         if i > 1 {
-            // Each thruster's terms side by side, then the two sums in the thrusters' order.
-            let (mut d, mut ch) = ([0.0; 6], [0.0; 6]);
-            for ((((d, ch), &c), &c1), &c2) in
-                d.iter_mut().zip(&mut ch).zip(r.rpm_cmd).zip(&self.cmd_1).zip(&self.cmd_2)
-            {
-                *d = (c - c1).abs() / 6.0;
-                *ch = 0.25 * (c - 2.0 * c1 + c2);
-            }
+            // Each thruster's terms side by side (two to a register: the same operations on each lane as
+            // on the scalars), then the two sums in the thrusters' order.
+            let (d, ch) = rpm_terms(r.rpm_cmd, &self.cmd_1, &self.cmd_2);
             for (&d, &ch) in d.iter().zip(&ch) {
                 self.drpm += d;
                 self.chatter.add(ch);
@@ -904,6 +920,27 @@ mod tests {
                 assert_same(&m, &reference(&r.log, &path, &mc));
                 assert_same_legs(&legs, &LegMetrics::from_log(&r.log, &path, &mc));
                 assert!(legs.iter().any(|l| l.samples > 0));
+            }
+        }
+    }
+
+    /// The rpm terms two to a register are the scalar forms' to the bit, for finite commands of every
+    /// size and sign, signed zeros, subnormals, infinities and NaN.
+    #[test]
+    fn the_rpm_terms_side_by_side_are_the_scalar_ones() {
+        let values = [0.0, -0.0, 1.0, -3.5, 1e-310, -1e-310, 3000.0, -2999.75, 1e308, -1e308, f64::INFINITY, f64::NAN];
+        let mut state = 1u64;
+        let mut pick = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            values[(state >> 33) as usize % values.len()]
+        };
+        for _ in 0..400 {
+            let (c, c1, c2): ([f64; 6], [f64; 6], [f64; 6]) =
+                (std::array::from_fn(|_| pick()), std::array::from_fn(|_| pick()), std::array::from_fn(|_| pick()));
+            let (d, ch) = rpm_terms(&c, &c1, &c2);
+            for j in 0..6 {
+                assert_eq!(d[j].to_bits(), ((c[j] - c1[j]).abs() / 6.0).to_bits());
+                assert_eq!(ch[j].to_bits(), (0.25 * (c[j] - 2.0 * c1[j] + c2[j])).to_bits());
             }
         }
     }
