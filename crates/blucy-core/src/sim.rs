@@ -87,7 +87,11 @@ pub struct FirstStage {
 impl FirstStage {
     /// Whether this was evaluated in the water `world` holds now.
     fn holds_for(&self, world: &ClosedLoopPlant) -> bool {
-        self.water_bits == world.water_bits()
+        // Entry by entry: as one comparison of arrays, the water's bits (just written as scalars) were
+        // stored and read back as wider vectors, a load that waits for the stores to complete.
+        let [a0, a1, a2, a3] = self.water_bits;
+        let [b0, b1, b2, b3] = world.water_bits();
+        ((a0 ^ b0) | (a1 ^ b1) | (a2 ^ b2) | (a3 ^ b3)) == 0
     }
 }
 
@@ -661,13 +665,12 @@ impl Simulation {
         // together are at most the sign bit when every value is finite (side by side, without branches).
         let products = |v: &[f64]| v.iter().fold(0u64, |bits, &v| bits | (v * 0.0).to_bits());
         let finite = (products(x) | products(self.autopilot.last_control().tau.as_slice())) & !(1u64 << 63) == 0;
-        let speed = self.x.fixed_rows::<3>(6).norm();
         let [_, _, depth, roll, pitch, ..] = *x;
         let inside = roll.to_degrees().abs() <= env.max_roll_deg
             && pitch.to_degrees().abs() <= env.max_pitch_deg
             && depth >= env.min_depth
             && depth <= env.max_depth
-            && speed <= env.max_speed;
+            && speed_within(self.x.fixed_rows::<3>(6).norm_squared(), env.max_speed);
         if finite && inside {
             None
         } else {
@@ -1109,6 +1112,17 @@ fn check_log_size(sim: &SimConfig, time_limit: f64) -> Result<()> {
     Ok(())
 }
 
+/// Whether the speed `sqrt(speed2)` (`speed2` a sum of squares) is at most `max_speed`: decided on the
+/// squares without the square root when `speed2` is below `max_speed^2` by a relative margin far beyond
+/// the round-off of both (`1e-12`: then `sqrt(speed2)` rounds below `max_speed`), by the square root
+/// otherwise (a close call, NaN, infinities, or a limit whose square overflows or is subnormal and
+/// loses its relative precision). The same answer as `speed2.sqrt() <= max_speed` for any `speed2 >= 0` or NaN.
+#[inline]
+fn speed_within(speed2: f64, max_speed: f64) -> bool {
+    let max2 = max_speed * max_speed;
+    ((f64::MIN_POSITIVE..f64::INFINITY).contains(&max2) && speed2 <= max2 * (1.0 - 1e-12)) || speed2.sqrt() <= max_speed
+}
+
 /// Runs one closed-loop simulation of `waypoints` with `vehicle` and `config` (see [`Simulation`]).
 pub fn simulate(
     waypoints: &[[f64; 3]],
@@ -1282,6 +1296,29 @@ mod tests {
                 let mut s = sim.clone();
                 s.x[k] = fine;
                 assert!(s.divergence().is_none(), "x[{k}] = {fine:e}");
+            }
+        }
+    }
+
+    /// The speed test on the squares gives the square root's answer, at the margin and beyond it, for
+    /// small, large, subnormal and non-finite speeds and limits.
+    #[test]
+    fn the_speed_test_on_squares_is_the_square_roots() {
+        // The neighbours of a finite positive value (itself otherwise).
+        let up = |x: f64| if x.is_finite() && x >= 0.0 { f64::from_bits(x.to_bits() + 1) } else { x };
+        let down = |x: f64| if x.is_finite() && x > 0.0 { f64::from_bits(x.to_bits() - 1) } else { x };
+        let limits = [5.0, 1.0, 0.1, 1e-160, 1e-170, 1e-300, 5e-324, 1e150, 1e160, f64::MAX, f64::INFINITY];
+        for &max in &limits {
+            let mut speeds = vec![0.0, 5e-324, f64::MIN_POSITIVE, 1.0, 1e300, f64::MAX, f64::INFINITY, f64::NAN];
+            for k in -40i32..=40 {
+                let near = max * (1.0 + f64::from(k) * 1e-14);
+                speeds.extend([near, up(near), down(near), up(max), down(max)]);
+            }
+            for speed in speeds {
+                let sq = speed * speed;
+                for speed2 in [sq, up(sq), down(sq)] {
+                    assert_eq!(speed_within(speed2, max), speed2.sqrt() <= max, "{speed2:e} against {max:e}");
+                }
             }
         }
     }

@@ -78,7 +78,10 @@ impl Sea {
     }
 
     /// The water's motion at `position` (NED) and time `t`, without advancing anything.
-    #[inline]
+    // Inlined where the plant step holds the flow: returned from a call, its fields were written to the
+    // stack as scalars and read back as vectors, a load that waits for the stores to complete.
+    #[allow(clippy::inline_always)]
+    #[inline(always)]
     pub fn flow(&self, t: f64, position: &Vector3<f64>) -> Flow {
         let current = self.current.velocity(position.z);
         if self.waves.is_calm() {
