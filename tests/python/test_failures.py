@@ -264,6 +264,25 @@ def test_cli_write_failure_is_one_line_and_leaves_no_half_file(tmp_path, monkeyp
     assert _leftovers(out) == []
 
 
+def test_cli_csv_failure_with_figures_is_one_line_and_the_rest_is_written(tmp_path, monkeypatch):
+    # With figures the CSV logs are written first, while matplotlib is imported: their failure is
+    # reported as the others are, once the figures and the other files are written.
+    def no_space(*_args: object) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr("blucy._core.write_csv", no_space)
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["simulate", "--case", "1", "--duration", "5", "--out", str(out)])
+    assert result.exit_code == 1, result.output
+    assert "No space left on device" in result.output
+    assert "Traceback" not in result.output
+    assert not (out / "case_1.csv").exists()
+    assert (out / "case_1.npz").stat().st_size > 0
+    assert (out / "metrics.json").stat().st_size > 0
+    assert (out / "states.png").stat().st_size > 0
+    assert _leftovers(out) == []
+
+
 def test_cli_refuses_a_non_empty_output_directory(tmp_path):
     out = tmp_path / "out"
     out.mkdir()

@@ -222,6 +222,36 @@ def _slug(label: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in label.lower()).strip("_") or "run"
 
 
+class _EarlyCsv:
+    """The CSV logs of ``results`` written into ``out_dir`` in threads, started at once.
+
+    :meth:`join` waits for them and ends the threads (the figure workers are forked after it); a
+    failure is kept for :meth:`raise_error`, which raises it where the other logs' errors are raised.
+    """
+
+    def __init__(self, out_dir: Path, results: Sequence[SimulationResult]) -> None:
+        self.files = [out_dir / f"{_slug(res.label)}.csv" for res in results]
+        self._pool = ThreadPoolExecutor(max_workers=max(1, len(self.files)))
+        pairs = zip(results, self.files, strict=True)
+        self._jobs = [self._pool.submit(res.to_csv, path) for res, path in pairs]
+        self._error: BaseException | None = None
+
+    def join(self) -> None:
+        """Wait for every CSV file and end the threads."""
+        try:
+            for job in self._jobs:
+                exc = job.exception()
+                if exc is not None and self._error is None:
+                    self._error = exc
+        finally:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def raise_error(self) -> None:
+        """Raise the first CSV file's error, if one failed."""
+        if self._error is not None:
+            raise self._error
+
+
 def _write_outputs(
     out_dir: Path,
     results: Sequence[SimulationResult],
@@ -229,11 +259,13 @@ def _write_outputs(
     vehicle: _core.Vehicle,
     plots: Sequence[tuple[str, Callable[[], Any]]],
     quiet: bool = True,
+    early: _EarlyCsv | None = None,
 ) -> list[Path]:
     """Write the logs, configurations, metrics, maps and figures of ``results`` into ``out_dir``.
 
     The figures are rendered by worker processes (:func:`blucy.figure_files.write_figures`) while this
-    process writes the logs (the CSV formatting runs without the GIL).
+    process writes the logs (the CSV formatting runs without the GIL); CSV logs that ``early`` already
+    wrote are not written again.
     """
     logs: list[Path] = []
     # The figure workers are forked first, before the progress display starts its refresh thread (their
@@ -244,7 +276,9 @@ def _write_outputs(
 
         writer = FigureWriter([(out_dir / f"{name}.png", make) for name, make in plots])
     try:
-        figures = _write_with_progress(out_dir, results, mission, vehicle, writer, logs, quiet, len(plots))
+        figures = _write_with_progress(
+            out_dir, results, mission, vehicle, writer, logs, quiet, len(plots), early
+        )
     except BaseException:
         if writer is not None:
             writer.abort()
@@ -261,8 +295,12 @@ def _write_with_progress(
     logs: list[Path],
     quiet: bool,
     n_figures: int,
+    early: _EarlyCsv | None = None,
 ) -> list[Path]:
-    """The logs (appended to ``logs``) and ``writer``'s figures, with one progress display; the figures."""
+    """The logs (appended to ``logs``) and ``writer``'s figures, with one progress display; the figures.
+
+    The CSV logs are ``early``'s if given (written before; its error, if any, raised with the others').
+    """
     # One progress step per log, per figure and for the maps: long missions take seconds in each.
     with _progress(quiet, 24) as bar:
         task = bar.add_task("writing", total=3 * len(results) + 2 + n_figures)
@@ -299,11 +337,18 @@ def _write_with_progress(
                 small.add_done_callback(lambda _job: bar.advance(task, len(results) + 2))
                 for res in results:
                     slug = _slug(res.label)
-                    for name, write in ((f"{slug}.csv", res.to_csv), (f"{slug}.npz", res.to_npz)):
+                    writes = [(f"{slug}.npz", res.to_npz)]
+                    if early is None:
+                        writes.insert(0, (f"{slug}.csv", res.to_csv))
+                    else:
+                        bar.advance(task)
+                    for name, write in writes:
                         jobs.append(pool.submit(write, out_dir / name))
                         jobs[-1].add_done_callback(lambda _job: bar.advance(task))
                 for job in [*jobs, small]:
                     job.result()
+                if early is not None:
+                    early.raise_error()
             finally:
                 pool.shutdown(wait=True, cancel_futures=True)
             configs, rest = small.result()[: len(results)], small.result()[len(results) :]
@@ -404,7 +449,6 @@ def run_and_write(
         results = _run_all(jobs, mis, veh, quiet=json_out, ctrl_c=ctrl_c)
         _note_interrupt(ctrl_c, results)
         if results:
-            figs = [] if figures is None else figures(results)
             before = {p.name for p in out_dir.iterdir()}
 
             def new_files() -> list[Path]:
@@ -412,7 +456,19 @@ def run_and_write(
                 return [p for p in out_dir.iterdir() if p.name not in before and p.name not in own]
 
             try:
-                written = _write_outputs(out_dir, results, mis, veh, figs, quiet=json_out)
+                early = None
+                if figures is not None:
+                    # The CSV logs are formatted (in Rust, without the GIL) on the other CPU while this
+                    # thread imports matplotlib and builds the figures' factories, instead of beside the
+                    # figure workers later; finished (the threads gone) before the workers are forked.
+                    early = _EarlyCsv(out_dir, results)
+                    try:
+                        figs = figures(results)
+                    finally:
+                        early.join()
+                else:
+                    figs = []
+                written = _write_outputs(out_dir, results, mis, veh, figs, quiet=json_out, early=early)
             except BaseException:
                 # What this run wrote, even if a later write failed.
                 held.record(new_files())
