@@ -87,6 +87,11 @@ impl FreeSurface {
     /// eqs 4.5-4.6 into the one with buoyancy `B (1 - f(z))` (module docs). `down` is `k = R^T e_z`.
     #[inline]
     pub fn buoyancy_loss(&self, z: f64, down: &Vector3<f64>) -> Vector6<f64> {
+        // At or below the depth where the hull's top reaches the surface, `0.5 h - z <= 0` and the
+        // fraction is a zero (either sign): the zeros below, without the division on the plant's path.
+        if z >= 0.5 * self.hull_height {
+            return Vector6::zeros();
+        }
         let lost = self.emerged_fraction(z) * self.buoyancy;
         if lost == 0.0 {
             return Vector6::zeros();
@@ -133,6 +138,34 @@ mod tests {
         assert_eq!(s.emerged_fraction(-10.0), 1.0);
         assert!((s.emerged_fraction(0.0) - 0.5).abs() < 1e-15);
         assert!((s.emerged_fraction(0.25 * h) - 0.25).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_buoyancy_loss_is_the_formulas_at_and_around_the_submerged_depth() {
+        // Below `h / 2` the loss is left out without the division; around that depth and far from it the
+        // values are the formula's, bit for bit (zeros where the fraction is a zero of either sign).
+        let s = FreeSurface::new(&VehicleParams::blucy_default());
+        let h = s.hull_height();
+        let formula = |z: f64, k: &Vector3<f64>| -> Vector6<f64> {
+            let lost = s.emerged_fraction(z) * s.buoyancy;
+            if lost == 0.0 {
+                return Vector6::zeros();
+            }
+            let f = k * lost;
+            let m = s.r_b.cross(&f);
+            Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z)
+        };
+        let half = 0.5 * h;
+        let around = [half, f64::from_bits(half.to_bits() + 1), f64::from_bits(half.to_bits() - 1)];
+        let k = Vector3::new(-0.2, 0.3, 0.93);
+        for z in
+            around.into_iter().chain([0.0, -0.0, 0.25 * h, -h, h, 50.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN])
+        {
+            let (got, want) = (s.buoyancy_loss(z, &k), formula(z, &k));
+            for i in 0..6 {
+                assert_eq!(got[i].to_bits(), want[i].to_bits(), "z = {z}, entry {i}");
+            }
+        }
     }
 
     #[test]
