@@ -15,6 +15,13 @@ use criterion::{criterion_group, criterion_main, Criterion};
 
 use common::SURVEY;
 
+/// The Python extension's allocator (blucy-py): it keeps the memory of a freed log for the next run. With
+/// glibc's allocator every run of this benchmark gave its ~15 MB of log columns back to the system and
+/// faulted them in again (about 3 400 page faults per mission, a third or more of its time), which neither
+/// `blucy.simulate` nor a plain loop of runs pays.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn mission(c: &mut Criterion) {
     let vehicle = VehicleParams::blucy_default();
     let config = RunConfig::case1();
