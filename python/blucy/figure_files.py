@@ -13,6 +13,7 @@ terminates them.
 
 from __future__ import annotations
 
+import gc
 import glob
 import multiprocessing
 import os
@@ -210,8 +211,15 @@ class FigureWriter:
             self._pool = ProcessPoolExecutor(
                 n, mp_context=multiprocessing.get_context("fork"), initializer=_ignore_sigint
             )
-            # The first submission forks every worker; each finds the jobs in its copy of _JOBS.
-            self._futures = [self._pool.submit(_render_job, i) for i in range(len(self._figures))]
+            # The first submission forks every worker; each finds the jobs in its copy of _JOBS. The
+            # objects the workers inherit are frozen out of the garbage collector first (gc.freeze), so
+            # that a worker's collections neither walk this process's whole heap nor, writing to every
+            # object's header as they do, copy it page by page; this process unfreezes them at once.
+            gc.freeze()
+            try:
+                self._futures = [self._pool.submit(_render_job, i) for i in range(len(self._figures))]
+            finally:
+                gc.unfreeze()
         except BaseException:
             self.abort()
             raise

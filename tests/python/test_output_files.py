@@ -7,6 +7,7 @@ against ``Figure.savefig``; figures rendered by worker processes against the sam
 
 from __future__ import annotations
 
+import gc
 import io
 import math
 import time
@@ -199,12 +200,15 @@ def test_figures_from_workers_are_those_drawn_here(short, tmp_path):
         [(tmp_path / f"a{i}.png", lambda m=m: m([short])) for i, m in enumerate(makers)], workers=0
     )
     done: list[Path] = []
+    frozen = gc.get_freeze_count()
     there = write_figures(
         [(tmp_path / f"b{i}.png", lambda m=m: m([short])) for i, m in enumerate(makers)],
         workers=2,
         on_done=done.append,
     )
     assert sorted(done) == sorted(there)
+    # The objects frozen for the workers' fork are unfrozen again in this process.
+    assert gc.get_freeze_count() == frozen
     for a, b in zip(here, there, strict=True):
         assert a.read_bytes() == b.read_bytes()
 
