@@ -95,6 +95,31 @@ def blucy_cli(
     return proc
 
 
+def long_run_files(tmp_path: Path) -> tuple[Path, Path]:
+    """A mission and run configuration that cannot finish before any Ctrl-C of the tests comes.
+
+    A 1000 km leg with a 2e6 s time limit (40 million plant steps: minutes on any machine; a 100 km mission
+    once took 3 s), logged every 1000th step so that writing what was simulated stays quick.
+
+    Parameters
+    ----------
+    tmp_path : pathlib.Path
+        Where the two files are written.
+
+    Returns
+    -------
+    tuple of pathlib.Path
+        ``(mission, config)``: ``long.toml`` and ``run.toml``.
+    """
+    from blucy import Mission
+
+    mission = tmp_path / "long.toml"
+    Mission([[0, 0, 0], [1_000_000, 0, 2]], name="long").save(mission)
+    config = tmp_path / "run.toml"
+    config.write_text("[sim]\nduration = 2000000.0\ndecimation = 1000\n")
+    return mission, config
+
+
 def interrupt_cli(
     *args: str, cwd: Path, after: float, timeout: float, columns: int = 300
 ) -> subprocess.CompletedProcess[str]:

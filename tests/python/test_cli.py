@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import blucy_cli, interrupt_cli
+from conftest import blucy_cli, interrupt_cli, long_run_files
 
 import blucy
 from blucy import Config, Mission, Vehicle
@@ -268,11 +268,8 @@ def test_console_script_is_installed():
 
 
 def test_ctrl_c_interrupts_a_run(tmp_path):
-    mission = tmp_path / "long.toml"
-    Mission([[0, 0, 0], [100000, 0, 2]], name="long").save(mission)
-    config = tmp_path / "run.toml"
     # Decimated log and no figures: the interrupted run's partial log is written, and it should be small.
-    config.write_text("[sim]\nduration = 200000.0\ndecimation = 100\n")
+    mission, config = long_run_files(tmp_path)
     args = ["simulate", "--mission", str(mission), "--config", str(config), "--no-plots"]
     proc = interrupt_cli(*args, cwd=tmp_path, after=3.0, timeout=30)
     assert proc.returncode == 130

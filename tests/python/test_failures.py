@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import blucy_cli, interrupt_cli
+from conftest import blucy_cli, interrupt_cli, long_run_files
 from typer.testing import CliRunner
 
 import blucy
@@ -134,11 +134,7 @@ def test_an_exception_in_the_callback_carries_the_partial_result():
 
 
 def test_cli_ctrl_c_writes_the_finished_and_the_interrupted_runs(tmp_path):
-    mission = tmp_path / "long.toml"
-    Mission([[0, 0, 0], [100000, 0, 2]], name="long").save(mission)
-    config = tmp_path / "run.toml"
-    # A long run, logged sparsely so that writing what was done stays quick.
-    config.write_text("[sim]\nduration = 200000.0\ndecimation = 100\n")
+    mission, config = long_run_files(tmp_path)
     args = ["simulate", "--mission", str(mission), "--config", str(config), "--case", "both", "--no-plots"]
     proc = interrupt_cli(*args, cwd=tmp_path, after=4.0, timeout=120)
     err = proc.stderr
@@ -151,7 +147,7 @@ def test_cli_ctrl_c_writes_the_finished_and_the_interrupted_runs(tmp_path):
     assert list(doc) == ["case_1"]
     st = doc["case_1"]["status"]
     assert st["kind"] == "interrupted"
-    assert 0.0 < st["time"] < 200000.0
+    assert 0.0 < st["time"] < 2_000_000.0
     res = SimulationResult.from_npz(out / "case_1.npz")
     assert res.status.kind == "interrupted"
     assert res.t[-1] == pytest.approx(st["time"])

@@ -9,10 +9,10 @@ import os
 
 import numpy as np
 import pytest
-from conftest import blucy_cli, interrupt_cli
+from conftest import blucy_cli, interrupt_cli, long_run_files
 
 import blucy
-from blucy import Mission, _json
+from blucy import _json
 from blucy.cli import EXIT_BAD_INPUT, EXIT_FAILSAFE, EXIT_TIME_LIMIT
 from blucy.config import config_from_toml, load_config, load_vehicle
 from blucy.errors import BlucyError, ConfigError, ParameterError
@@ -231,10 +231,7 @@ def test_a_second_run_into_a_held_directory_is_refused(tmp_path):
 def test_ctrl_c_during_start_up_is_exit_130_without_a_traceback(tmp_path, delay):
     # A long mission, so that the command is still going at either delay (the survey's Case 1 alone, logs
     # included, is over in less than a second on a quiet machine).
-    mission = tmp_path / "long.toml"
-    Mission([[0, 0, 0], [100000, 0, 2]], name="long").save(mission)
-    config = tmp_path / "run.toml"
-    config.write_text("[sim]\nduration = 200000.0\ndecimation = 100\n")
+    mission, config = long_run_files(tmp_path)
     args = ["simulate", "--mission", str(mission), "--config", str(config), "--no-plots", "--out", "o"]
     proc = interrupt_cli(*args, cwd=tmp_path, after=delay, timeout=120)
     assert proc.returncode == 130, proc.stderr
