@@ -137,9 +137,10 @@ pub(crate) fn step_on<L: Lanes>(
     SVector::from(out)
 }
 
-/// RK4's four stages from the rigid body's state `body`: each stage's derivative with its disturbance,
-/// shaft speeds' part of the thrusters' evaluation ([`ThrusterSet::shafts_on`]) and the first stage's kept attitude and thrust, at the stage's state `body + k h` with the
-/// previous stage's `k` and `h`; in still water (`STILL`, [`ClosedLoopPlant::in_still_water`]) or not.
+/// RK4's four stages from the rigid body's state `body`: each stage's derivative with its disturbance, the
+/// shaft speeds' part of the thrusters' evaluation ([`ThrusterSet::shafts_on`]) and the first stage's kept
+/// attitude and thrust, at the stage's state `body + k h` with the previous stage's `k` and `h`; in still
+/// water (`STILL`, [`ClosedLoopPlant::in_still_water`]) or not.
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
 #[inline(always)]
 fn stages_in<L: Lanes, const STILL: bool>(

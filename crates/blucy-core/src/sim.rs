@@ -11,6 +11,7 @@ use nalgebra::{SVector, Vector3, Vector6};
 
 use crate::actuators::allocation::Allocator;
 use crate::actuators::thruster::ThrusterSet;
+use crate::actuators::thruster_lanes::Shafts;
 use crate::autopilot::Autopilot;
 use crate::config::{FailureMode, RunConfig, SimConfig, ThrusterFailure};
 use crate::control::lanes::{Lanes, Sse2};
@@ -289,7 +290,7 @@ impl ClosedLoopPlant {
         l: L,
         external: &Vector6<f64>,
         x: &SVector<f64, 12>,
-        shafts: &crate::actuators::thruster_lanes::Shafts<L>,
+        shafts: &Shafts<L>,
         kept: Option<&FirstStage>,
     ) -> SVector<f64, 12> {
         let [_, _, pz, phi, theta, psi, u, v, w, p, q, r] = x.data.0[0];

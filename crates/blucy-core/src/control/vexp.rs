@@ -48,64 +48,53 @@ const X_MAX: f64 = 710.0;
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
 #[inline(always)]
 fn reduce<L: Lanes>(l: L, x: L::V) -> (L::V, L::V, L::V) {
-    let s = |c: f64| l.splat(c);
-    let (add, sub, mul) = (|a, b| l.add(a, b), |a, b| l.sub(a, b), |a, b| l.mul(a, b));
-    let x = l.min(l.max(x, s(X_MIN)), s(X_MAX));
-    let kf = sub(add(mul(x, s(LOG2E)), s(SHIFT)), s(SHIFT));
-    let hi = sub(x, mul(kf, s(LN2_HI)));
-    let lo = mul(kf, s(LN2_LO));
-    let r = sub(hi, lo);
-    let t = mul(r, r);
-    let p = add(s(P1), mul(t, add(s(P2), mul(t, add(s(P3), mul(t, add(s(P4), mul(t, s(P5)))))))));
-    let c = sub(r, mul(t, p));
-    // exp(r) - 1 = r + r c / (2 - c), with r = hi - lo (fdlibm's `1 - ((lo - r c / (2 - c)) - hi)` less the 1).
-    let em = sub(hi, sub(lo, l.div(mul(r, c), sub(s(2.0), c))));
-    let k1 = sub(add(mul(kf, s(0.5)), s(SHIFT)), s(SHIFT));
-    let k2 = sub(kf, k1);
-    let pow2 = |k| l.shl52(add(k, s(BIAS)));
-    (em, pow2(k1), pow2(k2))
+    let [out] = reduce_n(l, [x]);
+    out
 }
 
-/// [`reduce`] of two vectors, every step taken on both before the next, so that the two dependency
-/// chains are side by side in the instruction stream and overlap (the same operations on each: the same
-/// bits as two calls).
+/// `f(a[i], b[i])` for each `i`.
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
 #[inline(always)]
-fn reduce2<L: Lanes>(l: L, x: [L::V; 2]) -> [(L::V, L::V, L::V); 2] {
+fn zip_with<V: Copy, const N: usize>(a: [V; N], b: [V; N], f: impl Fn(V, V) -> V) -> [V; N] {
+    let mut out = a;
+    for (o, b) in out.iter_mut().zip(b) {
+        *o = f(*o, b);
+    }
+    out
+}
+
+/// [`reduce`] of `N` vectors, every step taken on each before the next, so that their dependency chains
+/// are side by side in the instruction stream and overlap (the same operations on each: the same bits as
+/// `N` separate reductions).
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+fn reduce_n<L: Lanes, const N: usize>(l: L, x: [L::V; N]) -> [(L::V, L::V, L::V); N] {
     let s = |c: f64| l.splat(c);
     let (add, sub, mul) = (|a, b| l.add(a, b), |a, b| l.sub(a, b), |a, b| l.mul(a, b));
     let x = x.map(|x| l.min(l.max(x, s(X_MIN)), s(X_MAX)));
     let kf = x.map(|x| sub(add(mul(x, s(LOG2E)), s(SHIFT)), s(SHIFT)));
-    let [x0, x1] = x;
-    let [kf0, kf1] = kf;
-    let hi = [sub(x0, mul(kf0, s(LN2_HI))), sub(x1, mul(kf1, s(LN2_HI)))];
+    let hi = zip_with(x, kf, |x, k| sub(x, mul(k, s(LN2_HI))));
     let lo = kf.map(|k| mul(k, s(LN2_LO)));
-    let [hi0, hi1] = hi;
-    let [lo0, lo1] = lo;
-    let r = [sub(hi0, lo0), sub(hi1, lo1)];
+    let r = zip_with(hi, lo, sub);
     let t = r.map(|r| mul(r, r));
-    let horner = |t: [L::V; 2], c: f64, p: [L::V; 2]| {
-        let ([t0, t1], [p0, p1]) = (t, p);
-        [mul(t0, add(s(c), p0)), mul(t1, add(s(c), p1))]
-    };
-    let p = t.map(|t| mul(t, s(P5)));
-    let p = horner(t, P4, p);
-    let p = horner(t, P3, p);
-    let p = horner(t, P2, p);
-    let [p0, p1] = p.map(|p| add(s(P1), p));
-    let ([r0, r1], [t0, t1]) = (r, t);
-    let c = [sub(r0, mul(t0, p0)), sub(r1, mul(t1, p1))];
-    let [c0, c1] = c;
-    let q = [l.div(mul(r0, c0), sub(s(2.0), c0)), l.div(mul(r1, c1), sub(s(2.0), c1))];
-    let [q0, q1] = q;
-    let em = [sub(hi0, sub(lo0, q0)), sub(hi1, sub(lo1, q1))];
+    // P1 + t (P2 + t (P3 + t (P4 + t P5))), by Horner.
+    let mut p = t.map(|t| mul(t, s(P5)));
+    for coef in [P4, P3, P2] {
+        p = zip_with(t, p, |t, p| mul(t, add(s(coef), p)));
+    }
+    let p = p.map(|p| add(s(P1), p));
+    let c = zip_with(r, zip_with(t, p, mul), sub);
+    // exp(r) - 1 = r + r c / (2 - c), with r = hi - lo (fdlibm's `1 - ((lo - r c / (2 - c)) - hi)` less the 1).
+    let q = zip_with(zip_with(r, c, mul), c.map(|c| sub(s(2.0), c)), |a, b| l.div(a, b));
+    let em = zip_with(hi, zip_with(lo, q, sub), sub);
     let k1 = kf.map(|k| sub(add(mul(k, s(0.5)), s(SHIFT)), s(SHIFT)));
-    let [k10, k11] = k1;
-    let k2 = [sub(kf0, k10), sub(kf1, k11)];
+    let k2 = zip_with(kf, k1, sub);
     let pow2 = |k| l.shl52(add(k, s(BIAS)));
-    let [em0, em1] = em;
-    let [k20, k21] = k2;
-    [(em0, pow2(k10), pow2(k20)), (em1, pow2(k11), pow2(k21))]
+    let mut out = [(s(0.0), s(0.0), s(0.0)); N];
+    for (o, ((&em, &k1), &k2)) in out.iter_mut().zip(em.iter().zip(&k1).zip(&k2)) {
+        *o = (em, pow2(k1), pow2(k2));
+    }
+    out
 }
 
 /// `exp(x)` from [`reduce`]'s parts.
@@ -146,14 +135,14 @@ pub(crate) fn tanh<L: Lanes>(l: L, y: L::V) -> L::V {
 
 /// `(exp(x), tanh(y), exp(g))`: `exp` in every lane of `x`, `tanh` in the first three lanes of `y` (the
 /// fourth a copy of the third) and `exp(g)` evaluated in `tanh`'s fourth lane, the two vectors' steps
-/// interleaved ([`reduce2`]) so that their latencies overlap: the same bits as [`exp`] and [`tanh`]
+/// interleaved ([`reduce_n`]) so that their latencies overlap: the same bits as [`exp`] and [`tanh`]
 /// (tested).
 #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
 #[inline(always)]
 pub(crate) fn exp_tanh_g<L: Lanes>(l: L, x: L::V, y: L::V, g: f64) -> (L::V, L::V, f64) {
     let [a, b, c, _] = l.store(l.mul(l.splat(-2.0), l.abs(y)));
     let xt = l.load([a, b, c, g]);
-    let [re, rt] = reduce2(l, [x, xt]);
+    let [re, rt] = reduce_n(l, [x, xt]);
     let [.., eg] = l.store(exp_of(l, xt, rt));
     let [t0, t1, t2, _] = l.store(tanh_of(l, y, xt, rt));
     (exp_of(l, x, re), l.load([t0, t1, t2, t2]), eg)
