@@ -4,8 +4,6 @@
 //! 35 ms on a 1440 x 960 figure at zlib level 1, most of it choosing its row filters; this takes about
 //! 7 ms, and the files are about a fifth larger.
 
-use std::borrow::Cow;
-
 use numpy::{PyReadonlyArray3, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
@@ -72,7 +70,7 @@ fn encode(pixels: &[u8], w: u32, h: u32, ppm: u32, software: &str) -> Result<Vec
         encoder.set_pixel_dims(Some(png::PixelDimensions { xppu: ppm, yppu: ppm, unit: png::Unit::Meter }));
         encoder.add_text_chunk("Software".to_owned(), software.to_owned())?;
         let mut writer = encoder.write_header()?;
-        writer.write_image_data(&Cow::Borrowed(pixels))?;
+        writer.write_image_data(pixels)?;
         writer.finish()?;
     }
     Ok(out)

@@ -230,10 +230,8 @@ class _EarlyCsv:
     """
 
     def __init__(self, out_dir: Path, results: Sequence[SimulationResult]) -> None:
-        self.files = [out_dir / f"{_slug(res.label)}.csv" for res in results]
-        self._pool = ThreadPoolExecutor(max_workers=max(1, len(self.files)))
-        pairs = zip(results, self.files, strict=True)
-        self._jobs = [self._pool.submit(res.to_csv, path) for res, path in pairs]
+        self._pool = ThreadPoolExecutor(max_workers=max(1, len(results)))
+        self._jobs = [self._pool.submit(res.to_csv, out_dir / f"{_slug(res.label)}.csv") for res in results]
         self._error: BaseException | None = None
 
     def join(self) -> None:
