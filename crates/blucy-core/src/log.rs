@@ -1,16 +1,31 @@
 //! The run log: a struct-of-arrays record of every logged quantity, one flat row-major `Vec<f64>` per
 //! column. The simulator reserves room for the rows of the mission's own time limit (address space only: a
 //! page is touched when its rows are written), so a run that ends within it never moves a column; a longer
-//! explicit time limit is not reserved, the columns grow by amortised doubling beyond it.
+//! explicit time limit is not reserved, the columns grow by amortised doubling beyond it. The columns a run
+//! knows in advance (zeros for a quantity it does not have, the navigation's when it flies on the truth)
+//! are not stored at all: a Case 1 log is 9.4 MB instead of 14.5 MB.
+
+use std::borrow::Cow;
 
 macro_rules! log_struct {
     ($( $(#[$doc:meta])* $name:ident : $width:expr ),* $(,)?) => {
         /// Struct-of-arrays log of a run: each column is a flat, row-major `Vec<f64>` of `n * width`
         /// values (see [`Log::columns`] for the names and widths).
+        ///
+        /// A column the run knows in advance is not stored: one that holds `+0.0` in every row
+        /// ([`Log::zeros`]: the tether's columns without a tether, the current's in still water, ...), and
+        /// the navigation filter's `eta_nav` and `nu_nav` when they are the truth's `eta` and `nu` in every
+        /// row ([`Log::nav_is_truth`]: a run on the true state). Such a column's `Vec` is empty;
+        /// [`Log::column`], [`Log::into_columns`], [`Log::store_all`] and [`Log::padded`] give its values.
         #[derive(Clone, Debug, Default, PartialEq)]
         pub struct Log {
             /// Number of rows.
             pub n: usize,
+            /// The columns that hold `+0.0` in every row and are not stored (their `Vec` empty).
+            pub zeros: LogColumnSet,
+            /// Whether `eta_nav` and `nu_nav` are `eta` and `nu` in every row and not stored (their `Vec`
+            /// empty).
+            pub nav_is_truth: bool,
             $( $(#[$doc])* pub $name: Vec<f64>, )*
         }
 
@@ -23,47 +38,98 @@ macro_rules! log_struct {
                 Self::COLUMNS
             }
 
-            /// An empty log with room for `rows` rows.
+            /// An empty log with room for `rows` rows, every column stored.
             pub fn with_capacity(rows: usize) -> Self {
-                Self { n: 0, $( $name: Vec::with_capacity(rows * $width), )* }
+                Self::with_unstored(rows, LogColumnSet::default(), false)
             }
 
-            /// Whether every column holds its `n * width` values (a log built by the simulator does).
+            /// An empty log with room for `rows` rows of the columns it stores: not those of `zeros`
+            /// ([`Log::zeros`]), nor the navigation columns if `nav_is_truth` ([`Log::nav_is_truth`]).
+            pub fn with_unstored(rows: usize, zeros: LogColumnSet, nav_is_truth: bool) -> Self {
+                let mut log = Self { n: 0, zeros, nav_is_truth, ..Self::default() };
+                let unstored = log.unstored();
+                $( if !unstored.$name {
+                    log.$name = Vec::with_capacity(rows * $width);
+                } )*
+                log
+            }
+
+            /// The columns this log does not store: [`Log::zeros`], and `eta_nav` and `nu_nav` if
+            /// [`Log::nav_is_truth`].
+            pub fn unstored(&self) -> LogColumnSet {
+                let mut set = self.zeros;
+                set.eta_nav |= self.nav_is_truth;
+                set.nu_nav |= self.nav_is_truth;
+                set
+            }
+
+            /// Whether every stored column holds its `n * width` values and every column not stored is empty
+            /// (a log built by the simulator does).
             pub fn is_complete(&self) -> bool {
-                true $( && self.$name.len() == self.n * $width )*
+                let unstored = self.unstored();
+                true $( && self.$name.len() == if unstored.$name { 0 } else { self.n * $width } )*
             }
 
-            /// A copy with every column at its `n * width` values: cut where it is longer, padded with NaN
-            /// where it is shorter (for reading a hand-made, inconsistent log without panicking).
+            /// Stores every column: those of [`Log::zeros`] as `n * width` zeros, the navigation columns of
+            /// a log whose [`Log::nav_is_truth`] as copies of `eta` and `nu`.
+            pub fn store_all(&mut self) {
+                $( if self.zeros.$name {
+                    self.$name = vec![0.0; self.n * $width];
+                } )*
+                self.zeros = LogColumnSet::default();
+                if self.nav_is_truth {
+                    self.eta_nav = self.eta.clone();
+                    self.nu_nav = self.nu.clone();
+                    self.nav_is_truth = false;
+                }
+            }
+
+            /// A copy with every column stored ([`Log::store_all`]) at its `n * width` values: cut where it
+            /// is longer, padded with NaN where it is shorter (for reading a hand-made, inconsistent log
+            /// without panicking).
             #[must_use]
             pub fn padded(&self) -> Self {
+                let mut full = self.clone();
+                full.store_all();
                 let pad = |c: &[f64], len: usize| {
                     let mut v: Vec<f64> = c.iter().copied().take(len).collect();
                     v.resize(len, f64::NAN);
                     v
                 };
-                Self { n: self.n, $( $name: pad(&self.$name, self.n * $width), )* }
+                Self {
+                    n: full.n,
+                    zeros: LogColumnSet::default(),
+                    nav_is_truth: false,
+                    $( $name: pad(&full.$name, full.n * $width), )*
+                }
             }
 
-            /// The column `name` as a flat slice, if it exists.
-            pub fn column(&self, name: &str) -> Option<&[f64]> {
+            /// The values of the column `name` as a flat slice, if it exists (built for a column not
+            /// stored, borrowed otherwise).
+            pub fn column(&self, name: &str) -> Option<Cow<'_, [f64]>> {
                 match name {
-                    $( stringify!($name) => Some(&self.$name), )*
+                    "eta_nav" if self.nav_is_truth => Some(Cow::Borrowed(&self.eta)),
+                    "nu_nav" if self.nav_is_truth => Some(Cow::Borrowed(&self.nu)),
+                    $( stringify!($name) => Some(if self.zeros.$name {
+                        Cow::Owned(vec![0.0; self.n * $width])
+                    } else {
+                        Cow::Borrowed(&self.$name)
+                    }), )*
                     _ => None,
                 }
             }
 
-            /// Moves every column out, as `(name, width, data)`.
-            pub fn into_columns(self) -> Vec<(&'static str, usize, Vec<f64>)> {
+            /// Moves every column out, as `(name, width, data)`, every one stored first
+            /// ([`Log::store_all`]).
+            pub fn into_columns(mut self) -> Vec<(&'static str, usize, Vec<f64>)> {
+                self.store_all();
                 vec![$( (stringify!($name), $width, self.$name) ),*]
             }
         }
 
-        /// The columns of a [`LogBlock`] that hold `+0.0` in every row (a quantity the run does not have: no
-        /// tether, no disturbance, still water): their rows are not gathered, the block's rows of them stay
-        /// `+0.0` and are appended as they are ([`LogBlock::set_zeros`]).
+        /// One flag for each column of a [`Log`] (a set of its columns).
         #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-        pub struct LogZeros {
+        pub struct LogColumnSet {
             $( $(#[$doc])* pub $name: bool, )*
         }
 
@@ -74,8 +140,8 @@ macro_rules! log_struct {
         pub struct LogBlock {
             /// Rows gathered, at most [`LogBlock::ROWS`].
             n: usize,
-            /// The columns whose rows stay `+0.0` and are not gathered (none unless set).
-            zeros: LogZeros,
+            /// The columns neither gathered nor appended (none unless set).
+            skip: LogColumnSet,
             $( $(#[$doc])* pub $name: [[f64; $width]; LOG_BLOCK_ROWS], )*
         }
 
@@ -85,7 +151,7 @@ macro_rules! log_struct {
 
             /// An empty block, on the heap (it holds `ROWS` rows of every column).
             pub fn boxed() -> Box<Self> {
-                Box::new(Self { n: 0, zeros: LogZeros::default(), $( $name: [[0.0; $width]; LOG_BLOCK_ROWS], )* })
+                Box::new(Self { n: 0, skip: LogColumnSet::default(), $( $name: [[0.0; $width]; LOG_BLOCK_ROWS], )* })
             }
 
             /// The index of a new row to fill in every column (the block's rows are appended to `log` first
@@ -101,25 +167,23 @@ macro_rules! log_struct {
                 k
             }
 
-            /// The columns whose rows are not gathered ([`LogBlock::set_zeros`]).
+            /// The columns that are neither gathered nor appended ([`LogBlock::set_skip`]).
             #[inline]
-            pub fn zeros(&self) -> LogZeros {
-                self.zeros
+            pub fn skip(&self) -> LogColumnSet {
+                self.skip
             }
 
-            /// Marks the columns of `zeros` as holding `+0.0` in every row: their rows in the block are set
-            /// to `+0.0` and stay so (whoever fills the rows leaves them alone), and are appended as such.
-            pub fn set_zeros(&mut self, zeros: LogZeros) {
-                $( if zeros.$name {
-                    self.$name = [[0.0; $width]; LOG_BLOCK_ROWS];
-                } )*
-                self.zeros = zeros;
+            /// Marks the columns of `skip` as not gathered (whoever fills the rows leaves them alone) and not
+            /// appended: those a log does not store ([`Log::unstored`]).
+            pub fn set_skip(&mut self, skip: LogColumnSet) {
+                self.skip = skip;
             }
 
-            /// Appends the rows gathered to `log`, in order, and empties the block.
+            /// Appends the rows gathered to `log`, in order, and empties the block (the columns of
+            /// [`LogBlock::skip`] left out).
             pub fn append_to(&mut self, log: &mut Log) {
                 let n = self.n.min(LOG_BLOCK_ROWS);
-                $( if let Some(rows) = self.$name.get(..n) {
+                $( if let (false, Some(rows)) = (self.skip.$name, self.$name.get(..n)) {
                     log.$name.extend_from_slice(rows.as_flattened());
                 } )*
                 log.n += n;

@@ -259,6 +259,8 @@ impl<'a> Row<'a> {
         fn wide<const W: usize>(c: &[f64], i: usize) -> Option<&[f64; W]> {
             c.get(W * i..W * i + W)?.try_into().ok()
         }
+        // The navigation's columns are the truth's when the log does not store them.
+        let (eta_nav, nu_nav) = if log.nav_is_truth { (&log.eta, &log.nu) } else { (&log.eta_nav, &log.nu_nav) };
         Some(Self {
             t: *log.t.get(i)?,
             s: *log.s.get(i)?,
@@ -271,8 +273,8 @@ impl<'a> Row<'a> {
             w_norm: *log.w_norm.get(i)?,
             eta: wide(&log.eta, i)?,
             nu: wide(&log.nu, i)?,
-            eta_nav: wide(&log.eta_nav, i)?,
-            nu_nav: wide(&log.nu_nav, i)?,
+            eta_nav: wide(eta_nav, i)?,
+            nu_nav: wide(nu_nav, i)?,
             rpm: wide(&log.rpm, i)?,
             thrust: wide(&log.thrust, i)?,
             rpm_cmd: wide(&log.rpm_cmd, i)?,
@@ -710,6 +712,9 @@ mod tests {
     /// The metrics as they were evaluated before the one-pass form: every value read by index with NaN
     /// for a missing one, every distance evaluated.
     fn reference<W: AsRef<[[f64; 3]]>>(log: &Log, path: &Path<W>, config: &MetricsConfig) -> Metrics {
+        let mut full = log.clone();
+        full.store_all();
+        let log = &full;
         let n = log.n;
         let mut m = Metrics::nan();
         m.path_length = path.total_length();

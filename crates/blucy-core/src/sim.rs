@@ -23,7 +23,7 @@ use crate::guidance::path::Path;
 use crate::integrate::System;
 use crate::lag_step;
 use crate::leg_metrics::LegMetrics;
-use crate::log::{Log, LogBlock, LogZeros};
+use crate::log::{Log, LogBlock, LogColumnSet};
 use crate::metrics::{Metrics, MetricsStream, Row};
 use crate::model::design::DesignModel;
 use crate::model::kinematics::{eta_dot_rotated as kinematics_eta_dot_rotated, ned_to_body, rotation, EulerTrig};
@@ -763,8 +763,8 @@ impl Simulation {
             x_r: &x_r,
             d_hat: &d_hat,
         });
-        // The columns of the run's zeros stay +0 in the block (`LogBlock::set_zeros`).
-        let z = block.zeros();
+        // The columns the log does not store are not gathered (`LogBlock::set_skip`).
+        let z = block.skip();
         let k = block.next_row(log);
         let Some(b) = block.row_mut(k) else {
             return; // unreachable: `next_row` is within the block
@@ -801,8 +801,10 @@ impl Simulation {
         *b.thruster_ok = self.autopilot.monitor().healthy().map(flag);
         *b.failsafe = [flag(self.autopilot.failsafe_since().is_some())];
         *b.emerged = [self.world.surface.emerged_fraction(self.world.depth_below_surface(depth))];
-        *b.eta_nav = eta_nav;
-        *b.nu_nav = nu_nav;
+        if !(z.eta_nav && z.nu_nav) {
+            *b.eta_nav = eta_nav;
+            *b.nu_nav = nu_nav;
+        }
         if !z.current {
             *b.current = v3(&self.flow.current);
         }
@@ -816,12 +818,12 @@ impl Simulation {
         }
     }
 
-    /// The log columns that hold `+0.0` in every row of this run, whose rows [`Simulation::record`] need
-    /// not gather ([`LogBlock::set_zeros`]): the tether's without a tether (its wrench zero), the disturbance's
-    /// without a disturbance or tether, the current's in water without a current (no Gauss–Markov part, a
-    /// zero constant), the waves' velocity in calm water. Each holds for the whole run: nothing the run
-    /// does changes the tether, the disturbance, the current's model or the waves.
-    fn zero_columns(&self) -> LogZeros {
+    /// The log columns that hold `+0.0` in every row of this run, which its log need not store
+    /// ([`Log::zeros`]) nor [`Simulation::record`] gather: the tether's without a tether (its wrench zero),
+    /// the disturbance's without a disturbance or tether, the current's in water without a current (no
+    /// Gauss–Markov part, a zero constant), the waves' velocity in calm water. Each holds for the whole run:
+    /// nothing the run does changes the tether, the disturbance, the current's model or the waves.
+    fn zero_columns(&self) -> LogColumnSet {
         let zero = |v: &[f64]| v.iter().all(|x| x.to_bits() == 0);
         let tether = &self.world.tether_tau;
         let no_tether = self.tether.is_none()
@@ -832,7 +834,7 @@ impl Simulation {
             && zero(self.sea.current().velocity(0.0).as_slice())
             && zero(self.flow.current.as_slice());
         let calm = self.sea.waves().is_calm() && zero(self.flow.wave_velocity.as_slice());
-        LogZeros {
+        LogColumnSet {
             tau_dist: no_disturbance,
             d_true: no_disturbance,
             current: no_current,
@@ -840,7 +842,7 @@ impl Simulation {
             tether_force: no_tether,
             tether_tau: no_tether,
             d_tether: no_tether,
-            ..LogZeros::default()
+            ..LogColumnSet::default()
         }
     }
 
@@ -853,10 +855,11 @@ impl Simulation {
         self.run_logging(progress, true)
     }
 
-    /// [`Simulation::run`], the run's zero columns left at `+0.0` in the log's block without gathering
-    /// their rows when `zero_columns` ([`Simulation::zero_columns`]), gathered row by row as the others
-    /// otherwise (the same log).
-    fn run_logging(mut self, progress: &mut dyn FnMut(f64) -> bool, zero_columns: bool) -> SimResult {
+    /// [`Simulation::run`]; with `unstored`, the columns the run knows in advance are neither gathered nor
+    /// stored (its zero columns, [`Simulation::zero_columns`], and the navigation's when it flies on the
+    /// true state, [`Log::nav_is_truth`]), gathered row by row and stored as the others otherwise (the same
+    /// values).
+    fn run_logging(mut self, progress: &mut dyn FnMut(f64) -> bool, unstored: bool) -> SimResult {
         const CHUNK: usize = 2000;
         let sim = self.config.sim.clone();
         let n_max = (self.time_limit / sim.dt).ceil() as usize;
@@ -869,13 +872,14 @@ impl Simulation {
         // `sim.duration` is not reserved, the log grows by doubling beyond the mission's own limit.
         let reserve_time =
             self.time_limit.min(SimConfig::auto_duration(self.autopilot.guidance.path(), &self.config.guidance));
-        let mut log = Log::with_capacity(
-            ((reserve_time / sim.dt).ceil() as usize / sim.decimation + 2).min(n_max / sim.decimation + 2),
-        );
+        let rows = ((reserve_time / sim.dt).ceil() as usize / sim.decimation + 2).min(n_max / sim.decimation + 2);
+        let mut log = if unstored {
+            Log::with_unstored(rows, self.zero_columns(), self.navigation.is_none())
+        } else {
+            Log::with_capacity(rows)
+        };
         let mut block = LogBlock::boxed();
-        if zero_columns {
-            block.set_zeros(self.zero_columns());
-        }
+        block.set_skip(log.unstored());
         let mut metrics = MetricsStream::new(self.autopilot.guidance.path(), &self.config.metrics);
         let mut g = self.control_update();
         self.record(&mut log, &mut block, &mut metrics, &g);
@@ -1241,10 +1245,12 @@ mod tests {
         }
     }
 
-    /// The run's zero columns left at +0 in the block give the log gathered row by row, byte for byte, in
-    /// runs with and without a tether, a disturbance, a current and waves.
+    /// The columns a run does not store (its zero columns, the navigation's on the true state) give the
+    /// log gathered and stored row by row, byte for byte, in runs with and without a tether, a
+    /// disturbance, a current, waves and the navigation filter; the columns left out are empty and the
+    /// others hold every row.
     #[test]
-    fn the_zero_columns_left_in_the_block_give_the_same_log() {
+    fn the_columns_a_run_does_not_store_give_the_same_log() {
         let bits = |log: Log| -> Vec<(&'static str, Vec<u64>)> {
             log.into_columns().into_iter().map(|(name, _, c)| (name, c.iter().map(|v| v.to_bits()).collect())).collect()
         };
@@ -1255,14 +1261,14 @@ mod tests {
         let mut decimated = RunConfig::case1();
         decimated.sim.decimation = 3;
         let configs = [
-            (RunConfig::case1(), 7),
-            (RunConfig::case2(), 5),
-            (RunConfig::case3(), 5),
-            (tethered, 2),
-            (steady, 6),
-            (decimated, 7),
+            (RunConfig::case1(), 7, true),
+            (RunConfig::case2(), 5, true),
+            (RunConfig::case3(), 5, false),
+            (tethered, 2, true),
+            (steady, 6, true),
+            (decimated, 7, true),
         ];
-        for (mut config, zeros) in configs {
+        for (mut config, zeros, on_truth) in configs {
             config.sim.duration = Some(30.0);
             let sim = Simulation::new(&PAPER_SURVEY, &VehicleParams::blucy_default(), &config).unwrap();
             let z = sim.zero_columns();
@@ -1273,7 +1279,16 @@ mod tests {
             assert_eq!(count, zeros, "{z:?}");
             let filled = sim.clone().run_logging(&mut |_| true, true);
             let gathered = sim.run_logging(&mut |_| true, false);
-            assert!(filled.log.n > LogBlock::ROWS && filled.log.is_complete());
+            let log = &filled.log;
+            assert!(log.n > LogBlock::ROWS && log.is_complete() && gathered.log.is_complete());
+            assert_eq!((log.zeros, log.nav_is_truth), (z, on_truth));
+            assert_eq!(gathered.log.unstored(), LogColumnSet::default());
+            for (name, width) in Log::columns() {
+                assert_eq!(log.column(name).map(|c| c.len()), Some(log.n * width), "{name}");
+            }
+            assert_eq!(log.eta_nav.is_empty(), on_truth);
+            assert_eq!(log.tau_dist.is_empty(), z.tau_dist);
+            assert_eq!(log.current.is_empty(), z.current);
             assert_eq!(filled.log.n, gathered.log.n);
             assert!(bits(filled.log) == bits(gathered.log));
         }

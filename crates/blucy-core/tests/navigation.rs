@@ -464,8 +464,9 @@ fn the_closed_loop_flies_the_survey_on_its_estimate() {
     assert_ne!(res.log.eta_nav, res.log.eta);
     // The same run with ideal navigation: the estimate is the truth, the navigation errors are zero.
     let ideal = blucy_core::sim::simulate(&PAPER_SURVEY, &vehicle, &RunConfig::case1(), &mut |_| true).expect("valid");
-    assert_eq!(ideal.log.eta_nav, ideal.log.eta);
-    assert_eq!(ideal.log.nu_nav, ideal.log.nu);
+    assert!(ideal.log.nav_is_truth && ideal.log.eta_nav.is_empty() && !res.log.nav_is_truth);
+    assert_eq!(ideal.log.column("eta_nav"), ideal.log.column("eta"));
+    assert_eq!(ideal.log.column("nu_nav"), ideal.log.column("nu"));
     assert_eq!(ideal.metrics.nav_position_rms, 0.0);
     assert!(ideal.metrics.rpm_chatter < m.rpm_chatter, "noise must show in the commands");
 }

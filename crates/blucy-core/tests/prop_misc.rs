@@ -138,9 +138,9 @@ fn run_config() -> impl Strategy<Value = RunConfig> {
 fn assert_logs_identical(a: &Log, b: &Log) {
     assert_eq!(a.n, b.n, "row counts differ");
     for &(name, _) in Log::columns() {
-        let (x, y) = (a.column(name).unwrap_or(&[]), b.column(name).unwrap_or(&[]));
+        let (x, y) = (a.column(name).unwrap_or_default(), b.column(name).unwrap_or_default());
         assert_eq!(x.len(), y.len(), "column {name}: lengths differ");
-        if let Some(k) = x.iter().zip(y).position(|(p, q)| p.to_bits() != q.to_bits()) {
+        if let Some(k) = x.iter().zip(y.iter()).position(|(p, q)| p.to_bits() != q.to_bits()) {
             panic!("column {name} differs first at element {k}: {} vs {}", x[k], y[k]);
         }
     }

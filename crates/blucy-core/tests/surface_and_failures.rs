@@ -30,7 +30,7 @@ fn with_failures(mut cfg: RunConfig, failures: Vec<ThrusterFailure>) -> RunConfi
     cfg
 }
 
-fn column<'a>(r: &'a SimResult, name: &str) -> &'a [f64] {
+fn column<'a>(r: &'a SimResult, name: &str) -> std::borrow::Cow<'a, [f64]> {
     r.log.column(name).expect("column exists")
 }
 
@@ -153,9 +153,9 @@ fn one_surge_thruster_dead_is_detected_and_the_mission_completes_with_the_latera
         let rpm = column(&r, "rpm");
         let t = column(&r, "t");
         let lateral_after =
-            rpm.chunks(6).zip(t).filter(|(_, &t)| t > detected + 5.0).map(|(r, _)| r[4].abs()).fold(0.0, f64::max);
+            rpm.chunks(6).zip(t.iter()).filter(|(_, &t)| t > detected + 5.0).map(|(r, _)| r[4].abs()).fold(0.0, f64::max);
         let lateral_before =
-            rpm.chunks(6).zip(t).filter(|(_, &t)| t < 100.0).map(|(r, _)| r[4].abs()).fold(0.0, f64::max);
+            rpm.chunks(6).zip(t.iter()).filter(|(_, &t)| t < 100.0).map(|(r, _)| r[4].abs()).fold(0.0, f64::max);
         assert_eq!(lateral_before, 0.0);
         assert!(lateral_after > 100.0, "lateral thruster unused after the failure: {lateral_after} rpm");
         assert!(r.metrics.xte_rms_straight < 1.0, "xte {}", r.metrics.xte_rms_straight);
@@ -175,7 +175,7 @@ fn losing_heave_or_surge_engages_the_fail_safe_and_the_vehicle_surfaces() {
         // After the fail-safe every command is zero.
         let cmd = column(&r, "rpm_cmd");
         let fs = column(&r, "failsafe");
-        assert!(cmd.chunks(6).zip(fs).filter(|(_, &f)| f == 1.0).all(|(c, _)| c.iter().all(|&v| v == 0.0)));
+        assert!(cmd.chunks(6).zip(fs.iter()).filter(|(_, &f)| f == 1.0).all(|(c, _)| c.iter().all(|&v| v == 0.0)));
         assert!(last_depth(&r) < 0.5 * VehicleParams::blucy_default().hull_height);
     }
 }

@@ -56,9 +56,11 @@ fn the_tether_wrench_is_the_plants_external_force() {
     assert!((last.t - res.status.time).abs() < 1e-9);
     assert_eq!(first.nodes.len(), params.segments + 1);
     assert_eq!(first.nodes[0], [0.0, 0.0, 0.0]);
-    // Without a tether nothing of it is logged.
+    // Without a tether nothing of it is logged: its columns are zeros, not stored.
     let free = run(&RunConfig::case1());
-    assert!(free.log.tether_tau.iter().all(|&x| x == 0.0) && free.tether_shapes.is_empty());
+    assert!(free.log.zeros.tether_tau && free.log.tether_tau.is_empty() && free.tether_shapes.is_empty());
+    let tau = free.log.column("tether_tau").expect("logged column");
+    assert!(tau.len() == 6 * free.log.n && tau.iter().all(|&x| x.to_bits() == 0));
 }
 
 #[test]
