@@ -90,9 +90,11 @@ def simulate(
     config: Config,
     progress: Callable[[float], bool | None] | None = None,
 ) -> dict[str, Any]:
-    """Run one closed loop in Rust (GIL released); returns {"columns", "status", "metrics", "legs"}.
+    """Run one closed loop in Rust (GIL released): {"columns", "unstored", "status", "metrics", "legs"}.
 
-    With a tether also "tether_shapes": {"t": (k,), "nodes": (k, segments + 1, 3)}, NED m.
+    ``"unstored"`` describes the log columns the run did not store, by name: ``("zeros", width)`` for a
+    column of zeros, ``("copy", source)`` for a copy of another column (``eta_nav`` of ``eta`` on the true
+    state). With a tether also "tether_shapes": {"t": (k,), "nodes": (k, segments + 1, 3)}, NED m.
     """
 
 def metric_schema() -> list[tuple[str, str, str]]:

@@ -23,6 +23,7 @@ import numpy.typing as npt
 
 from blucy import _json
 from blucy._io import atomic_path
+from blucy.log_columns import LogColumns
 from blucy.schema import COLUMN_WIDTHS, METRICS, SIGNALS, column_names, header
 
 if TYPE_CHECKING:
@@ -74,7 +75,8 @@ class SimulationResult:
     Parameters
     ----------
     columns : mapping of str to numpy.ndarray
-        The log columns (``t`` of shape (n,), ``eta`` of shape (n, 6), ...).
+        The log columns (``t`` of shape (n,), ``eta`` of shape (n, 6), ...); a :class:`LogColumns` is kept
+        as it is (the columns a run did not store made when they are first read).
     status : Status
         How the run ended.
     metrics : mapping of str to float
@@ -111,7 +113,7 @@ class SimulationResult:
         config_toml: str = "",
         vehicle_toml: str = "",
     ) -> None:
-        self._columns = dict(columns)
+        self._columns = columns if isinstance(columns, LogColumns) else LogColumns(columns)
         self.status = status
         self._metrics = {k: math.nan if v is None else float(v) for k, v in metrics.items()}
         self._legs = [_leg(row) for row in legs]
@@ -166,18 +168,19 @@ class SimulationResult:
         numpy.ndarray, shape (n,)
             The signal.
         """
-        for name, arr in self._columns.items():
-            width = 1 if arr.ndim == 1 else arr.shape[1]
+        for name in self._columns:
+            width = self._columns.width(name)
             names = column_names(name, width)
             if flat_name in names:
+                arr = self._columns[name]
                 return arr if width == 1 else arr[:, names.index(flat_name)]
         raise KeyError(flat_name)
 
     def flat_names(self) -> list[str]:
         """The CSV header: every scalar signal's name, in log order."""
         out: list[str] = []
-        for name, arr in self._columns.items():
-            out += column_names(name, 1 if arr.ndim == 1 else arr.shape[1])
+        for name in self._columns:
+            out += column_names(name, self._columns.width(name))
         return out
 
     def geodetic_columns(self) -> dict[str, npt.NDArray[np.float64]]:

@@ -17,6 +17,7 @@ import numpy.typing as npt
 from blucy import _core
 from blucy.config import Config, apply_overrides, case_config, load_config, load_vehicle, with_case_scenario
 from blucy.errors import ConfigError
+from blucy.log_columns import LogColumns
 from blucy.mission import Mission, bundled_mission
 from blucy.results import SimulationResult, Status
 
@@ -202,7 +203,7 @@ def run(
 
     def result(raw: dict[str, Any]) -> SimulationResult:
         res = SimulationResult(
-            raw["columns"],
+            LogColumns(raw["columns"], raw.get("unstored")),
             Status(**raw["status"]),
             raw["metrics"],
             legs=raw.get("legs", ()),

@@ -16,7 +16,8 @@ macro_rules! log_struct {
         /// ([`Log::zeros`]: the tether's columns without a tether, the current's in still water, ...), and
         /// the navigation filter's `eta_nav` and `nu_nav` when they are the truth's `eta` and `nu` in every
         /// row ([`Log::nav_is_truth`]: a run on the true state). Such a column's `Vec` is empty;
-        /// [`Log::column`], [`Log::into_columns`], [`Log::store_all`] and [`Log::padded`] give its values.
+        /// [`Log::column`], [`Log::into_columns`], [`Log::store_all`] and [`Log::padded`] give its values,
+        /// [`Log::into_stored_columns`] what it holds without building it.
         #[derive(Clone, Debug, Default, PartialEq)]
         pub struct Log {
             /// Number of rows.
@@ -125,6 +126,24 @@ macro_rules! log_struct {
                 self.store_all();
                 vec![$( (stringify!($name), $width, self.$name) ),*]
             }
+
+            /// Moves every column out as it is, `(name, width, column)`: its values, or what a column not
+            /// stored holds ([`LogColumn`]), without building it.
+            pub fn into_stored_columns(self) -> Vec<(&'static str, usize, LogColumn)> {
+                let unstored = self.unstored();
+                let truth = |name: &str| if name == "eta_nav" { "eta" } else { "nu" };
+                vec![$( (
+                    stringify!($name),
+                    $width,
+                    if self.zeros.$name {
+                        LogColumn::Zeros
+                    } else if unstored.$name {
+                        LogColumn::SameAs(truth(stringify!($name)))
+                    } else {
+                        LogColumn::Values(self.$name)
+                    },
+                ) ),*]
+            }
         }
 
         /// One flag for each column of a [`Log`] (a set of its columns).
@@ -203,6 +222,18 @@ macro_rules! log_struct {
             $( $(#[$doc])* pub $name: &'a mut [f64; $width], )*
         }
     };
+}
+
+/// A column as [`Log::into_stored_columns`] gives it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LogColumn {
+    /// Its `n * width` values.
+    Values(Vec<f64>),
+    /// `n * width` zeros, not stored ([`Log::zeros`]).
+    Zeros,
+    /// The values of the column named, not stored ([`Log::nav_is_truth`]: `"eta"` for `eta_nav`, `"nu"` for
+    /// `nu_nav`).
+    SameAs(&'static str),
 }
 
 /// Rows of a [`LogBlock`] (a power of two).

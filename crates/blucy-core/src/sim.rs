@@ -1251,6 +1251,7 @@ mod tests {
     /// others hold every row.
     #[test]
     fn the_columns_a_run_does_not_store_give_the_same_log() {
+        use crate::log::LogColumn;
         let bits = |log: Log| -> Vec<(&'static str, Vec<u64>)> {
             log.into_columns().into_iter().map(|(name, _, c)| (name, c.iter().map(|v| v.to_bits()).collect())).collect()
         };
@@ -1290,6 +1291,18 @@ mod tests {
             assert_eq!(log.tau_dist.is_empty(), z.tau_dist);
             assert_eq!(log.current.is_empty(), z.current);
             assert_eq!(filled.log.n, gathered.log.n);
+            // What each column holds, as handed out without building it, is its values.
+            let full = gathered.log.clone().into_columns();
+            for ((name, width, column), (_, _, values)) in
+                filled.log.clone().into_stored_columns().into_iter().zip(&full)
+            {
+                let expect = match column {
+                    LogColumn::Values(v) => v,
+                    LogColumn::Zeros => vec![0.0; filled.log.n * width],
+                    LogColumn::SameAs(source) => filled.log.column(source).unwrap().into_owned(),
+                };
+                assert!(expect.iter().map(|v| v.to_bits()).eq(values.iter().map(|v| v.to_bits())), "{name}");
+            }
             assert!(bits(filled.log) == bits(gathered.log));
         }
     }

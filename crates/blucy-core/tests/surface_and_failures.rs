@@ -152,8 +152,12 @@ fn one_surge_thruster_dead_is_detected_and_the_mission_completes_with_the_latera
         // The lateral pair (5, 6) now works: it was idle before the failure.
         let rpm = column(&r, "rpm");
         let t = column(&r, "t");
-        let lateral_after =
-            rpm.chunks(6).zip(t.iter()).filter(|(_, &t)| t > detected + 5.0).map(|(r, _)| r[4].abs()).fold(0.0, f64::max);
+        let lateral_after = rpm
+            .chunks(6)
+            .zip(t.iter())
+            .filter(|(_, &t)| t > detected + 5.0)
+            .map(|(r, _)| r[4].abs())
+            .fold(0.0, f64::max);
         let lateral_before =
             rpm.chunks(6).zip(t.iter()).filter(|(_, &t)| t < 100.0).map(|(r, _)| r[4].abs()).fold(0.0, f64::max);
         assert_eq!(lateral_before, 0.0);

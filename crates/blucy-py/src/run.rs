@@ -2,6 +2,7 @@
 //! with the GIL released while the closed loop runs.
 
 use blucy_core::config::{FailureMode, RunConfig};
+use blucy_core::log::LogColumn;
 use blucy_core::sim::{simulate as core_simulate, SimResult};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
@@ -147,20 +148,27 @@ pub fn simulate<'py>(
     result_dict(py, res)
 }
 
-/// The Python view of a [`SimResult`]: `{"columns": {name: array}, "status": {...}, "metrics": {...},
-/// "legs": [{...}, ...]}`, and with a tether `"tether_shapes": {"t": (k,), "nodes": (k, n + 1, 3)}`.
+/// The Python view of a [`SimResult`]: `{"columns": {name: array}, "unstored": {name: ("zeros", width) |
+/// ("copy", source)}, "status": {...}, "metrics": {...}, "legs": [{...}, ...]}`, and with a tether
+/// `"tether_shapes": {"t": (k,), "nodes": (k, n + 1, 3)}`.
 fn result_dict(py: Python<'_>, res: SimResult) -> PyResult<Bound<'_, PyDict>> {
     let columns = PyDict::new(py);
     let mut out_tether = None;
     let n = res.log.n;
-    for (name, width, data) in res.log.into_columns() {
-        if width == 1 {
-            columns.set_item(name, PyArray1::from_vec(py, data))?;
-        } else {
-            let arr = Array2::from_shape_vec((n, width), data).map_err(|e| {
-                blucy_error(py, "SimulationError", &format!("log column {name}: {e}"), Some(name), None)
-            })?;
-            columns.set_item(name, arr.into_pyarray(py))?;
+    // The log's values are moved into the arrays. A column the run did not store is described instead
+    // (`"unstored": {name: ("zeros", width) | ("copy", source)}`), for the result to make when it is read.
+    let unstored = PyDict::new(py);
+    for (name, width, column) in res.log.into_stored_columns() {
+        match column {
+            LogColumn::Values(data) if width == 1 => columns.set_item(name, PyArray1::from_vec(py, data))?,
+            LogColumn::Values(data) => {
+                let arr = Array2::from_shape_vec((n, width), data).map_err(|e| {
+                    blucy_error(py, "SimulationError", &format!("log column {name}: {e}"), Some(name), None)
+                })?;
+                columns.set_item(name, arr.into_pyarray(py))?;
+            }
+            LogColumn::Zeros => unstored.set_item(name, ("zeros", width))?,
+            LogColumn::SameAs(source) => unstored.set_item(name, ("copy", source))?,
         }
     }
     let status = PyDict::new(py);
@@ -212,6 +220,7 @@ fn result_dict(py: Python<'_>, res: SimResult) -> PyResult<Bound<'_, PyDict>> {
         out.set_item("tether_shapes", shapes)?;
     }
     out.set_item("columns", columns)?;
+    out.set_item("unstored", unstored)?;
     out.set_item("status", status)?;
     out.set_item("metrics", metrics)?;
     out.set_item("legs", legs)?;
