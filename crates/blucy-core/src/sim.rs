@@ -176,29 +176,68 @@ impl ClosedLoopPlant {
         self.first_stage(x).0
     }
 
-    /// The thrusters' wrench at the state `x` (as [`Self::thruster_wrench`]) and what the first RK4 stage
+    /// The thrusters' wrench at the state `x` (as [`Self::thruster_wrench`]), their shaft power
+    /// ([`crate::actuators::thruster::shaft_power`]) and what the first RK4 stage
     /// of a step from `x` in the same water can take from it instead of evaluating it again.
-    fn first_stage(&self, x: &SVector<f64, STATE_DIM>) -> (crate::actuators::thruster::ThrusterWrench, FirstStage) {
+    ///
+    /// On x86-64 with AVX2 (detected at run time, with `std`) it is compiled for it, as the plant step is
+    /// (`pulp`'s dispatch; no fused multiply-add: the same bits).
+    fn first_stage(
+        &self,
+        x: &SVector<f64, STATE_DIM>,
+    ) -> (crate::actuators::thruster::ThrusterWrench, f64, FirstStage) {
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            // The closure consumes the token, so that it is `FnOnce` only (see `Once`).
+            let once = crate::control::lanes::Once;
+            return simd.vectorize(
+                #[inline(always)]
+                move || {
+                    once.consume();
+                    self.first_stage_on(simd, x)
+                },
+            );
+        }
+        self.first_stage_on(Sse2, x)
+    }
+
+    /// [`Self::first_stage`] on the lanes `l`: the operations of the plant's first stage
+    /// ([`Self::body_derivative_in`]), the thrusters' fractions under water left out when every disc is
+    /// (each exactly 1).
+    #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+    #[inline(always)]
+    fn first_stage_on<L: Lanes>(
+        &self,
+        l: L,
+        x: &SVector<f64, STATE_DIM>,
+    ) -> (crate::actuators::thruster::ThrusterWrench, f64, FirstStage) {
         let [_, _, pz, phi, theta, psi, u, v, w, p, q, r, n0, n1, n2, n3, n4, n5] = x.data.0[0];
         // The same sines and cosines as the plant's derivative (side by side).
-        let trig = EulerTrig::side_by_side(phi, theta, psi);
+        let trig = EulerTrig::side_by_side_on(l, phi, theta, psi);
         let rot = trig.rotation();
         // In still water nu_r = nu, as the derivative takes it ([`Self::in_still_water`]).
         let nu_r = if self.in_still_water() {
-            Vector6::new(u, v, w, p, q, r)
+            [u, v, w, p, q, r]
         } else {
             let vc = self.current_in_body(&rot);
-            Vector6::new(u - vc[0], v - vc[1], w - vc[2], p, q, r)
+            [u - vc[0], v - vc[1], w - vc[2], p, q, r]
         };
-        let wet = self.surface.thruster_immersion(self.depth_below_surface(pz), &trig.down_in_body());
-        let wrench = self.thrusters.wrench_immersed(&[n0, n1, n2, n3, n4, n5], &nu_r, &wet);
+        let z = self.depth_below_surface(pz);
+        let wet = if self.surface.every_thruster_wet(z) {
+            None
+        } else {
+            Some(self.surface.thruster_immersion(z, &trig.down_in_body()))
+        };
+        let rpm = [n0, n1, n2, n3, n4, n5];
+        let wrench = self.thrusters.wrench_immersed_on(l, &rpm, &nu_r, wet.as_ref());
+        let power = shaft_power_on(l, &rpm, &wrench.torque);
         let kept = FirstStage {
             water_bits: self.water_bits(),
             trig,
             rot,
             thrust: [wrench.tau.x, wrench.tau.y, wrench.tau.z, wrench.tau.w, wrench.tau.a, wrench.tau.b],
         };
-        (wrench, kept)
+        (wrench, power, kept)
     }
 
     /// Whether the water is still: no current and no waves' velocity over the step (every component of
@@ -339,6 +378,22 @@ impl ClosedLoopPlant {
         let [a0, a1, a2, a3, a4, a5] = nu_dot;
         SVector::<f64, 12>::from([e0, e1, e2, e3, e4, e5, a0, a1, a2, a3, a4, a5])
     }
+}
+
+/// Total shaft power `P = Σ 2 pi |n_i Q_i|` with `n_i = rpm_i / 60` ([`crate::actuators::thruster::shaft_power`])
+/// on the lanes `l`: each thruster's term by the scalar form's operations, the sum in the thrusters' order
+/// (the same bits).
+#[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+#[inline(always)]
+fn shaft_power_on<L: Lanes>(l: L, rpm: &[f64; N_THRUSTERS], torque: &[f64; N_THRUSTERS]) -> f64 {
+    let (two_pi, sixty) = (l.splat(2.0 * core::f64::consts::PI), l.splat(60.0));
+    let term = |n: [f64; 4], q: [f64; 4]| l.store(l.mul(two_pi, l.abs(l.mul(l.div(l.load(n), sixty), l.load(q)))));
+    let ([n0, n1, n2, n3, n4, n5], [q0, q1, q2, q3, q4, q5]) = (*rpm, *torque);
+    let [p0, p1, p2, p3] = term([n0, n1, n2, n3], [q0, q1, q2, q3]);
+    // (The idle lanes repeat the last two thrusters: see `thruster_lanes::pack`.)
+    let [p4, p5, _, _] = term([n4, n5, n4, n5], [q4, q5, q4, q5]);
+    // `Iterator::sum` starts from a zero that leaves the first term (`+0` or positive, or NaN) as it is.
+    ((((p0 + p1) + p2) + p3) + p4) + p5
 }
 
 fn rpm_of(x: &SVector<f64, STATE_DIM>) -> [f64; N_THRUSTERS] {
@@ -727,7 +782,7 @@ impl Simulation {
         let eta = [x, y, depth, phi, theta, psi];
         let nu = [u, v, w, p, q, r];
         let rpm = [n0, n1, n2, n3, n4, n5];
-        let (wr, kept) = self.world.first_stage(&self.x);
+        let (wr, power, kept) = self.world.first_stage(&self.x);
         self.kept = Some(kept);
         let c = self.autopilot.last_control();
         let a = self.autopilot.last_allocation();
@@ -740,7 +795,6 @@ impl Simulation {
         let thrust = wr.thrust;
         let d_hat = v3(&c.d_hat);
         let saturated = flag(a.saturated.iter().any(|&s| s));
-        let power = crate::actuators::thruster::shaft_power(&rpm, &wr.torque);
         let (eta_nav, nu_nav) =
             if let Some(n) = &self.navigation { (v6(&n.output().eta), v6(&n.output().nu)) } else { (eta, nu) };
         metrics.add(&Row {
@@ -1165,7 +1219,7 @@ mod tests {
         let (sim, log) = at_sea_after(200);
         let kept = sim.kept.expect("a log row keeps the first stage");
         assert!(kept.holds_for(&sim.world));
-        let (wrench, again) = sim.world.first_stage(&sim.x);
+        let (wrench, _, again) = sim.world.first_stage(&sim.x);
         assert_eq!(kept, again);
         assert_eq!(log.tau_achieved, [wrench.tau.x, wrench.tau.z, wrench.tau.b]);
         let cmd = sim.world.effective_command(sim.t, &sim.autopilot.last_allocation().rpm);
@@ -1174,6 +1228,68 @@ mod tests {
         let without = lag_step::step(&sim.world, sim.t, &sim.x, &cmd, dt);
         assert!(with.iter().zip(without.iter()).all(|(a, b)| a.to_bits() == b.to_bits()), "{with} vs {without}");
         assert!(with != sim.x, "the step moved the vehicle");
+    }
+
+    /// The first stage of a log row, compiled for AVX2 where the machine has it and on the baseline lanes,
+    /// gives the bits of the scalar forms it replaces (the sines and cosines, the thrusters' wrench with
+    /// every disc's submerged fraction, `shaft_power`): at sea, in still water, deep and across the
+    /// surface (discs partly out of the water), with zeros of either sign, NaN and infinite shaft speeds
+    /// (NaN for NaN) and shafts astern.
+    #[test]
+    fn the_first_stage_gives_the_scalar_forms_bits() {
+        let (sea, _) = at_sea_after(150);
+        let still = Simulation::new(&PAPER_SURVEY, &VehicleParams::blucy_default(), &RunConfig::case1()).unwrap();
+        // The same bits, or NaN for NaN (whose sign and payload the compiler does not keep: a commuted sum
+        // takes the other operand's).
+        let bits =
+            |v: &[f64]| v.iter().map(|x| if x.is_nan() { f64::NAN.to_bits() } else { x.to_bits() }).collect::<Vec<_>>();
+        for world in [&sea.world, &still.world] {
+            let check = |x: &SVector<f64, STATE_DIM>| {
+                let [_, _, pz, phi, theta, psi, u, v, w, p, q, r, n0, n1, n2, n3, n4, n5] = x.data.0[0];
+                let trig = EulerTrig::side_by_side(phi, theta, psi);
+                let rot = trig.rotation();
+                let vc = if world.in_still_water() { [0.0; 3] } else { world.current_in_body(&rot) };
+                let nu_r = if world.in_still_water() {
+                    Vector6::new(u, v, w, p, q, r)
+                } else {
+                    Vector6::new(u - vc[0], v - vc[1], w - vc[2], p, q, r)
+                };
+                let wet = world.surface.thruster_immersion(world.depth_below_surface(pz), &trig.down_in_body());
+                let rpm = [n0, n1, n2, n3, n4, n5];
+                let want = world.thrusters.wrench_immersed(&rpm, &nu_r, &wet);
+                let power = crate::actuators::thruster::shaft_power(&rpm, &want.torque);
+                for (got, got_power, kept) in [world.first_stage(x), world.first_stage_on(Sse2, x)] {
+                    assert_eq!(bits(got.tau.as_slice()), bits(want.tau.as_slice()), "at {x}");
+                    assert_eq!(bits(&got.thrust), bits(&want.thrust), "at {x}");
+                    assert_eq!(bits(&got.torque), bits(&want.torque), "at {x}");
+                    assert_eq!(bits(&[got_power]), bits(&[power]), "at {x}");
+                    assert_eq!(kept.trig, trig, "at {x}");
+                    assert_eq!(kept.rot.map(f64::to_bits), rot.map(f64::to_bits), "at {x}");
+                }
+            };
+            check(&sea.x);
+            for k in 0..60 {
+                let f = f64::from(k);
+                let mut x = sea.x;
+                x[3] = 0.3 * (f * 0.7).sin();
+                x[4] = if k % 7 == 0 { -0.0 } else { 0.2 * (f * 1.3).cos() };
+                x[5] = 0.5 * f - 7.0;
+                x[2] = if k % 3 == 0 { 3.0 + f } else { 0.6 - 0.03 * f };
+                for i in 6..12 {
+                    x[i] = if k % 5 == 0 { -0.0 } else { 1.5 * (f * (1.0 + i as f64)).sin() };
+                }
+                for i in 12..STATE_DIM {
+                    x[i] = match (k as usize + i) % 11 {
+                        0 => 0.0,
+                        1 => -0.0,
+                        2 if k > 50 => f64::NAN,
+                        3 if k > 50 => f64::INFINITY,
+                        _ => 2900.0 * (f * 0.37 + i as f64).sin(),
+                    };
+                }
+                check(&x);
+            }
+        }
     }
 
     /// The derivative compiled for AVX2 (where the machine has it) gives the baseline build's bits: at

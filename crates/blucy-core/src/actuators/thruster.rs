@@ -570,6 +570,22 @@ impl ThrusterSet {
         ThrusterWrench { tau: Vector6::from(self.lanes.wrench(&thrust, &torque)), thrust, torque }
     }
 
+    /// [`ThrusterSet::wrench_immersed`] on the lanes `l` from `nu_r` as an array, `immersion` `None` when
+    /// every disc is under water (every fraction exactly 1: the same bits without the products with it).
+    #[allow(clippy::inline_always)] // an AVX2 dispatch compiles only what is inlined into it.
+    #[inline(always)]
+    #[cfg_attr(not(feature = "std"), allow(dead_code))] // used by the simulator, which needs `std`.
+    pub(crate) fn wrench_immersed_on<L: Lanes>(
+        &self,
+        l: L,
+        rpm: &[f64; N_THRUSTERS],
+        nu_r: &[f64; 6],
+        immersion: Option<&[f64; N_THRUSTERS]>,
+    ) -> ThrusterWrench {
+        let (thrust, torque, tau) = self.lanes.thrust_torque_wrench_on(l, rpm, nu_r, immersion);
+        ThrusterWrench { tau: Vector6::from(tau), thrust, torque }
+    }
+
     /// The generalised force of [`ThrusterSet::wrench_immersed`] alone, `tau = Σ T_i [e_i; l_i × e_i] -
     /// [0; Σ spin_i Q_i e_i]` (eqs 4-5, the same sums as `F = Σ T_i e_i`, `M = Σ l_i × (T_i e_i) - spin_i
     /// Q_i e_i`, with the unit wrenches cached; all six thrusters side by side, [`ThrusterLanes`]), from

@@ -314,6 +314,23 @@ impl ThrusterLanes {
         (thrust, torque)
     }
 
+    /// [`ThrusterLanes::thrust_torque`] (`wet` `None` when every disc is under water, the products with
+    /// its fractions of exactly 1 left out) and [`ThrusterLanes::wrench`] of them, on the lanes `l`: the
+    /// same operations in the same order on every instruction set, so the same bits.
+    #[inline(always)]
+    pub(crate) fn thrust_torque_wrench_on<L: Lanes>(
+        &self,
+        l: L,
+        rpm: &PerThruster,
+        nu_r: &[f64; 6],
+        wet: Option<&PerThruster>,
+    ) -> (PerThruster, PerThruster, [f64; 6]) {
+        let (t, q) = self.thrust_torque_on(l, rpm, nu_r, wet);
+        let (t, q) = (unpack(l, &t), unpack(l, &q));
+        let tau = self.wrench_on(l, &t, &q);
+        (t, q, tau)
+    }
+
     /// `tau = Σ T_i [e_i; l_i × e_i] - [0; Σ spin_i Q_i e_i]` (eqs 4-5), the sums over the thrusters in
     /// their order.
     #[inline]
