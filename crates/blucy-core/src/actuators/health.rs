@@ -11,9 +11,8 @@
 //!
 //! A failed thruster stays failed (no recovery within a run).
 
-use wide::f64x2;
-
 use super::thruster::{lag_decays, Thruster};
+use crate::control::lanes::{Lanes, Sse2};
 use crate::error::{positive, Result};
 use crate::model::N_THRUSTERS;
 
@@ -74,36 +73,85 @@ struct Constants {
     limit: [f64; N_THRUSTERS],
 }
 
-/// `[a0, a1, a2, a3, a4, a5]` as three 2-lane vectors.
-#[inline]
-fn pack(a: &[f64; N_THRUSTERS]) -> [f64x2; N_THRUSTERS / 2] {
+/// `[a0, a1, a2, a3, a4, a5]` as two packs of four lanes, `[a0, a1, a2, a3]` and `[a4, a5, a4, a5]` (the
+/// idle lanes repeat the last two thrusters).
+#[allow(clippy::inline_always)] // the AVX2 dispatch compiles only what is inlined into it.
+#[inline(always)]
+fn pack<L: Lanes>(l: L, a: &[f64; N_THRUSTERS]) -> [L::V; 2] {
     let [a0, a1, a2, a3, a4, a5] = *a;
-    [f64x2::new([a0, a1]), f64x2::new([a2, a3]), f64x2::new([a4, a5])]
+    [l.load([a0, a1, a2, a3]), l.load([a4, a5, a4, a5])]
 }
 
-/// The inverse of [`pack`].
-#[inline]
-fn unpack(v: &[f64x2; N_THRUSTERS / 2]) -> [f64; N_THRUSTERS] {
-    let [[a0, a1], [a2, a3], [a4, a5]] = v.map(f64x2::to_array);
+/// The six real lanes of [`pack`].
+#[allow(clippy::inline_always)] // the AVX2 dispatch compiles only what is inlined into it.
+#[inline(always)]
+fn unpack<L: Lanes>(l: L, v: &[L::V; 2]) -> [f64; N_THRUSTERS] {
+    let [a0, a1, a2, a3] = l.store(v[0]);
+    let [a4, a5, _, _] = l.store(v[1]);
     [a0, a1, a2, a3, a4, a5]
 }
 
-/// `sat(x, -max, max)` ([`crate::math::sat`]) on two lanes as `y = x < -max ? -max : x`, then
-/// `y > max ? max : y`: for `max >= 0` the same value, NaN passing through. On x86
-/// SSE2's `maxpd`/`minpd` are exactly these selects (`max_pd(a, b)` is `a > b ? a : b`, the second operand
-/// when either is NaN), one instruction each.
-#[inline]
-fn clamp_sym2(x: f64x2, max: f64x2) -> f64x2 {
-    #[cfg(any(target_arch = "x86_64", all(target_arch = "x86", target_feature = "sse2")))]
-    {
-        // `-max > x ? -max : x`, then `max < y ? max : y`.
-        max.fast_min((-max).fast_max(x))
+/// `sat(x, -max, max)` ([`crate::math::sat`]) on the lanes as `y = -max > x ? -max : x`, then
+/// `max < y ? max : y` ([`Lanes::max`] and [`Lanes::min`]: x86's `maxpd`/`minpd`, one instruction
+/// each): for `max >= 0` the same value, NaN passing through.
+#[allow(clippy::inline_always)] // the AVX2 dispatch compiles only what is inlined into it.
+#[inline(always)]
+fn clamp_sym<L: Lanes>(l: L, x: L::V, max: L::V) -> L::V {
+    l.min(max, l.max(l.neg(max), x))
+}
+
+/// What one check reads besides the constants, and where it writes.
+struct Check<'a> {
+    dt: f64,
+    detection: f64,
+    alive: &'a [u64; N_THRUSTERS],
+    commanded: &'a [f64; N_THRUSTERS],
+    reported: &'a [f64; N_THRUSTERS],
+    expected: &'a mut [f64; N_THRUSTERS],
+    deviating_for: &'a mut [f64; N_THRUSTERS],
+}
+
+/// The check of [`ThrusterMonitor::update`] on the lanes `l`: every thruster evaluated without branches, a
+/// failed one's state then kept as it was (the same operations on the same values as a loop that skips
+/// the failed thrusters). Returns bit `i` set for thruster `i` failing now.
+#[allow(clippy::inline_always)] // the AVX2 dispatch compiles only what is inlined into it.
+#[inline(always)]
+fn check_on<L: Lanes>(l: L, k: &Constants, check: Check<'_>) -> u32 {
+    let Check { dt, detection, alive, commanded, reported, expected, deviating_for } = check;
+    // A live thruster's bits are all ones (a NaN), a failed one's zero.
+    let alive = pack(l, &alive.map(f64::from_bits));
+    let (dt, detection, zero) = (l.splat(dt), l.splat(detection), l.splat(0.0));
+    let (max, limit, decays) = (pack(l, &k.max), pack(l, &k.limit), pack(l, &k.decays));
+    let (cmd, rep) = (pack(l, commanded), pack(l, reported));
+    let (e, dev) = (pack(l, expected), pack(l, deviating_for));
+    let (mut e_out, mut dev_out, mut now) = ([zero; 2], [zero; 2], [0u32; 2]);
+    for p in 0..2 {
+        let (Some(&max), Some(&alive), Some(&cmd), Some(&r), Some(&e), Some(&dev), Some(&limit), Some(&decay)) =
+            (max.get(p), alive.get(p), cmd.get(p), rep.get(p), e.get(p), dev.get(p), limit.get(p), decays.get(p))
+        else {
+            continue; // unreachable: p < 2
+        };
+        let (Some(e_out), Some(dev_out), Some(now)) = (e_out.get_mut(p), dev_out.get_mut(p), now.get_mut(p)) else {
+            continue;
+        };
+        let alive = l.is_nan(alive);
+        // The lag's exact response over dt (`Thruster::rpm_decayed`, its decay shared by equal motors).
+        let cmd = clamp_sym(l, cmd, max);
+        let expected = l.add(cmd, l.mul(l.sub(e, cmd), decay));
+        // A non-finite report is a failed sensor or motor controller: it counts as deviating (a NaN
+        // difference is never within the threshold, an infinite one beyond it).
+        let d = l.sub(r, expected);
+        let off = l.or(l.is_nan(d), l.gt(l.abs(d), limit));
+        let deviating = l.select(off, l.add(dev, dt), zero);
+        *now = l.bits(l.and(alive, l.le(detection, deviating)));
+        // Keep the expectation bounded by what the motor can do.
+        *e_out = l.select(alive, clamp_sym(l, expected, max), e);
+        *dev_out = l.select(alive, deviating, dev);
     }
-    #[cfg(not(any(target_arch = "x86_64", all(target_arch = "x86", target_feature = "sse2"))))]
-    {
-        let y = x.simd_lt(-max).select(-max, x);
-        y.simd_gt(max).select(max, y)
-    }
+    *expected = unpack(l, &e_out);
+    *deviating_for = unpack(l, &dev_out);
+    let [n0, n1] = now;
+    (n0 & 0b1111) | (n1 & 0b11) << 4
 }
 
 impl ThrusterMonitor {
@@ -136,37 +184,34 @@ impl ThrusterMonitor {
     ) -> [bool; N_THRUSTERS] {
         let k = constants_for(&mut self.constants, self.config.threshold, thrusters, dt);
         let detection = self.config.detection_time * (1.0 - 1e-9);
-        // Every thruster evaluated without branches, two per SSE2 register, a failed one's state then kept
-        // as it was: the same operations on the same values as a loop that skips the failed thrusters.
-        let alive = pack(&self.alive.map(f64::from_bits));
-        let (dt2, detection2) = (f64x2::splat(dt), f64x2::splat(detection));
-        let (max, limit, decays) = (pack(&k.max), pack(&k.limit), pack(&k.decays));
-        let (cmd, rep) = (pack(commanded), pack(reported));
-        let (e, dev) = (pack(&self.expected), pack(&self.deviating_for));
-        // One pair of thrusters: its new expectation and deviation time, and which of the two fail now.
-        let check = |j: usize| {
-            let (Some(&max), Some(&alive), Some(&c), Some(&r), Some(&e), Some(&dev), Some(&limit), Some(&decay)) =
-                (max.get(j), alive.get(j), cmd.get(j), rep.get(j), e.get(j), dev.get(j), limit.get(j), decays.get(j))
-            else {
-                return (f64x2::ZERO, f64x2::ZERO, 0); // unreachable: j < 3
-            };
-            // The lag's exact response over dt (`Thruster::rpm_decayed`, its decay shared by equal motors).
-            let c = clamp_sym2(c, max);
-            let expected = c + (e - c) * decay;
-            // A non-finite report is a failed sensor or motor controller: it counts as deviating (a NaN
-            // difference is never within the threshold, an infinite one beyond it).
-            let d = r - expected;
-            let off = d.is_nan() | d.abs().simd_gt(limit);
-            let deviating = off.select(dev + dt2, f64x2::ZERO);
-            let now = (alive & deviating.simd_ge(detection2)).to_bitmask();
-            // Keep the expectation bounded by what the motor can do.
-            (alive.select(clamp_sym2(expected, max), e), alive.select(deviating, dev), now)
+        let c = Check {
+            dt,
+            detection,
+            alive: &self.alive,
+            commanded,
+            reported,
+            expected: &mut self.expected,
+            deviating_for: &mut self.deviating_for,
         };
-        let ((e0, d0, n0), (e1, d1, n1), (e2, d2, n2)) = (check(0), check(1), check(2));
-        let (e, dev) = ([e0, e1, e2], [d0, d1, d2]);
-        self.expected = unpack(&e);
-        self.deviating_for = unpack(&dev);
-        let newly = [n0 & 1 != 0, n0 & 2 != 0, n1 & 1 != 0, n1 & 2 != 0, n2 & 1 != 0, n2 & 2 != 0];
+        // On x86-64 with AVX2 (detected at run time, with `std`) the check is compiled for it, two packs of
+        // four thrusters instead of SSE2 pairs (the same operations: the same bits, tested).
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        let now = if let Some(simd) = pulp::x86::V3::try_new() {
+            // The closure consumes the token, so that it is `FnOnce` only (see `Once`).
+            let once = crate::control::lanes::Once;
+            simd.vectorize(
+                #[inline(always)]
+                move || {
+                    once.consume();
+                    check_on(simd, k, c)
+                },
+            )
+        } else {
+            check_on(Sse2, k, c)
+        };
+        #[cfg(not(all(feature = "std", target_arch = "x86_64")))]
+        let now = check_on(Sse2, k, c);
+        let newly: [bool; N_THRUSTERS] = core::array::from_fn(|i| now >> i & 1 != 0);
         if newly.iter().any(|&n| n) {
             for ((failed, alive), &new) in self.failed_at.iter_mut().zip(&mut self.alive).zip(&newly) {
                 if new {
@@ -359,6 +404,44 @@ mod tests {
             assert_eq!(m.deviating_for.map(f64::to_bits), dev.map(f64::to_bits), "check {k}");
             assert_eq!(m.failed_at, failed);
         }
+    }
+
+    /// The baseline lanes give the bits of the dispatched check (AVX2 where the machine has it): reports
+    /// off by more and less than the threshold, NaN and infinite ones, thrusters failing and failed.
+    #[test]
+    fn the_baseline_check_gives_the_dispatched_bits() {
+        let th = thrusters();
+        let mut m = ThrusterMonitor::new(HealthConfig::default());
+        let dt = 0.05;
+        for k in 0..300usize {
+            let f = k as f64;
+            let cmd: [f64; 6] = core::array::from_fn(|i| 4000.0 * (0.07 * f + i as f64).sin());
+            let mut rep: [f64; 6] =
+                core::array::from_fn(|i| m.expected[i] + 900.0 * (0.3 * f * (i as f64 + 1.0)).cos());
+            if k % 29 == 3 {
+                rep[k % 6] = f64::NAN;
+            }
+            if k % 41 == 9 {
+                rep[(k + 3) % 6] = f64::NEG_INFINITY;
+            }
+            let mut base = m.clone();
+            let consts = *constants_for(&mut base.constants, base.config.threshold, &th, dt);
+            let check = Check {
+                dt,
+                detection: base.config.detection_time * (1.0 - 1e-9),
+                alive: &base.alive,
+                commanded: &cmd,
+                reported: &rep,
+                expected: &mut base.expected,
+                deviating_for: &mut base.deviating_for,
+            };
+            let now = check_on(Sse2, &consts, check);
+            let newly = m.update(f * dt, dt, &th, &cmd, &rep);
+            assert_eq!(newly, core::array::from_fn(|i| now >> i & 1 != 0), "check {k}");
+            assert_eq!(m.expected.map(f64::to_bits), base.expected.map(f64::to_bits), "check {k}");
+            assert_eq!(m.deviating_for.map(f64::to_bits), base.deviating_for.map(f64::to_bits), "check {k}");
+        }
+        assert!(m.healthy().iter().any(|&h| !h), "some thrusters failed on the way");
     }
 
     #[test]
