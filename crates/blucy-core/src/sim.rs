@@ -201,6 +201,41 @@ impl ClosedLoopPlant {
         self.first_stage_on(Sse2, x)
     }
 
+    /// What a log row takes from [`Self::first_stage`] at `x`: the thrusts, `[X, Z, N]` of the wrench and
+    /// the shaft power; the rest kept in `kept` for the next plant step (written where the caller keeps
+    /// it, not returned and copied).
+    fn first_stage_for_row(
+        &self,
+        x: &SVector<f64, STATE_DIM>,
+        kept: &mut Option<FirstStage>,
+    ) -> ([f64; N_THRUSTERS], [f64; 3], f64) {
+        #[allow(clippy::inline_always)] // pulp's dispatch compiles for AVX2 only what is inlined into it.
+        #[inline(always)]
+        fn row_part<L: Lanes>(
+            world: &ClosedLoopPlant,
+            l: L,
+            x: &SVector<f64, STATE_DIM>,
+            kept: &mut Option<FirstStage>,
+        ) -> ([f64; N_THRUSTERS], [f64; 3], f64) {
+            let (w, power, k) = world.first_stage_on(l, x);
+            *kept = Some(k);
+            (w.thrust, [w.tau.x, w.tau.z, w.tau.b], power)
+        }
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            // The closure consumes the token, so that it is `FnOnce` only (see `Once`).
+            let once = crate::control::lanes::Once;
+            return simd.vectorize(
+                #[inline(always)]
+                move || {
+                    once.consume();
+                    row_part(self, simd, x, kept)
+                },
+            );
+        }
+        row_part(self, Sse2, x, kept)
+    }
+
     /// [`Self::first_stage`] on the lanes `l`: the operations of the plant's first stage
     /// ([`Self::body_derivative_in`]), the thrusters' fractions under water left out when every disc is
     /// (each exactly 1).
@@ -782,8 +817,7 @@ impl Simulation {
         let eta = [x, y, depth, phi, theta, psi];
         let nu = [u, v, w, p, q, r];
         let rpm = [n0, n1, n2, n3, n4, n5];
-        let (wr, power, kept) = self.world.first_stage(&self.x);
-        self.kept = Some(kept);
+        let (thrust, tau_achieved, power) = self.world.first_stage_for_row(&self.x, &mut self.kept);
         let c = self.autopilot.last_control();
         let a = self.autopilot.last_allocation();
         let flag = |b: bool| if b { 1.0 } else { 0.0 };
@@ -792,7 +826,6 @@ impl Simulation {
         let x_r = [g.u_r, g.w_r, g.r_r];
         let segment = g.segment as f64;
         let rpm_cmd = a.rpm;
-        let thrust = wr.thrust;
         let d_hat = v3(&c.d_hat);
         let saturated = flag(a.saturated.iter().any(|&s| s));
         let (eta_nav, nu_nav) =
@@ -837,7 +870,7 @@ impl Simulation {
         *b.s = [g.s];
         *b.segment = [segment];
         *b.tau_cmd = v3(&c.tau);
-        *b.tau_achieved = [wr.tau.x, wr.tau.z, wr.tau.b];
+        *b.tau_achieved = tau_achieved;
         *b.rpm = rpm;
         *b.rpm_cmd = rpm_cmd;
         *b.thrust = thrust;
@@ -1266,6 +1299,12 @@ mod tests {
                     assert_eq!(kept.trig, trig, "at {x}");
                     assert_eq!(kept.rot.map(f64::to_bits), rot.map(f64::to_bits), "at {x}");
                 }
+                let mut kept = None;
+                let (thrust, xzn, row_power) = world.first_stage_for_row(x, &mut kept);
+                assert_eq!(bits(&thrust), bits(&want.thrust), "at {x}");
+                assert_eq!(bits(&xzn), bits(&[want.tau.x, want.tau.z, want.tau.b]), "at {x}");
+                assert_eq!(bits(&[row_power]), bits(&[power]), "at {x}");
+                assert_eq!(kept.map(|k| k.trig), Some(trig), "at {x}");
             };
             check(&sea.x);
             for k in 0..60 {
