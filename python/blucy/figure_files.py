@@ -9,26 +9,45 @@ one CPU, one after another in this process). Each worker draws from a copy of th
 taken when the pool starts, so every file is byte for byte what the serial path writes. The workers
 ignore Ctrl-C: the calling process decides (see ``blucy.cli.runner.CtrlC``), and an abort there
 terminates them.
+
+:class:`FigureProcess` forks the process that draws before the runs it draws exist: ``blucy simulate``
+spends about 0.3 s importing matplotlib and the figure modules, which that process does on the other CPU
+while the runs go and their logs are written, instead of after them in the command's own process. The
+runs reach it through a memory file (their arrays unpickled in place), and it renders them with a
+:class:`FigureWriter` of its own.
 """
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import glob
-import multiprocessing
 import os
+import pickle
+import signal
 import sys
+import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from blucy._io import atomic_path
 
 if TYPE_CHECKING:
+    from concurrent.futures import Future, ProcessPoolExecutor
+
     from matplotlib.figure import Figure
 
-__all__ = ["PNG_OPTIONS", "FigureWriter", "save", "save_png", "workers_for", "write_figures"]
+__all__ = [
+    "PNG_OPTIONS",
+    "FigureProcess",
+    "FigureWriter",
+    "can_fork",
+    "save",
+    "save_png",
+    "workers_for",
+    "write_figures",
+]
 
 #: Options of the PNG encoder (``PIL``) where ``savefig`` writes the file (a figure :func:`save_png` does
 #: not draw in one pass): zlib level 1 writes the same pixels as the default level 6 in about 60 % of the
@@ -146,11 +165,18 @@ def _render_job(index: int) -> Path:
     return _render(make, target, dpi)
 
 
-def _ignore_sigint() -> None:
-    """Worker initializer: Ctrl-C is the parent's to handle."""
-    import signal
+#: File descriptors a worker closes as it starts: a :class:`FigureProcess`'s pipes, which its workers
+#: inherit and must not hold open (the calling process reads its pipe to the end).
+_CLOSE_IN_WORKERS: list[int] = []
 
+
+def _ignore_sigint() -> None:
+    """Worker initializer: Ctrl-C is the parent's to handle, SIGTERM ends it, inherited pipes closed."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    for fd in _CLOSE_IN_WORKERS:
+        with contextlib.suppress(OSError):
+            os.close(fd)
 
 
 def workers_for(jobs: int) -> int:
@@ -167,10 +193,14 @@ def workers_for(jobs: int) -> int:
         The CPUs this process may run on, at most ``jobs``; 0 (render in this process) where forking is
         not the safe default (not Linux) or with one CPU or one figure.
     """
-    if not sys.platform.startswith("linux") or jobs < 2:
+    if not can_fork() or jobs < 2:
         return 0
-    cpus = len(os.sched_getaffinity(0))
-    return min(cpus, jobs) if cpus > 1 else 0
+    return min(len(os.sched_getaffinity(0)), jobs)
+
+
+def can_fork() -> bool:
+    """Whether figures are drawn by forked processes here: on Linux, with more than one CPU to run on."""
+    return sys.platform.startswith("linux") and len(os.sched_getaffinity(0)) > 1
 
 
 class FigureWriter:
@@ -198,6 +228,9 @@ class FigureWriter:
         workers: int | None = None,
     ) -> None:
         global _JOBS
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
         self._figures = list(figures)
         self._dpi = dpi
         n = workers_for(len(self._figures)) if workers is None else min(workers, len(self._figures))
@@ -230,6 +263,7 @@ class FigureWriter:
         self,
         on_done: Callable[[Path], None] | None = None,
         while_rendering: Callable[[], None] | None = None,
+        on_targets: Callable[[list[Path]], None] | None = None,
     ) -> list[Path]:
         """Wait for every figure (rendering them here if there are no workers).
 
@@ -240,6 +274,8 @@ class FigureWriter:
         while_rendering : callable, optional
             Work for this process to do while the workers render (e.g. writing the logs); any exception
             it raises is raised after the figures are finished.
+        on_targets : callable, optional
+            Called first, with the targets (as :meth:`FigureProcess.wait` calls it once it knows them).
 
         Returns
         -------
@@ -255,6 +291,8 @@ class FigureWriter:
         """
         done = on_done or (lambda _target: None)
         targets = [target for target, _ in self._figures]
+        if on_targets is not None:
+            on_targets(targets)
         if self._pool is None:
             first_error = _call(while_rendering)
             for target, make in self._figures:
@@ -278,6 +316,14 @@ class FigureWriter:
             raise first_error
         return targets
 
+    def worker_pids(self) -> list[int]:
+        """The process ids of the workers (none without them)."""
+        if self._pool is None:
+            return []
+        import multiprocessing
+
+        return [proc.pid for proc in set(multiprocessing.active_children()) - self._before if proc.pid]
+
     def abort(self) -> None:
         """Stop the workers now and remove the temporary files of the figures they were writing.
 
@@ -286,6 +332,8 @@ class FigureWriter:
         """
         if self._pool is None:
             return
+        import multiprocessing
+
         pool, self._pool = self._pool, None
         workers = set(multiprocessing.active_children()) - self._before
         for proc in workers:
@@ -334,3 +382,286 @@ def write_figures(
     return FigureWriter(figures, dpi=dpi, workers=workers).wait(
         on_done=on_done, while_rendering=while_rendering
     )
+
+
+class _Aborted(BaseException):
+    """Raised in a :class:`FigureProcess`'s process by the SIGTERM its caller sends to abort it."""
+
+
+def _raise_aborted(signum: int, frame: Any) -> None:
+    raise _Aborted
+
+
+def _send(fd: int, message: object) -> None:
+    """Write ``message`` (pickled, length first) to the pipe ``fd``."""
+    data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    view = memoryview(len(data).to_bytes(8, "little") + data)
+    while view:
+        view = view[os.write(fd, view) :]
+
+
+def _read_exactly(fd: int, n: int) -> bytes | None:
+    """``n`` bytes from ``fd``; ``None`` at the end of the pipe (or a non-blocking pipe found empty)."""
+    chunks, left = [], n
+    while left:
+        try:
+            chunk = os.read(fd, left)
+        except BlockingIOError:
+            return None
+        if not chunk:
+            return None
+        chunks.append(chunk)
+        left -= len(chunk)
+    return b"".join(chunks)
+
+
+def _recv(fd: int) -> Any:
+    """The next message :func:`_send` wrote to ``fd``; ``None`` at the end of the pipe."""
+    size = _read_exactly(fd, 8)
+    if size is None:
+        return None
+    data = _read_exactly(fd, int.from_bytes(size, "little"))
+    return None if data is None else pickle.loads(data)
+
+
+def _picklable(exc: BaseException) -> BaseException:
+    """``exc`` if it survives pickling, else a ``RuntimeError`` naming it."""
+    try:
+        pickle.loads(pickle.dumps(exc, protocol=pickle.HIGHEST_PROTOCOL))
+    except Exception:
+        return RuntimeError(f"{type(exc).__name__}: {exc}")
+    return exc
+
+
+#: Alignment of each array written into a :class:`FigureProcess`'s shared file (a cache line).
+_ALIGN = 64
+
+
+class FigureProcess:
+    """Figures drawn by a process forked before the data they show exist, so that its imports overlap.
+
+    The process is forked when this object is made (before any thread is started: see
+    :class:`FigureWriter`); it runs ``prepare`` (e.g. imports matplotlib and the figure modules) while
+    the caller computes, then waits for :meth:`send`'s data, makes ``make_figures(data)`` (a list of
+    ``(target, make figure)``) and renders them with a :class:`FigureWriter` of its own, whose workers
+    it forks then. The data cross over in a memory file: its arrays are pickled out of band (protocol
+    5) and written there once, and the process maps the file and unpickles them in place (no copy), so
+    the figures are drawn from the very same values. :meth:`wait` and :meth:`abort` behave as
+    :class:`FigureWriter`'s; figure errors come back pickled.
+
+    Parameters
+    ----------
+    make_figures : callable
+        ``make_figures(data)`` gives the ``(target, make figure)`` pairs to write (in that process).
+    prepare : callable, optional
+        Run in the process as soon as it starts (its error is raised by :meth:`wait`).
+    dpi : int, optional
+        Resolution.
+    """
+
+    def __init__(
+        self,
+        make_figures: Callable[[Any], Sequence[tuple[Path, Callable[[], Any]]]],
+        *,
+        prepare: Callable[[], None] | None = None,
+        dpi: int = 120,
+    ) -> None:
+        self._targets: list[Path] = []
+        self._worker_pids: list[int] = []
+        self._memfd = os.memfd_create("blucy-figures", os.MFD_CLOEXEC)
+        to_child_r, self._to_child = os.pipe()
+        self._from_child, from_child_w = os.pipe()
+        # The inherited objects are frozen out of the garbage collector for the fork, as for the workers'
+        # (see FigureWriter); the process keeps them frozen, this one unfreezes them at once.
+        gc.freeze()
+        try:
+            self._pid: int | None = os.fork()
+        except BaseException:
+            gc.unfreeze()
+            for fd in (self._memfd, to_child_r, self._to_child, self._from_child, from_child_w):
+                os.close(fd)
+            raise
+        if self._pid == 0:  # pragma: no cover - the forked process (its work is checked by its output)
+            os.close(self._to_child)
+            os.close(self._from_child)
+            self._child(to_child_r, from_child_w, make_figures, prepare, dpi)
+        gc.unfreeze()
+        os.close(to_child_r)
+        os.close(from_child_w)
+        self._sent = False
+
+    # ------------------------------------------------------------------ the forked process
+    def _child(
+        self,
+        inbox: int,
+        outbox: int,
+        make_figures: Callable[[Any], Sequence[tuple[Path, Callable[[], Any]]]],
+        prepare: Callable[[], None] | None,
+        dpi: int,
+    ) -> None:  # pragma: no cover - runs in the forked process
+        """The forked process: prepare, receive, render, report; it never returns (``os._exit``)."""
+        code = 1
+        try:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.signal(signal.SIGTERM, _raise_aborted)
+            _CLOSE_IN_WORKERS[:] = [inbox, outbox, self._memfd]
+            try:
+                if prepare is not None:
+                    prepare()
+                message = _recv(inbox)
+                if message is None:  # cancelled: nothing to draw
+                    code = 0
+                    return
+                data = self._load(message)
+                figures = list(make_figures(data))
+                _send(outbox, ("targets", [target for target, _ in figures]))
+                writer = FigureWriter(figures, dpi=dpi)
+                _send(outbox, ("pids", writer.worker_pids()))
+                writer.wait(on_done=lambda target: _send(outbox, ("done", target)))
+                _send(outbox, ("end", None))
+                code = 0
+            except _Aborted:
+                pass
+            except BaseException as exc:
+                _send(outbox, ("end", _picklable(exc)))
+                code = 0
+        except BaseException:
+            pass
+        finally:
+            os._exit(code)
+
+    def _load(self, message: tuple[int, list[tuple[int, int]], int]) -> Any:
+        """The data :meth:`send` wrote into the memory file, its arrays mapped in place (copy on write)."""
+        import mmap
+
+        header, layout, size = message
+        view = memoryview(mmap.mmap(self._memfd, size, flags=mmap.MAP_PRIVATE))
+        return pickle.loads(view[:header], buffers=[view[at : at + n] for at, n in layout])
+
+    # ------------------------------------------------------------------ the calling process
+    def send(self, data: object) -> None:
+        """Hand ``data`` (picklable; its numpy arrays are not copied into the pickle) to the process."""
+        try:
+            buffers: list[pickle.PickleBuffer] = []
+            header = pickle.dumps(data, protocol=5, buffer_callback=buffers.append)
+            pieces = [memoryview(header)] + [b.raw() for b in buffers]
+            layout, at = [], 0
+            for piece in pieces:
+                layout.append((at, piece.nbytes))
+                done = 0
+                while done < piece.nbytes:
+                    done += os.pwrite(self._memfd, piece[done:], at + done)
+                at += -(-piece.nbytes // _ALIGN) * _ALIGN
+            os.ftruncate(self._memfd, at)
+            # The process may have ended already (its error, if any, is raised by wait).
+            with contextlib.suppress(BrokenPipeError):
+                _send(self._to_child, (len(header), layout[1:], at))
+        finally:
+            self._close_inputs()
+
+    def _close_inputs(self) -> None:
+        """Close this process's ends of the memory file and of the pipe to the process (once)."""
+        if not self._sent:
+            self._sent = True
+            os.close(self._memfd)
+            os.close(self._to_child)
+
+    def cancel(self) -> None:
+        """Nothing to draw: end the process (it has started no worker yet)."""
+        if self._pid is None:
+            return
+        self._close_inputs()
+        self._reap()
+
+    def _reap(self) -> int:
+        """Wait for the process to end; its exit status."""
+        if self._pid is None:
+            return 0
+        status = os.waitpid(self._pid, 0)[1]
+        self._pid = None
+        os.close(self._from_child)
+        return os.waitstatus_to_exitcode(status)
+
+    def wait(
+        self,
+        on_done: Callable[[Path], None] | None = None,
+        while_rendering: Callable[[], None] | None = None,
+        on_targets: Callable[[list[Path]], None] | None = None,
+    ) -> list[Path]:
+        """Wait for every figure (after :meth:`send`), as :meth:`FigureWriter.wait` does.
+
+        ``on_targets`` is called with the targets once the process has made its list (``on_done``'s
+        calls for figures finished while ``while_rendering`` ran come when it returns).
+        """
+        done = on_done or (lambda _target: None)
+        try:
+            first_error = _call(while_rendering)
+            error: BaseException | None = None
+            while True:
+                message = _recv(self._from_child)
+                if message is None:
+                    status = self._reap()
+                    error = RuntimeError(f"the figure process ended unexpectedly (exit status {status})")
+                    break
+                kind, value = message
+                if kind == "targets":
+                    self._targets = list(value)
+                    if on_targets is not None:
+                        on_targets(self._targets)
+                elif kind == "pids":
+                    self._worker_pids = list(value)
+                elif kind == "done":
+                    done(value)
+                else:
+                    error = value
+                    self._reap()
+                    break
+        except BaseException:
+            self.abort()
+            raise
+        if first_error is not None:
+            raise first_error
+        if error is not None:
+            raise error
+        return self._targets
+
+    def abort(self) -> None:
+        """Stop the process and its workers now; remove the temporary files of the figures being written.
+
+        The process is asked to stop (SIGTERM: it stops its workers, as :meth:`FigureWriter.abort` does)
+        and killed with them if it has not within a few seconds. Finished figures stay; calling it again
+        does nothing.
+        """
+        pid = self._pid
+        if pid is None:
+            return
+        self._close_inputs()
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGTERM)
+        deadline = time.monotonic() + 10.0
+        while os.waitpid(pid, os.WNOHANG) == (0, 0):
+            if time.monotonic() > deadline:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+                self._drain()
+                for worker in self._worker_pids:
+                    with contextlib.suppress(ProcessLookupError):
+                        os.kill(worker, signal.SIGKILL)
+                break
+            time.sleep(0.005)
+        self._pid = None
+        self._drain()
+        os.close(self._from_child)
+        for target in self._targets:
+            for tmp in target.parent.glob(glob.escape(f".{target.name}.") + "*"):
+                tmp.unlink(missing_ok=True)
+
+    def _drain(self) -> None:
+        """Read what the process wrote and this process has not read (its targets, its workers)."""
+        os.set_blocking(self._from_child, False)
+        while (message := _recv(self._from_child)) is not None:
+            kind, value = message
+            if kind == "targets":
+                self._targets = list(value)
+            elif kind == "pids":
+                self._worker_pids = list(value)

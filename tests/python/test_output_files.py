@@ -2,7 +2,8 @@
 
 The CSV logs (Rust, ``%.10g``) against ``numpy.savetxt``; the ``.npz`` archives against ``numpy.savez``
 and ``numpy.savez_compressed`` (as arrays: the archives' bytes carry time stamps); the one-pass PNG
-against ``Figure.savefig``; figures rendered by worker processes against the same figures rendered here.
+against ``Figure.savefig``; figures rendered by worker processes, or by a figure process given the runs
+after it was forked, against the same figures rendered here.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import gc
 import io
 import math
+import os
 import time
 import zipfile
 from pathlib import Path
@@ -22,7 +24,7 @@ from hypothesis import strategies as st
 import blucy
 from blucy import _core
 from blucy.errors import ParameterError
-from blucy.figure_files import PNG_OPTIONS, save_png, write_figures
+from blucy.figure_files import PNG_OPTIONS, FigureProcess, can_fork, save_png, write_figures
 from blucy.results import SimulationResult
 
 
@@ -256,4 +258,114 @@ def test_an_abort_while_figures_render_stops_the_workers_and_leaves_no_half_file
         write_figures(jobs, workers=2, while_rendering=interrupted)
     assert time.perf_counter() - t0 < 30  # not the minute each figure would take
     assert set(multiprocessing.active_children()) <= before
+    assert list(tmp_path.iterdir()) == []
+
+
+def _figures_of(tmp_path: Path, stem: str) -> object:
+    """``make_figures`` for a FigureProcess: three figures of the runs it is sent, into ``tmp_path``."""
+
+    def make(runs: list[SimulationResult]) -> list[tuple[Path, object]]:
+        from blucy import plots
+
+        makers = [plots.errors, plots.states, plots.weights]
+        return [(tmp_path / f"{stem}{i}.png", lambda m=m: m(runs)) for i, m in enumerate(makers)]
+
+    return make
+
+
+def _import_plots() -> None:
+    import blucy.plots  # noqa: F401
+
+
+def _gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+needs_fork = pytest.mark.skipif(not can_fork(), reason="figure processes are forked on Linux with 2+ CPUs")
+
+
+@needs_fork
+def test_a_figure_process_draws_what_is_drawn_here_from_the_runs_it_is_sent(short, tmp_path):
+    from blucy import plots
+
+    makers = [plots.errors, plots.states, plots.weights]
+    here = write_figures(
+        [(tmp_path / f"a{i}.png", lambda m=m: m([short])) for i, m in enumerate(makers)], workers=0
+    )
+    frozen = gc.get_freeze_count()
+    painter = FigureProcess(_figures_of(tmp_path, "b"), prepare=_import_plots)
+    # Forked before the runs exist: it gets them (arrays, status, mission, ...) by `send`.
+    assert gc.get_freeze_count() == frozen
+    painter.send([short])
+    done: list[Path] = []
+    listed: list[list[Path]] = []
+    there = painter.wait(on_done=done.append, on_targets=listed.append)
+    assert listed == [there] and sorted(done) == sorted(there)
+    for a, b in zip(here, there, strict=True):
+        assert a.read_bytes() == b.read_bytes()
+
+
+@needs_fork
+def test_a_figure_process_raises_the_figures_and_its_own_errors(short, tmp_path):
+    def broken_list(_runs: object) -> list[tuple[Path, object]]:
+        raise RuntimeError("no list today")
+
+    def broken_prepare() -> None:
+        raise ImportError("no matplotlib today")
+
+    for make, prepare, match in (
+        (broken_list, None, "no list today"),
+        (_figures_of(tmp_path, "c"), broken_prepare, "no matplotlib today"),
+    ):
+        painter = FigureProcess(make, prepare=prepare)
+        painter.send([short])
+        logs: list[str] = []
+        with pytest.raises((RuntimeError, ImportError), match=match):
+            painter.wait(while_rendering=lambda logs=logs: logs.append("logs"))
+        assert logs == ["logs"]
+    assert not list(tmp_path.iterdir())
+
+    def one_broken(runs: list[SimulationResult]) -> list[tuple[Path, object]]:
+        from blucy import plots
+
+        def broken() -> None:
+            raise RuntimeError("no figure today")
+
+        return [(tmp_path / "ok.png", lambda: plots.weights(runs)), (tmp_path / "bad.png", broken)]
+
+    painter = FigureProcess(one_broken)
+    painter.send([short])
+    with pytest.raises(RuntimeError, match="no figure today"):
+        painter.wait()
+    assert (tmp_path / "ok.png").stat().st_size > 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.png"]
+
+
+@needs_fork
+def test_a_figure_process_cancelled_or_aborted_leaves_no_process_and_no_half_file(tmp_path):
+    painter = FigureProcess(_figures_of(tmp_path, "d"), prepare=_import_plots)
+    pid = painter._pid
+    painter.cancel()
+    assert pid is not None and _gone(pid)
+
+    def slow(_runs: object) -> list[tuple[Path, object]]:
+        return [(tmp_path / f"slow{i}.svg", _slow_figure) for i in range(3)]
+
+    def interrupted() -> None:
+        time.sleep(1.5)  # the workers are writing by now
+        raise KeyboardInterrupt
+
+    painter = FigureProcess(slow)
+    pid = painter._pid
+    painter.send([1, 2, 3])
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        painter.wait(while_rendering=interrupted)
+    assert time.perf_counter() - t0 < 30  # not the minute each figure would take
+    assert pid is not None and _gone(pid)
+    assert painter._worker_pids and all(_gone(w) for w in painter._worker_pids)
     assert list(tmp_path.iterdir()) == []

@@ -1,5 +1,6 @@
 """A command imports what it uses: ``blucy simulate --no-plots`` loads neither matplotlib nor the figure
-workers' multiprocessing, nor another command's module; with figures it loads matplotlib."""
+workers' multiprocessing, nor another command's module; with figures matplotlib is loaded where they are
+drawn."""
 
 from __future__ import annotations
 
@@ -45,9 +46,18 @@ def test_simulate_without_figures_imports_no_plotting(tmp_path):
         assert name not in mods, name
 
 
-def test_simulate_with_figures_imports_matplotlib(tmp_path):
+def test_simulate_with_figures_imports_matplotlib_where_it_draws(tmp_path):
+    from blucy.figure_files import can_fork
+
     mods = _modules(tmp_path, "simulate")
-    assert {"matplotlib", "blucy.plots", "blucy.plot_layout", "blucy.figure_files"} <= mods
+    assert "blucy.figure_files" in mods
+    assert (tmp_path / "out" / "states.png").stat().st_size > 0
+    if can_fork():
+        # The figures are drawn by a process forked before the runs, which imports matplotlib while
+        # they go; the command itself does not.
+        assert not {"matplotlib", "blucy.plots", "blucy.plot_layout"} & mods
+    else:
+        assert {"matplotlib", "blucy.plots", "blucy.plot_layout"} <= mods
     assert not mods & set(_OTHER_COMMANDS)
 
 

@@ -258,18 +258,20 @@ def _write_outputs(
     plots: Sequence[tuple[str, Callable[[], Any]]],
     quiet: bool = True,
     early: _EarlyCsv | None = None,
+    writer: Any = None,
 ) -> list[Path]:
     """Write the logs, configurations, metrics, maps and figures of ``results`` into ``out_dir``.
 
-    The figures are rendered by worker processes (:func:`blucy.figure_files.write_figures`) while this
-    process writes the logs (the CSV formatting runs without the GIL); CSV logs that ``early`` already
-    wrote are not written again.
+    The figures are rendered by worker processes (:func:`blucy.figure_files.write_figures`), or by
+    ``writer`` (a :class:`blucy.figure_files.FigureProcess` given the results), while this process
+    writes the logs (the CSV formatting runs without the GIL); CSV logs that ``early`` already wrote are
+    not written again.
     """
     logs: list[Path] = []
     # The figure workers are forked first, before the progress display starts its refresh thread (their
-    # module, with multiprocessing's, is imported only when there are figures to draw).
-    writer = None
-    if plots:
+    # module, with multiprocessing's, is imported only when there are figures to draw). A figure process
+    # given (``writer``) was forked before the runs; it lists its figures itself.
+    if writer is None and plots:
         from blucy.figure_files import FigureWriter
 
         writer = FigureWriter([(out_dir / f"{name}.png", make) for name, make in plots])
@@ -343,8 +345,11 @@ def _write_with_progress(
                     for name, write in writes:
                         jobs.append(pool.submit(write, out_dir / name))
                         jobs[-1].add_done_callback(lambda _job: bar.advance(task))
-                for job in [*jobs, small]:
-                    job.result()
+                # Every file finished before the first error is raised (not the others cancelled).
+                errors = [job.exception() for job in [*jobs, small]]
+                for exc in errors:
+                    if exc is not None:
+                        raise exc
                 if early is not None:
                     early.raise_error()
             finally:
@@ -355,8 +360,13 @@ def _write_with_progress(
                 logs.extend([out_dir / f"{slug}.csv", out_dir / f"{slug}.npz", config])
             logs.extend(rest)
 
+        def count(targets: list[Path]) -> None:
+            bar.update(task, total=3 * len(results) + 2 + len(targets))
+
         if writer is not None:
-            figures = writer.wait(on_done=lambda _target: bar.advance(task), while_rendering=write_logs)
+            figures = writer.wait(
+                on_done=lambda _target: bar.advance(task), while_rendering=write_logs, on_targets=count
+            )
         else:
             write_logs()
             figures = []
@@ -423,6 +433,27 @@ def _report_endings(
     return 0
 
 
+def _import_figure_modules() -> None:
+    """Import matplotlib and the figure modules (in the figure process, while the runs go)."""
+    import blucy.plots  # noqa: F401
+
+
+def _figure_process(out_dir: Path, figures: Callable[[list[SimulationResult]], Figures]) -> Any:
+    """A :class:`blucy.figure_files.FigureProcess` for ``figures``, forked now.
+
+    ``None`` where figures are not drawn by forked processes here (:func:`blucy.figure_files.can_fork`).
+    """
+    from blucy.figure_files import FigureProcess, can_fork
+
+    if not can_fork():
+        return None
+
+    def targets(results: list[SimulationResult]) -> list[tuple[Path, Callable[[], Any]]]:
+        return [(out_dir / f"{name}.png", make) for name, make in figures(results)]
+
+    return FigureProcess(targets, prepare=_import_figure_modules)
+
+
 def run_and_write(
     jobs: Sequence[tuple[str, Any]],
     mis: Mission,
@@ -437,15 +468,26 @@ def run_and_write(
     """Run ``jobs`` and write their files, figures and table (or JSON); exit with the command's status.
 
     The output directory is checked before anything runs. After a Ctrl-C what finished is still written
-    (see :class:`CtrlC`); ``figures(results)`` lists the figures to write (``None``: no figures).
+    (see :class:`CtrlC`); ``figures(results)`` lists the figures to write (``None``: no figures). Where
+    figures are drawn by forked processes, the process that draws them is forked before the runs, so that
+    it imports matplotlib while they go (:class:`blucy.figure_files.FigureProcess`); ``figures`` is
+    called there.
     """
     if not json_out:
         from blucy.cli.mission import print_notes
 
         print_notes(mis)
     with output_dir(out_dir, overwrite) as held, CtrlC() as ctrl_c:
-        results = _run_all(jobs, mis, veh, quiet=json_out, ctrl_c=ctrl_c)
+        painter = _figure_process(out_dir, figures) if figures is not None else None
+        try:
+            results = _run_all(jobs, mis, veh, quiet=json_out, ctrl_c=ctrl_c)
+        except BaseException:
+            if painter is not None:
+                painter.abort()
+            raise
         _note_interrupt(ctrl_c, results)
+        if not results and painter is not None:
+            painter.cancel()  # nothing to draw
         if results:
             before = {p.name for p in out_dir.iterdir()}
 
@@ -455,7 +497,11 @@ def run_and_write(
 
             try:
                 early = None
-                if figures is not None:
+                if painter is not None:
+                    # The figure process, importing matplotlib since before the runs, draws them.
+                    figs: Figures = []
+                    painter.send(results)
+                elif figures is not None:
                     # The CSV logs are formatted (in Rust, without the GIL) on the other CPU while this
                     # thread imports matplotlib and builds the figures' factories, instead of beside the
                     # figure workers later; finished (the threads gone) before the workers are forked.
@@ -466,8 +512,12 @@ def run_and_write(
                         early.join()
                 else:
                     figs = []
-                written = _write_outputs(out_dir, results, mis, veh, figs, quiet=json_out, early=early)
+                written = _write_outputs(
+                    out_dir, results, mis, veh, figs, quiet=json_out, early=early, writer=painter
+                )
             except BaseException:
+                if painter is not None:
+                    painter.abort()  # (done already if the figures were being written)
                 # What this run wrote, even if a later write failed.
                 held.record(new_files())
                 raise
