@@ -539,11 +539,18 @@ class FigureProcess:
         return pickle.loads(view[:header], buffers=[view[at : at + n] for at, n in layout])
 
     # ------------------------------------------------------------------ the calling process
-    def send(self, data: object) -> None:
-        """Hand ``data`` (picklable; its numpy arrays are not copied into the pickle) to the process."""
+    def send(self, data: object) -> bool:
+        """Hand ``data`` (its numpy arrays are not copied into the pickle) to the process.
+
+        Returns ``False`` (and sends nothing) if ``data`` cannot be pickled: the caller then ends the
+        process (:meth:`abort`) and draws the figures itself.
+        """
         try:
             buffers: list[pickle.PickleBuffer] = []
-            header = pickle.dumps(data, protocol=5, buffer_callback=buffers.append)
+            try:
+                header = pickle.dumps(data, protocol=5, buffer_callback=buffers.append)
+            except (pickle.PicklingError, TypeError, AttributeError):
+                return False
             pieces = [memoryview(header)] + [b.raw() for b in buffers]
             layout, at = [], 0
             for piece in pieces:
@@ -558,6 +565,7 @@ class FigureProcess:
                 _send(self._to_child, (len(header), layout[1:], at))
         finally:
             self._close_inputs()
+        return True
 
     def _close_inputs(self) -> None:
         """Close this process's ends of the memory file and of the pipe to the process (once)."""

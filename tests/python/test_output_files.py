@@ -352,6 +352,13 @@ def test_a_figure_process_cancelled_or_aborted_leaves_no_process_and_no_half_fil
     painter.cancel()
     assert pid is not None and _gone(pid)
 
+    # Data that does not pickle is not sent: the caller aborts the process and draws the figures itself.
+    painter = FigureProcess(_figures_of(tmp_path, "e"))
+    pid = painter._pid
+    assert not painter.send([lambda: None])
+    painter.abort()
+    assert pid is not None and _gone(pid)
+
     def slow(_runs: object) -> list[tuple[Path, object]]:
         return [(tmp_path / f"slow{i}.svg", _slow_figure) for i in range(3)]
 

@@ -497,11 +497,13 @@ def run_and_write(
 
             try:
                 early = None
-                if painter is not None:
-                    # The figure process, importing matplotlib since before the runs, draws them.
-                    figs: Figures = []
-                    painter.send(results)
-                elif figures is not None:
+                figs: Figures = []
+                # The figure process, importing matplotlib since before the runs, draws them (unless
+                # they cannot be handed over: then this process does, as without a figure process).
+                if painter is not None and not painter.send(results):
+                    painter.abort()
+                    painter = None
+                if painter is None and figures is not None:
                     # The CSV logs are formatted (in Rust, without the GIL) on the other CPU while this
                     # thread imports matplotlib and builds the figures' factories, instead of beside the
                     # figure workers later; finished (the threads gone) before the workers are forked.
@@ -510,8 +512,6 @@ def run_and_write(
                         figs = figures(results)
                     finally:
                         early.join()
-                else:
-                    figs = []
                 written = _write_outputs(
                     out_dir, results, mis, veh, figs, quiet=json_out, early=early, writer=painter
                 )
