@@ -328,7 +328,12 @@ def states(results: Sequence[Run]) -> Figure:
     return _time_grid(results, (3, 3), (12, 8), panels, lw=0.9)[0]
 
 
+@functools.lru_cache(maxsize=8)
 def _toml(text: str) -> dict:
+    """``text`` parsed (``{}`` if empty or invalid); cached, as several figures read the same runs' TOML.
+
+    The dictionary is shared between callers: read it, never change it.
+    """
     try:
         return tomllib.loads(text) if text else {}
     except tomllib.TOMLDecodeError:
@@ -493,12 +498,9 @@ def tracking(results: Sequence[Run]) -> Figure:
         axes[2].plot(res.t, res.nu[:, 5] * deg, ls, lw=1.0, label=f"r ({lab})")
         axes[2].plot(res.t, res.x_r[:, 2] * deg, ls, lw=0.7, color="k", alpha=0.6, label=f"r_r ({lab})")
         psi = np.unwrap(res.eta[:, 5])
-        psi_d = psi + np.asarray(
-            [
-                (a - b + math.pi) % (2 * math.pi) - math.pi
-                for a, b in zip(res.psi_d, res.eta[:, 5], strict=True)
-            ]
-        )
+        # The heading error wrapped to [-pi, pi): numpy's float remainder is Python's (fmod, then the
+        # divisor's sign), so these are the values the element-by-element loop gave, bit for bit.
+        psi_d = psi + (np.remainder(np.asarray(res.psi_d) - res.eta[:, 5] + math.pi, 2 * math.pi) - math.pi)
         axes[3].plot(res.t, psi * deg, ls, lw=1.0, label=f"psi ({lab})")
         axes[3].plot(res.t, psi_d * deg, ls, lw=0.7, color="k", alpha=0.6, label=f"psi_d ({lab})")
     for ax, name in zip(axes, ("u [m/s]", "w [m/s]", "r [deg/s]", "psi [deg] (unwrapped)"), strict=True):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -51,3 +53,20 @@ def test_one_unit_per_quantity_across_figures(runs):
     labels = _labels(plots.states(runs)) + _labels(plots.tracking(runs)) + _labels(plots.estimate(runs))
     assert "r [deg/s]" in labels
     assert not any("rad/s" in lab for lab in labels)
+
+
+def test_tracking_figure_draws_the_desired_heading_wrapped_about_the_heading(runs):
+    # psi_d is drawn as the unwrapped heading plus the heading error wrapped to [-pi, pi), element by
+    # element as Python's float remainder wraps it: the vectorised form gives the same bits.
+    fig = plots.tracking(runs)
+    lines = {line.get_label(): line for line in fig.axes[3].get_lines()}
+    deg = 180 / math.pi
+    for i, res in enumerate(runs):
+        lab = plots._label(res, i)
+        psi = np.unwrap(res.eta[:, 5])
+        wrapped = [
+            (a - b + math.pi) % (2 * math.pi) - math.pi for a, b in zip(res.psi_d, res.eta[:, 5], strict=True)
+        ]
+        expected = (psi + np.asarray(wrapped)) * deg
+        drawn = np.asarray(lines[f"psi_d ({lab})"].get_ydata())
+        assert drawn.tobytes() == expected.tobytes()
