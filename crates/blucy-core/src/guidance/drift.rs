@@ -141,6 +141,23 @@ pub struct DriftState {
     /// The sideslip filter's `exp(-dt / T)` for the `(dt, T)` it was last evaluated at (the guidance runs
     /// at a fixed period: one `exp` per run, not per step).
     decay: (f64, f64, f64),
+    /// The sideslip filter's time constant `T` it was last evaluated at and its [`exact_reciprocal`]: the
+    /// rate `(measured - beta) / T` as a multiplication where that is the same (the default `T = 1 s`).
+    recip: (f64, f64),
+}
+
+/// The reciprocal of `d` when the product with it is the quotient by `d` exactly, for every dividend: `d`
+/// a power of two whose reciprocal is a normal double (`x 2^-k` correctly rounded either way, the same
+/// bits); 0 otherwise.
+fn exact_reciprocal(d: f64) -> f64 {
+    let bits = d.to_bits();
+    // The biased exponent (with the sign bit: a negative `d` is above 2045); 2^-k has 2046 - it.
+    let e = bits >> 52;
+    if bits & ((1 << 52) - 1) == 0 && (1..=2045).contains(&e) {
+        f64::from_bits((2046 - e) << 52)
+    } else {
+        0.0
+    }
 }
 
 /// Below this ground speed [m/s] the measured sideslip is undefined and taken as 0.
@@ -156,7 +173,7 @@ impl DriftState {
     /// start) and advances the state by `dt`.
     #[inline]
     pub fn step(&mut self, p: &DriftParams, i: &DriftInput) -> DriftOutput {
-        let dt_ok = i.dt.is_finite() && i.dt > 0.0;
+        let dt_ok = i.dt > 0.0 && i.dt < f64::INFINITY; // finite and positive
         let bound = p.crab_max;
         if i.first {
             self.reset();
@@ -206,7 +223,18 @@ impl DriftState {
                 }
                 let tc = p.sideslip_time_constant;
                 let beta = self.beta_hat;
-                let beta_dot = if tc > 0.0 { (measured - beta) / tc } else { 0.0 };
+                if self.recip.0 != tc {
+                    self.recip = (tc, exact_reciprocal(tc));
+                }
+                let beta_dot = if tc > 0.0 {
+                    if self.recip.1 == 0.0 {
+                        (measured - beta) / tc
+                    } else {
+                        (measured - beta) * self.recip.1
+                    }
+                } else {
+                    0.0
+                };
                 if dt_ok {
                     // The exact discretisation of the first-order filter (stable for any dt).
                     self.beta_hat = if tc > 0.0 {
@@ -243,6 +271,39 @@ impl DriftState {
                 // On an arc n(psi_p) turns: d(n . V_c)/dt = -(t . V_c) psi_p_dot.
                 let beta_dot = -v_t * i.psi_p_dot / (u_w * sqrt(1.0 - ratio * ratio));
                 DriftOutput { y_s: i.y_e, y_s_rate_extra: 0.0, beta, beta_dot }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::exact_reciprocal;
+    use crate::test_util::xorshift;
+
+    /// A product with the exact reciprocal gives the division's bits for any dividend (normal, subnormal,
+    /// overflowing, zeros, infinities, NaN); divisors that are not powers of two with a normal reciprocal
+    /// have none.
+    #[test]
+    fn the_exact_reciprocal_multiplies_to_the_quotient_bits() {
+        let mut next = xorshift(0xBB67_AE85_84CA_A73B);
+        let powers = [1.0, 2.0, 0.5, 4.0, 0.25, 1024.0, 2f64.powi(1022), 2f64.powi(-1022), 2f64.powi(-1000)];
+        let others = [2f64.powi(1023), f64::from_bits(1), f64::MIN_POSITIVE / 2.0, f64::INFINITY, 3.0, 0.2];
+        let others2 = [1.0 + f64::EPSILON, -1.0, -2.0, f64::MAX, 0.0, -0.0, f64::NAN, 1.0 - f64::EPSILON / 2.0];
+        for d in others.iter().chain(&others2) {
+            assert_eq!(exact_reciprocal(*d), 0.0, "{d:e}");
+        }
+        let mut dividends = vec![0.0, -0.0, 1.0, -1.0, f64::MAX, -f64::MAX, f64::MIN_POSITIVE, f64::from_bits(1)];
+        dividends.extend([f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 0.3, -7.5e-310]);
+        for _ in 0..20_000 {
+            dividends.push(f64::from_bits(next()));
+        }
+        for &d in &powers {
+            let r = exact_reciprocal(d);
+            assert_eq!(r * d, 1.0, "{d:e}");
+            for &x in &dividends {
+                let (q, e) = (x * r, x / d);
+                assert!(q.to_bits() == e.to_bits() || (q.is_nan() && e.is_nan()), "{x:e} / {d:e}: {q:e} vs {e:e}");
             }
         }
     }

@@ -370,8 +370,8 @@ pub struct LosGuidance<W> {
     path: Path<W>,
     /// Active segment.
     segment: usize,
-    /// Its geometry (`path.segment(segment)`).
-    seg: Segment,
+    /// Its geometry (`path.segment(segment)`), its tangent and slope.
+    seg: Leg,
     /// Horizontal arclength at its start (`path.arclength(segment)`, kept as a running sum).
     seg_s0: f64,
     /// Target mode: horizontal arclength of the virtual target.
@@ -400,6 +400,41 @@ pub struct LosGuidance<W> {
     warm: WarmStart,
 }
 
+/// A segment with its unit tangent and slope, computed once when it becomes the active one (the same
+/// divisions as [`Segment::tangent`] and [`Segment::slope`], not repeated at every step).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Leg {
+    seg: Segment,
+    tangent: (f64, f64),
+    slope: f64,
+}
+
+impl Leg {
+    fn new(seg: Segment) -> Self {
+        Self { seg, tangent: seg.tangent(), slope: seg.slope() }
+    }
+
+    /// [`Segment::tangent`].
+    #[inline]
+    fn tangent(&self) -> (f64, f64) {
+        self.tangent
+    }
+
+    /// [`Segment::slope`].
+    #[inline]
+    fn slope(&self) -> f64 {
+        self.slope
+    }
+}
+
+impl core::ops::Deref for Leg {
+    type Target = Segment;
+    #[inline]
+    fn deref(&self) -> &Segment {
+        &self.seg
+    }
+}
+
 /// Vehicle position relative to one segment, in that segment's path frame.
 #[derive(Clone, Copy)]
 struct Local {
@@ -407,8 +442,14 @@ struct Local {
     along: f64,
     /// Cross-track coordinate [m], positive to starboard.
     cross: f64,
-    /// Horizontal distance to the segment's end waypoint [m].
-    dist_end: f64,
+}
+
+/// Horizontal distance from `(x, y)` to the end waypoint of `seg` [m] (for the circle of acceptance: only
+/// evaluated where a test needs it).
+#[inline]
+fn dist_end(seg: &Segment, x: f64, y: f64) -> f64 {
+    let (ex, ey) = (x - seg.end.x, y - seg.end.y);
+    sqrt(ex * ex + ey * ey)
 }
 
 /// The path frame at the desired point, wherever it lies (straight segment or fillet turn).
@@ -434,7 +475,7 @@ struct Geometry {
 impl Geometry {
     /// On segment `seg` (starting at polyline arclength `s0`), with the desired point at horizontal
     /// arclength `along_d` from its start (eq 8).
-    fn straight(seg: &Segment, s0: f64, loc: &Local, along_d: f64, w_d: f64, vel: (f64, f64)) -> Self {
+    fn straight(seg: &Leg, s0: f64, loc: &Local, along_d: f64, w_d: f64, vel: (f64, f64)) -> Self {
         let (x_dot, y_dot) = vel;
         let (c_p, s_p) = seg.tangent();
         Self {
@@ -481,15 +522,13 @@ struct Corner {
     slope_out: f64,
 }
 
-fn local(seg: &Segment, x: f64, y: f64) -> Local {
+fn local(seg: &Leg, x: f64, y: f64) -> Local {
     let (c, s) = seg.tangent();
     let (dx, dy) = (x - seg.start.x, y - seg.start.y);
-    let (ex, ey) = (x - seg.end.x, y - seg.end.y);
     Local {
         // Eq 8 with (x_d, y_d) = segment start.
         along: dx * c + dy * s,
         cross: -dx * s + dy * c,
-        dist_end: sqrt(ex * ex + ey * ey),
     }
 }
 
@@ -503,7 +542,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
             config,
             path,
             segment: 0,
-            seg,
+            seg: Leg::new(seg),
             seg_s0: 0.0,
             s_d: 0.0,
             started: false,
@@ -525,7 +564,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
     pub fn reset(&mut self) {
         self.segment = 0;
         if let Some(seg) = self.path.segment(0) {
-            self.seg = seg;
+            self.seg = Leg::new(seg);
         }
         self.seg_s0 = 0.0;
         self.s_d = 0.0;
@@ -607,13 +646,12 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
         // eta = [x, y, z, phi, theta, psi], nu = [u, v, w, p, q, r] (nalgebra names the 6th element `b`).
         let (x, y, z, psi) = (eta.x, eta.y, eta.z, eta.b);
         let (u, v) = (nu.x, nu.y);
-        let dt_ok = dt.is_finite() && dt > 0.0;
+        let dt_ok = dt > 0.0 && dt < f64::INFINITY; // finite and positive
         let last = self.path.num_segments().saturating_sub(1);
         let first = !self.started;
         let mut switched = false;
 
-        let mut seg = self.seg;
-        let mut loc = local(&seg, x, y);
+        let mut loc = local(&self.seg, x, y);
 
         // Horizontal velocity in NED (eq 6).
         let (cpsi, spsi) = (cos(psi), sin(psi));
@@ -625,7 +663,7 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
             GuidanceMode::Target => {
                 if first {
                     // The target starts at the vehicle's projection on the first segment, clamped to it.
-                    self.s_d = self.seg_s0 + loc.along.clamp(0.0, seg.length_xy);
+                    self.s_d = self.seg_s0 + loc.along.clamp(0.0, self.seg.length_xy);
                 } else if dt_ok && !self.leg_hold {
                     // The target moves at U_d (it waits while the vehicle hovers to reach a leg's depth) (eq 10: U_d = sqrt(x_d_dot^2 + y_d_dot^2)), but waits when it
                     // is `max_target_lead` ahead of the vehicle's projection (never moving back).
@@ -634,24 +672,24 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
                     self.s_d = advanced.max(self.s_d).min(self.path.total_length());
                 }
                 // Switch when the target passes the end of its segment (bounded: at most all segments once).
-                while self.segment < last && self.s_d >= self.seg_s0 + seg.length_xy {
+                while self.segment < last && self.s_d >= self.seg_s0 + self.seg.length_xy {
                     let Some(next) = self.path.segment(self.segment + 1) else {
                         break;
                     };
-                    self.seg_s0 += seg.length_xy;
+                    self.seg_s0 += self.seg.length_xy;
                     self.segment += 1;
-                    seg = next;
+                    self.seg = Leg::new(next);
                     switched = true;
                 }
                 if switched {
-                    loc = local(&seg, x, y);
+                    loc = local(&self.seg, x, y);
                 }
-                let sigma = (self.s_d - self.seg_s0).clamp(0.0, seg.length_xy);
+                let sigma = (self.s_d - self.seg_s0).clamp(0.0, self.seg.length_xy);
                 // w_d = z_d_dot = U_d dz / length_xy along the segment; 0 once the target is parked at
                 // the final waypoint.
                 let parked = self.s_d >= self.path.total_length();
-                let w_d = if parked { 0.0 } else { cfg.u_d * seg.slope() };
-                Geometry::straight(&seg, self.seg_s0, &loc, sigma, w_d, (x_dot, y_dot))
+                let w_d = if parked { 0.0 } else { cfg.u_d * self.seg.slope() };
+                Geometry::straight(&self.seg, self.seg_s0, &loc, sigma, w_d, (x_dot, y_dot))
             }
             GuidanceMode::Projection => {
                 if first {
@@ -676,12 +714,12 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
                         }
                         self.on_arc = false;
                     } else if let Some(f) = self.fillet.as_ref() {
-                        if loc.along >= seg.length_xy - f.tangent_length {
+                        if loc.along >= self.seg.length_xy - f.tangent_length {
                             self.on_arc = true;
                             continue;
                         }
                         break;
-                    } else if !(loc.along >= seg.length_xy || loc.dist_end < cfg.acceptance_radius) {
+                    } else if !(loc.along >= self.seg.length_xy || dist_end(&self.seg, x, y) < cfg.acceptance_radius) {
                         break;
                     }
                     // Leave the segment (or the arc at its end) for the next segment.
@@ -691,19 +729,19 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
                     let Some(next) = self.path.segment(self.segment + 1) else {
                         break;
                     };
-                    self.seg_s0 += seg.length_xy;
+                    self.seg_s0 += self.seg.length_xy;
                     self.segment += 1;
-                    seg = next;
-                    loc = local(&seg, x, y);
+                    self.seg = Leg::new(next);
+                    loc = local(&self.seg, x, y);
                     Self::ahead(&mut self.fillet, &mut self.slope_out, &self.path, cfg, self.segment + 1);
                     self.warm = WarmStart::default();
                     switched = true;
                 }
                 if let (Some(a), Some(f)) = (arc, self.fillet.as_ref()) {
                     let corner = Corner {
-                        s: self.seg_s0 + seg.length_xy,
-                        z: seg.end.z,
-                        slope_in: seg.slope(),
+                        s: self.seg_s0 + self.seg.length_xy,
+                        z: self.seg.end.z,
+                        slope_in: self.seg.slope(),
                         slope_out: self.slope_out,
                     };
                     Geometry::arc(&corner, f, &a, cfg.u_d)
@@ -712,11 +750,11 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
                     // it moves with the vehicle's along-track speed, nominally U_d, so
                     // w_d = U_d dz / length_xy inside the segment (0 where the clamped depth does not
                     // change).
-                    let inside = loc.along >= 0.0 && loc.along <= seg.length_xy;
-                    let w_d = if inside { cfg.u_d * seg.slope() } else { 0.0 };
+                    let inside = loc.along >= 0.0 && loc.along <= self.seg.length_xy;
+                    let w_d = if inside { cfg.u_d * self.seg.slope() } else { 0.0 };
                     let s0 = self.seg_s0;
-                    let along_d = loc.along.clamp(0.0, seg.length_xy);
-                    let mut g = Geometry::straight(&seg, s0, &loc, along_d, w_d, (x_dot, y_dot));
+                    let along_d = loc.along.clamp(0.0, self.seg.length_xy);
+                    let mut g = Geometry::straight(&self.seg, s0, &loc, along_d, w_d, (x_dot, y_dot));
                     g.x_e = 0.0;
                     g
                 }
@@ -729,12 +767,14 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
         // --- End of the mission, in 3-D: the vehicle passes the final waypoint on the last segment or enters
         // its circle of acceptance (arrived), then is within `depth_acceptance` of its depth; in between it
         // hovers there holding that depth. Afterwards the last segment's line keeps being followed.
-        if self.segment == last && (loc.along >= seg.length_xy || loc.dist_end < cfg.acceptance_radius) {
+        if self.segment == last
+            && (loc.along >= self.seg.length_xy || dist_end(&self.seg, x, y) < cfg.acceptance_radius)
+        {
             self.arrived = true;
         }
         let mut hold = false;
         if self.arrived && !self.finished {
-            z_e = z - seg.end.z;
+            z_e = z - self.seg.end.z;
             w_d = 0.0;
             if z_e.abs() <= cfg.depth_acceptance {
                 self.finished = true;
@@ -841,10 +881,6 @@ impl<W: AsRef<[[f64; 3]]>> LosGuidance<W> {
         self.x_r_prev = x_r;
         let (u_r, w_r, r_r) = (x_r.x, x_r.y, x_r.z);
         self.started = true;
-        if switched {
-            // (The active segment's geometry changes only at a switch.)
-            self.seg = seg;
-        }
 
         GuidanceOutput {
             u_r,
