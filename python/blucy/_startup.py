@@ -17,6 +17,7 @@ thread per CPU as numpy is imported, each spinning for a while on a CPU the comm
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -40,15 +41,33 @@ def _is_command() -> bool:
 
 
 def _exit_130(signum: int, frame: Any) -> None:
+    figure_files = sys.modules.get("blucy.figure_files")
+    pid = figure_files.early_pid() if figure_files is not None else None
+    if pid is not None:  # the figure process forked as the command started: it draws nothing now
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGTERM)
     sys.stderr.write("interrupted\n")
     sys.stderr.flush()
     os._exit(130)
 
 
+def _draws_figures(argv: list[str]) -> bool:
+    """Whether ``argv`` asks ``blucy simulate`` for its figures (not ``--no-plots``, not ``--help``)."""
+    return len(argv) > 1 and argv[1] == "simulate" and not {"--no-plots", "--help"} & set(argv[2:])
+
+
 def command_environment() -> None:
-    """For the ``blucy`` command, before numpy is imported: one OpenBLAS thread unless set (module docs)."""
+    """For the ``blucy`` command, before numpy is imported: one OpenBLAS thread unless set (module docs).
+
+    For ``blucy simulate`` with figures, the process that draws them is forked here, before numpy and
+    the command line are imported (:func:`blucy.figure_files.fork_early`).
+    """
     if _is_command() and "numpy" not in sys.modules:
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        if _draws_figures(sys.argv):
+            from blucy.figure_files import fork_early, import_figure_modules
+
+            fork_early(import_figure_modules)
 
 
 def quiet_interrupts_while_importing() -> None:

@@ -14,12 +14,15 @@ terminates them.
 spends about 0.3 s importing matplotlib and the figure modules, which that process does on the other CPU
 while the runs go and their logs are written, instead of after them in the command's own process. The
 runs reach it through a memory file (their arrays unpickled in place), and it renders them with a
-:class:`FigureWriter` of its own.
+:class:`FigureWriter` of its own. ``blucy simulate`` forks it as the command starts, before numpy and the
+command line are imported (:func:`fork_early`, :func:`take_early`): the figures to draw are then sent with
+the runs, pickled (:func:`in_dir`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import gc
 import glob
 import os
@@ -43,8 +46,14 @@ __all__ = [
     "FigureProcess",
     "FigureWriter",
     "can_fork",
+    "early_pid",
+    "end_early",
+    "fork_early",
+    "import_figure_modules",
+    "in_dir",
     "save",
     "save_png",
+    "take_early",
     "workers_for",
     "write_figures",
 ]
@@ -451,8 +460,9 @@ class FigureProcess:
 
     Parameters
     ----------
-    make_figures : callable
-        ``make_figures(data)`` gives the ``(target, make figure)`` pairs to write (in that process).
+    make_figures : callable or None
+        ``make_figures(data)`` gives the ``(target, make figure)`` pairs to write (in that process);
+        ``None``: :meth:`send` gives it (pickled with the data), for a process forked before it is known.
     prepare : callable, optional
         Run in the process as soon as it starts (its error is raised by :meth:`wait`).
     dpi : int, optional
@@ -461,13 +471,14 @@ class FigureProcess:
 
     def __init__(
         self,
-        make_figures: Callable[[Any], Sequence[tuple[Path, Callable[[], Any]]]],
+        make_figures: Callable[[Any], Sequence[tuple[Path, Callable[[], Any]]]] | None,
         *,
         prepare: Callable[[], None] | None = None,
         dpi: int = 120,
     ) -> None:
         self._targets: list[Path] = []
         self._worker_pids: list[int] = []
+        self._needs_figures = make_figures is None
         self._memfd = os.memfd_create("blucy-figures", os.MFD_CLOEXEC)
         to_child_r, self._to_child = os.pipe()
         self._from_child, from_child_w = os.pipe()
@@ -495,7 +506,7 @@ class FigureProcess:
         self,
         inbox: int,
         outbox: int,
-        make_figures: Callable[[Any], Sequence[tuple[Path, Callable[[], Any]]]],
+        make_figures: Callable[[Any], Sequence[tuple[Path, Callable[[], Any]]]] | None,
         prepare: Callable[[], None] | None,
         dpi: int,
     ) -> None:  # pragma: no cover - runs in the forked process
@@ -513,6 +524,8 @@ class FigureProcess:
                     code = 0
                     return
                 data = self._load(message)
+                if make_figures is None:
+                    make_figures, data = data
                 figures = list(make_figures(data))
                 _send(outbox, ("targets", [target for target, _ in figures]))
                 writer = FigureWriter(figures, dpi=dpi)
@@ -539,14 +552,25 @@ class FigureProcess:
         return pickle.loads(view[:header], buffers=[view[at : at + n] for at, n in layout])
 
     # ------------------------------------------------------------------ the calling process
-    def send(self, data: object) -> bool:
+    def send(
+        self,
+        data: object,
+        make_figures: Callable[[Any], Sequence[tuple[Path, Callable[[], Any]]]] | None = None,
+    ) -> bool:
         """Hand ``data`` (its numpy arrays are not copied into the pickle) to the process.
 
-        Returns ``False`` (and sends nothing) if ``data`` cannot be pickled: the caller then ends the
-        process (:meth:`abort`) and draws the figures itself.
+        A process made without ``make_figures`` is given it here, pickled with the data (by reference: a
+        module-level function, or a :func:`functools.partial` of one, such as :func:`in_dir`'s).
+
+        Returns ``False`` (and sends nothing) if ``data`` (or ``make_figures``) cannot be pickled: the
+        caller then ends the process (:meth:`abort`) and draws the figures itself.
         """
         try:
             buffers: list[pickle.PickleBuffer] = []
+            if self._needs_figures:
+                if make_figures is None:
+                    return False
+                data = (make_figures, data)
             try:
                 header = pickle.dumps(data, protocol=5, buffer_callback=buffers.append)
             except (pickle.PicklingError, TypeError, AttributeError):
@@ -673,3 +697,80 @@ class FigureProcess:
                 self._targets = list(value)
             elif kind == "pids":
                 self._worker_pids = list(value)
+
+
+def _in_dir(
+    out_dir: Path, figures: Callable[[Any], Sequence[tuple[str, Callable[[], Any]]]], data: Any
+) -> list[tuple[Path, Callable[[], Any]]]:
+    return [(out_dir / f"{name}.png", make) for name, make in figures(data)]
+
+
+def in_dir(
+    out_dir: Path, figures: Callable[[Any], Sequence[tuple[str, Callable[[], Any]]]]
+) -> Callable[[Any], list[tuple[Path, Callable[[], Any]]]]:
+    """``make_figures`` for a :class:`FigureProcess`: ``figures(data)``'s ``(stem, make)`` as PNGs there.
+
+    Each stem is a PNG file in ``out_dir``. It pickles when ``figures`` does (a module-level function
+    or a :func:`functools.partial` of one).
+    """
+    return functools.partial(_in_dir, out_dir, figures)
+
+
+def import_figure_modules() -> None:
+    """Import matplotlib, the figure modules and those the runs unpickle into (in a figure process)."""
+    import blucy.plot_legend
+    import blucy.plot_sets
+    import blucy.plots
+    import blucy.plots_tether
+    import blucy.results  # noqa: F401
+
+
+#: The figure process forked as the command started (:func:`fork_early`), until it is taken.
+_EARLY: FigureProcess | None = None
+
+
+def fork_early(prepare: Callable[[], None]) -> None:
+    """Fork a :class:`FigureProcess` now (where figures are drawn by forked processes), to be taken later.
+
+    ``blucy simulate`` calls it as it starts, before numpy is imported: the process imports matplotlib
+    and the figure modules (``prepare``) on the other CPU from the first moment instead of after the
+    command line's own imports and arguments; :func:`take_early` hands it to the command, and
+    :func:`end_early` ends it if the command never takes it (an error, ``--help``).
+    """
+    global _EARLY
+    if _EARLY is None and can_fork():
+        _EARLY = FigureProcess(None, prepare=functools.partial(_prepare_early, prepare))
+
+
+def _prepare_early(prepare: Callable[[], None]) -> None:
+    """``prepare`` in a process forked while a package was being imported (``blucy``'s ``__init__``).
+
+    That import never finishes there (the process ends in :class:`FigureProcess`), so the package stays
+    marked as initializing, and any other thread's import through it (the figure pool's feeder thread
+    pickling a job names ``blucy.figure_files``) would wait forever for the lock this thread holds. The
+    process uses only the package's submodules: it marks the packages initialized first.
+    """
+    for module in list(sys.modules.values()):
+        spec = getattr(module, "__spec__", None)
+        if spec is not None and getattr(spec, "_initializing", False):
+            spec._initializing = False
+    prepare()
+
+
+def take_early() -> FigureProcess | None:
+    """The process :func:`fork_early` forked (once; ``None`` without one): the caller sends and waits."""
+    global _EARLY
+    early, _EARLY = _EARLY, None
+    return early
+
+
+def end_early() -> None:
+    """End the process :func:`fork_early` forked if nobody took it (nothing is drawn)."""
+    early = take_early()
+    if early is not None:
+        early.abort()
+
+
+def early_pid() -> int | None:
+    """The process id of the early process not taken yet (for a signal handler that must exit at once)."""
+    return None if _EARLY is None else _EARLY._pid

@@ -376,3 +376,58 @@ def test_a_figure_process_cancelled_or_aborted_leaves_no_process_and_no_half_fil
     assert pid is not None and _gone(pid)
     assert painter._worker_pids and all(_gone(w) for w in painter._worker_pids)
     assert list(tmp_path.iterdir()) == []
+
+
+def _standard_stems(runs: list[SimulationResult]) -> list[tuple[str, object]]:
+    """``(stem, make)`` of two figures: a module-level function, so that it pickles by reference."""
+    from blucy import plots
+
+    return [("errors", lambda: plots.errors(runs)), ("weights", lambda: plots.weights(runs))]
+
+
+@needs_fork
+def test_an_early_figure_process_is_sent_its_figures_with_the_runs(short, tmp_path):
+    import functools
+
+    from blucy import figure_files
+    from blucy.plot_sets import standard_figures
+
+    here = write_figures(
+        [(tmp_path / f"{stem}.png", make) for stem, make in _standard_stems([short])], workers=0
+    )
+    figure_files.fork_early(figure_files.import_figure_modules)
+    painter = figure_files.take_early()
+    assert painter is not None and figure_files.take_early() is None  # taken once
+    early = tmp_path / "early"
+    early.mkdir()
+    # A figure list that does not pickle (a closure) is refused: nothing sent, the caller draws.
+    assert not painter.send([short], lambda runs: [])
+    painter.abort()
+
+    figure_files.fork_early(figure_files.import_figure_modules)
+    painter = figure_files.take_early()
+    assert painter.send([short], figure_files.in_dir(early, _standard_stems))
+    there = painter.wait()
+    assert [p.name for p in there] == ["errors.png", "weights.png"]
+    for a, b in zip(here, there, strict=True):
+        assert a.read_bytes() == b.read_bytes()
+
+    # simulate's own list pickles too (its mission as an argument).
+    figure_files.fork_early(figure_files.import_figure_modules)
+    painter = figure_files.take_early()
+    assert painter.send(
+        [short], figure_files.in_dir(tmp_path / "std", functools.partial(standard_figures, mis=short.mission))
+    )
+    painter.abort()
+
+
+@needs_fork
+def test_an_early_figure_process_nobody_takes_is_ended(tmp_path):
+    from blucy import figure_files
+
+    figure_files.fork_early(figure_files.import_figure_modules)
+    pid = figure_files.early_pid()
+    assert pid is not None
+    figure_files.end_early()
+    assert figure_files.early_pid() is None and _gone(pid)
+    figure_files.end_early()  # nothing left to end

@@ -77,3 +77,73 @@ def test_the_command_asks_openblas_for_one_thread_unless_told_otherwise():
     assert _openblas_threads("blucy", None) == "1"
     assert _openblas_threads("blucy", "3") == "3"  # the user's setting wins
     assert _openblas_threads("my_script.py", None) == "None"  # a library import leaves numpy alone
+
+
+def test_only_simulate_with_figures_forks_its_figure_process_as_it_starts():
+    from blucy._startup import _draws_figures
+
+    assert _draws_figures(["blucy", "simulate"])
+    assert _draws_figures(["-m", "simulate", "--case", "1", "--out", "x"])
+    for argv in (
+        ["blucy"],
+        ["blucy", "simulate", "--no-plots"],
+        ["blucy", "simulate", "--help"],
+        ["blucy", "compare"],
+        ["blucy", "--help", "simulate"],
+    ):
+        assert not _draws_figures(argv), argv
+
+
+def _processes_naming(marker: str) -> list[int]:
+    """Processes whose command line holds ``marker`` (Linux)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            if entry.name.isdigit() and marker.encode() in (entry / "cmdline").read_bytes():
+                found.append(int(entry.name))
+        except OSError:
+            continue
+    return found
+
+
+def test_simulate_draws_in_its_early_figure_process_what_a_late_one_draws(tmp_path):
+    from blucy.figure_files import can_fork
+
+    early = tmp_path / "early"
+    out = subprocess.run(
+        [sys.executable, "-m", "blucy", "simulate", "--out", str(early), "--duration", "5"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert out.returncode in (0, 4), out.stderr
+    _modules(tmp_path, "simulate")  # the probe: not the command itself, so its figure process is forked late
+    pngs = sorted(p.name for p in early.glob("*.png"))
+    assert "states.png" in pngs and "path.png" in pngs
+    for name in pngs:
+        assert (early / name).read_bytes() == (tmp_path / "out" / name).read_bytes(), name
+    if can_fork():
+        assert not _processes_naming(str(early))
+
+
+def test_simulate_refusing_its_input_leaves_no_figure_process(tmp_path):
+    marker = str(tmp_path / "refused")
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "blucy",
+            "simulate",
+            "--out",
+            marker,
+            "--mission",
+            str(tmp_path / "none.toml"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert out.returncode == 2, out.stderr
+    assert not _processes_naming(marker)

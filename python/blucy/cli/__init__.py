@@ -187,9 +187,14 @@ def main() -> None:
     When the command ends (normally or not) every object left is frozen out of the garbage collector
     (:func:`gc.freeze`): the interpreter's shutdown then no longer walks them all (numpy, typer, rich and a
     run's logs: a tenth of a second of a ``blucy simulate --no-plots``). Every file the command wrote is
-    closed and renamed into place by then.
+    closed and renamed into place by then, and the figure process forked as ``blucy simulate`` started
+    (:func:`blucy.figure_files.fork_early`) ended if the command did not take it.
     """
     try:
         _app_for(sys.argv)()
     finally:
+        # The figure process forked as the command started, if the command did not take it (an error).
+        figure_files = sys.modules.get("blucy.figure_files")
+        if figure_files is not None:
+            figure_files.end_early()
         gc.freeze()

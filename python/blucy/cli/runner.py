@@ -433,9 +433,10 @@ def _report_endings(
     return 0
 
 
-def _import_figure_modules() -> None:
-    """Import matplotlib and the figure modules (in the figure process, while the runs go)."""
-    import blucy.plots  # noqa: F401
+def _early_figure_process() -> Any:
+    """The figure process forked as the command started (``None`` if there is none)."""
+    figure_files = sys.modules.get("blucy.figure_files")
+    return figure_files.take_early() if figure_files is not None else None
 
 
 def _figure_process(out_dir: Path, figures: Callable[[list[SimulationResult]], Figures]) -> Any:
@@ -443,15 +444,22 @@ def _figure_process(out_dir: Path, figures: Callable[[list[SimulationResult]], F
 
     ``None`` where figures are not drawn by forked processes here (:func:`blucy.figure_files.can_fork`).
     """
-    from blucy.figure_files import FigureProcess, can_fork
+    from blucy.figure_files import FigureProcess, can_fork, import_figure_modules, in_dir
 
     if not can_fork():
         return None
+    return FigureProcess(in_dir(out_dir, figures), prepare=import_figure_modules)
 
-    def targets(results: list[SimulationResult]) -> list[tuple[Path, Callable[[], Any]]]:
-        return [(out_dir / f"{name}.png", make) for name, make in figures(results)]
 
-    return FigureProcess(targets, prepare=_import_figure_modules)
+def _send_runs(
+    painter: Any, early: bool, out_dir: Path, figures: Any, results: list[SimulationResult]
+) -> bool:
+    """Hand ``results`` to the figure process ``painter`` (and the figures to draw, if forked early)."""
+    if not early:
+        return painter.send(results)
+    from blucy.figure_files import in_dir
+
+    return painter.send(results, in_dir(out_dir, figures))
 
 
 def run_and_write(
@@ -471,14 +479,21 @@ def run_and_write(
     (see :class:`CtrlC`); ``figures(results)`` lists the figures to write (``None``: no figures). Where
     figures are drawn by forked processes, the process that draws them is forked before the runs, so that
     it imports matplotlib while they go (:class:`blucy.figure_files.FigureProcess`); ``figures`` is
-    called there.
+    called there. A figure process forked as the command started (:func:`blucy.figure_files.fork_early`)
+    is taken instead; ``figures`` is then pickled to it with the runs (a module-level function or a
+    :func:`functools.partial` of one; anything else is drawn here).
     """
     if not json_out:
         from blucy.cli.mission import print_notes
 
         print_notes(mis)
     with output_dir(out_dir, overwrite) as held, CtrlC() as ctrl_c:
-        painter = _figure_process(out_dir, figures) if figures is not None else None
+        painter, early_painter = None, False
+        if figures is not None:
+            painter = _early_figure_process()
+            early_painter = painter is not None
+            if painter is None:
+                painter = _figure_process(out_dir, figures)
         try:
             results = _run_all(jobs, mis, veh, quiet=json_out, ctrl_c=ctrl_c)
         except BaseException:
@@ -500,7 +515,7 @@ def run_and_write(
                 figs: Figures = []
                 # The figure process, importing matplotlib since before the runs, draws them (unless
                 # they cannot be handed over: then this process does, as without a figure process).
-                if painter is not None and not painter.send(results):
+                if painter is not None and not _send_runs(painter, early_painter, out_dir, figures, results):
                     painter.abort()
                     painter = None
                 if painter is None and figures is not None:

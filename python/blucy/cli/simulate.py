@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Annotated
 
@@ -32,35 +33,12 @@ from blucy.cli.common import (
     WavesOpt,
     handle_errors,
 )
-from blucy.cli.runner import Figures, base_configs, overrides, run_and_write
+from blucy.cli.runner import base_configs, overrides, run_and_write
 from blucy.config import apply_overrides
-from blucy.mission import Mission
-from blucy.results import SimulationResult
+from blucy.plot_sets import standard_figures
 from blucy.simulation import as_mission, as_vehicle
 
 __all__ = ["simulate", "standard_figures"]
-
-
-def standard_figures(results: list[SimulationResult], mis: Mission) -> Figures:
-    """The figures ``blucy simulate`` writes for ``results`` flown on ``mis`` (name, factory) pairs.
-
-    The longest to draw come first: the worker processes take them in this order, so that the short ones
-    fill the gaps at the end rather than one long figure drawing alone (the files are the same in any
-    order).
-    """
-    from blucy import plots, plots_tether
-
-    return [
-        ("states", lambda: plots.states(results)),
-        ("estimate", lambda: plots.estimate(results)),
-        ("rpm", lambda: plots.rpm(results)),
-        ("tracking", lambda: plots.tracking(results)),
-        ("path", lambda: plots.path(results, mis)),
-        ("errors", lambda: plots.errors(results)),
-        ("weights", lambda: plots.weights(results)),
-        *([("environment", lambda: plots.environment(results))] if plots.has_sea(results) else []),
-        *([("tether", lambda: plots_tether.tether(results))] if plots_tether.has_tether(results) else []),
-    ]
 
 
 def simulate(
@@ -122,7 +100,7 @@ def simulate(
             veh,
             out_dir=out,
             overwrite=overwrite,
-            figures=None if no_plots else (lambda results: standard_figures(results, mis)),
+            figures=None if no_plots else functools.partial(standard_figures, mis=mis),
             json_out=json_out,
             title=f"{escape(mis.name)}: metrics",
         )
