@@ -717,12 +717,22 @@ def in_dir(
 
 
 def import_figure_modules() -> None:
-    """Import matplotlib, the figure modules and those the runs unpickle into (in a figure process)."""
-    import blucy.plot_legend
-    import blucy.plot_sets
-    import blucy.plots
-    import blucy.plots_tether
-    import blucy.results  # noqa: F401
+    """Import matplotlib, the figure modules and those the runs unpickle into (in a figure process).
+
+    The garbage collector is off meanwhile: imports allocate many objects and free few, and its
+    collections (a few percent of matplotlib's import) find nothing to free.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        import blucy.plot_legend
+        import blucy.plot_sets
+        import blucy.plots
+        import blucy.plots_tether
+        import blucy.results  # noqa: F401
+    finally:
+        if enabled:
+            gc.enable()
 
 
 #: The figure process forked as the command started (:func:`fork_early`), until it is taken.

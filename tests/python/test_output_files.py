@@ -431,3 +431,17 @@ def test_an_early_figure_process_nobody_takes_is_ended(tmp_path):
     figure_files.end_early()
     assert figure_files.early_pid() is None and _gone(pid)
     figure_files.end_early()  # nothing left to end
+
+
+def test_importing_the_figure_modules_leaves_the_garbage_collector_as_it_was():
+    from blucy.figure_files import import_figure_modules
+
+    assert gc.isenabled()
+    import_figure_modules()
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        import_figure_modules()
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
