@@ -2,7 +2,8 @@
 //! docs/scenarios.md at a 0.05 s step, end to end (set-up, every step, the full log and the metrics).
 //!
 //! Run with `cargo bench -p blucy-core --bench mission` (add `-- --warm-up-time 1 --measurement-time 3` for
-//! a short run). Floor on the 2-core CI machine: <= 40 ms per mission.
+//! a short run). Floor on the 2-core CI machine: <= 40 ms per mission. `mission/case1_log_thread` is the
+//! same mission with the log's share of the work on a second thread (`Simulation::run_with_log_thread`).
 
 mod common;
 
@@ -10,7 +11,7 @@ use std::hint::black_box;
 
 use blucy_core::config::RunConfig;
 use blucy_core::model::VehicleParams;
-use blucy_core::sim::{simulate, StatusKind};
+use blucy_core::sim::{simulate, simulate_with_log_thread, StatusKind};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 use common::SURVEY;
@@ -36,6 +37,14 @@ fn mission(c: &mut Criterion) {
     group.bench_function("case1", |b| {
         b.iter(|| {
             let r = simulate(black_box(&SURVEY), black_box(&vehicle), black_box(&config), &mut |_| true);
+            black_box(r.map(|r| r.status.step))
+        });
+    });
+    // The same with the log's share on a second thread (`blucy.simulate`'s single run).
+    group.bench_function("case1_log_thread", |b| {
+        b.iter(|| {
+            let r =
+                simulate_with_log_thread(black_box(&SURVEY), black_box(&vehicle), black_box(&config), &mut |_| true);
             black_box(r.map(|r| r.status.step))
         });
     });

@@ -64,6 +64,8 @@ pub mod leg_metrics;
 #[cfg(feature = "std")]
 pub mod log;
 #[cfg(feature = "std")]
+mod log_sink;
+#[cfg(feature = "std")]
 pub mod metrics;
 #[cfg(feature = "std")]
 pub mod montecarlo;

@@ -173,17 +173,34 @@ macro_rules! log_struct {
                 Box::new(Self { n: 0, skip: LogColumnSet::default(), $( $name: [[0.0; $width]; LOG_BLOCK_ROWS], )* })
             }
 
-            /// The index of a new row to fill in every column (the block's rows are appended to `log` first
-            /// when it is full).
+            /// The index of a new row to fill in every column, `None` when the block is full (its rows are
+            /// to be taken first: [`LogBlock::append_to`]).
             #[inline]
-            pub fn next_row(&mut self, log: &mut Log) -> usize {
-                if self.n >= LOG_BLOCK_ROWS {
-                    self.append_to(log);
+            pub fn push_row(&mut self) -> Option<usize> {
+                let k = self.n;
+                if k >= LOG_BLOCK_ROWS {
+                    return None;
                 }
-                // Below ROWS (a power of two) here: the mask only tells the compiler so.
-                let k = self.n & (LOG_BLOCK_ROWS - 1);
                 self.n = k + 1;
-                k
+                Some(k)
+            }
+
+            /// Rows gathered, at most [`LogBlock::ROWS`].
+            #[inline]
+            pub fn len(&self) -> usize {
+                self.n.min(LOG_BLOCK_ROWS)
+            }
+
+            /// Empties the block (its rows dropped).
+            #[inline]
+            pub fn clear(&mut self) {
+                self.n = 0;
+            }
+
+            /// Whether no row is gathered.
+            #[inline]
+            pub fn is_empty(&self) -> bool {
+                self.n == 0
             }
 
             /// The columns that are neither gathered nor appended ([`LogBlock::set_skip`]).

@@ -13,7 +13,7 @@ use wide::f64x2;
 use crate::error::{non_negative, positive, Result};
 use crate::guidance::path::Path;
 use crate::leg_metrics::{LegMetrics, LegSums, TurnWindows};
-use crate::log::Log;
+use crate::log::{Log, LogBlock};
 
 /// How metrics are measured.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -280,6 +280,37 @@ impl<'a> Row<'a> {
             rpm_cmd: wide(&log.rpm_cmd, i)?,
             x_r: wide(&log.x_r, i)?,
             d_hat: wide(&log.d_hat, i)?,
+        })
+    }
+}
+
+impl<'a> Row<'a> {
+    /// Row `k` of `block`, `None` beyond its rows. The navigation's columns are the truth's where the block
+    /// does not gather them (a run on the true state, [`LogBlock::skip`]).
+    #[inline]
+    fn of_block(block: &'a LogBlock, k: usize) -> Option<Self> {
+        let skip = block.skip();
+        let eta = block.eta.get(k)?;
+        let nu = block.nu.get(k)?;
+        Some(Self {
+            t: block.t.get(k)?[0],
+            s: block.s.get(k)?[0],
+            segment: block.segment.get(k)?[0],
+            y_e: block.y_e.get(k)?[0],
+            z_e: block.z_e.get(k)?[0],
+            psi_e: block.psi_e.get(k)?[0],
+            saturated: block.saturated.get(k)?[0],
+            power: block.power.get(k)?[0],
+            w_norm: block.w_norm.get(k)?[0],
+            eta,
+            nu,
+            eta_nav: if skip.eta_nav { eta } else { block.eta_nav.get(k)? },
+            nu_nav: if skip.nu_nav { nu } else { block.nu_nav.get(k)? },
+            rpm: block.rpm.get(k)?,
+            thrust: block.thrust.get(k)?,
+            rpm_cmd: block.rpm_cmd.get(k)?,
+            x_r: block.x_r.get(k)?,
+            d_hat: block.d_hat.get(k)?,
         })
     }
 }
@@ -617,6 +648,15 @@ impl MetricsStream {
         self.vmax = fmax(self.vmax, r.nu[1].abs());
         self.rollmax = fmax(self.rollmax, r.eta[3].abs().to_degrees());
         self.pitchmax = fmax(self.pitchmax, r.eta[4].abs().to_degrees());
+    }
+
+    /// The rows of `block`, in order ([`MetricsStream::add`]).
+    pub(crate) fn add_block(&mut self, block: &LogBlock) {
+        for k in 0..block.len() {
+            if let Some(r) = Row::of_block(block, k) {
+                self.add(&r);
+            }
+        }
     }
 
     /// The metrics and the per-leg metrics of the rows added.

@@ -7,6 +7,8 @@
 //! grows by `Vec` appends into the room reserved for the mission's own time limit (amortised doubling
 //! beyond it, see [`crate::log`]).
 
+use std::sync::mpsc;
+
 use nalgebra::{SVector, Vector3, Vector6};
 
 use crate::actuators::allocation::Allocator;
@@ -23,8 +25,9 @@ use crate::guidance::path::Path;
 use crate::integrate::System;
 use crate::lag_step;
 use crate::leg_metrics::LegMetrics;
-use crate::log::{Log, LogBlock, LogColumnSet};
-use crate::metrics::{Metrics, MetricsStream, Row};
+use crate::log::{Log, LogColumnSet};
+use crate::log_sink::{self, HereSink, RowSink, ThreadSink};
+use crate::metrics::{Metrics, MetricsStream};
 use crate::model::design::DesignModel;
 use crate::model::kinematics::{eta_dot_rotated as kinematics_eta_dot_rotated, ned_to_body, rotation, EulerTrig};
 use crate::model::plant::Plant;
@@ -811,7 +814,7 @@ impl Simulation {
     /// wrench at the state (evaluated once, its thrusts and torques giving the power), the disturbance
     /// (evaluated once for its wrench and its accelerations), the sea, the navigation and the tether; the
     /// row's metrics added to `metrics` (the values written to the log, in the order of its rows).
-    fn record(&mut self, log: &mut Log, block: &mut LogBlock, metrics: &mut MetricsStream, g: &GuidanceOutput) {
+    fn record<S: RowSink>(&mut self, sink: &mut S, g: &GuidanceOutput) {
         let state: [f64; STATE_DIM] = self.x.data.0[0];
         let [x, y, depth, phi, theta, psi, u, v, w, p, q, r, n0, n1, n2, n3, n4, n5] = state;
         let eta = [x, y, depth, phi, theta, psi];
@@ -830,31 +833,14 @@ impl Simulation {
         let saturated = flag(a.saturated.iter().any(|&s| s));
         let (eta_nav, nu_nav) =
             if let Some(n) = &self.navigation { (v6(&n.output().eta), v6(&n.output().nu)) } else { (eta, nu) };
-        metrics.add(&Row {
-            t: self.t,
-            s: g.s,
-            segment,
-            y_e: g.y_e,
-            z_e: g.z_e,
-            psi_e: g.psi_e,
-            saturated,
-            power,
-            w_norm: c.w_norm,
-            eta: &eta,
-            nu: &nu,
-            eta_nav: &eta_nav,
-            nu_nav: &nu_nav,
-            rpm: &rpm,
-            thrust: &thrust,
-            rpm_cmd: &rpm_cmd,
-            x_r: &x_r,
-            d_hat: &d_hat,
-        });
         // The columns the log does not store are not gathered (`LogBlock::set_skip`).
+        let block = sink.block();
         let z = block.skip();
-        let k = block.next_row(log);
+        let Some(k) = block.push_row() else {
+            return; // unreachable: the sink's block has room for a row
+        };
         let Some(b) = block.row_mut(k) else {
-            return; // unreachable: `next_row` is within the block
+            return; // unreachable: `push_row` is within the block
         };
         *b.t = [self.t];
         *b.eta = eta;
@@ -942,15 +928,48 @@ impl Simulation {
         self.run_logging(progress, true)
     }
 
-    /// [`Simulation::run`]; with `unstored`, the columns the run knows in advance are neither gathered nor
-    /// stored (its zero columns, [`Simulation::zero_columns`], and the navigation's when it flies on the
-    /// true state, [`Log::nav_is_truth`]), gathered row by row and stored as the others otherwise (the same
-    /// values).
-    fn run_logging(mut self, progress: &mut dyn FnMut(f64) -> bool, unstored: bool) -> SimResult {
-        const CHUNK: usize = 2000;
-        let sim = self.config.sim.clone();
+    /// [`Simulation::run`] with the log's share of the work (the metrics over every row, the log's columns
+    /// written) on a thread of its own beside this one, which goes on with the closed loop meanwhile: the
+    /// same result to the bit, sooner where a second core is free (a single run; a batch of runs already
+    /// keeps every core busy, [`crate::batch`]). `progress` is called on this thread. Runs on this thread
+    /// alone if the other cannot be started.
+    pub fn run_with_log_thread(self, progress: &mut dyn FnMut(f64) -> bool) -> SimResult {
+        // Groups of blocks in circulation: the run fills one while the other thread takes another (it takes
+        // a tenth of the time the run takes to fill one), the third covers that thread's being woken late.
+        const GROUPS: usize = 3;
+        let (log, metrics) = self.new_log(true);
+        let skip = log.unstored();
+        let (full_tx, full_rx) = mpsc::sync_channel(GROUPS);
+        let (empty_tx, empty_rx) = mpsc::sync_channel(GROUPS);
+        for _ in 1..GROUPS {
+            let _ = empty_tx.try_send(log_sink::block_group(skip));
+        }
+        std::thread::scope(|scope| {
+            let taker = std::thread::Builder::new()
+                .name("blucy-log".into())
+                .spawn_scoped(scope, move || log_sink::take_blocks(&full_rx, &empty_tx, log, metrics));
+            let Ok(taker) = taker else {
+                return self.run_logging(progress, true);
+            };
+            let mut this = self;
+            let mut sink = ThreadSink::new(log_sink::block_group(skip), full_tx, empty_rx);
+            let (status, shapes) = this.fly(&mut sink, progress);
+            sink.finish();
+            match taker.join() {
+                Ok((log, metrics)) => this.result(status, shapes, log, metrics),
+                // A panic there is a bug: handed on as it is (the bindings report it).
+                Err(panic) => std::panic::resume_unwind(panic),
+            }
+        })
+    }
+
+    /// The empty log of this run, with room for the rows of its time limit, and its metrics' stream; with
+    /// `unstored`, without the columns the run knows in advance (its zero columns,
+    /// [`Simulation::zero_columns`], and the navigation's when it flies on the true state,
+    /// [`Log::nav_is_truth`]).
+    fn new_log(&self, unstored: bool) -> (Log, MetricsStream) {
+        let sim = &self.config.sim;
         let n_max = (self.time_limit / sim.dt).ceil() as usize;
-        let ratio = sim.control_ratio();
         // Room for the rows of the mission's own time limit (its legs at the guidance's speeds with the
         // derived margin, `SimConfig::auto_duration`), or of `sim.duration` if that is shorter: a run that
         // ends within it never moves its log (a doubling copy of every column, and the pages of both
@@ -960,16 +979,38 @@ impl Simulation {
         let reserve_time =
             self.time_limit.min(SimConfig::auto_duration(self.autopilot.guidance.path(), &self.config.guidance));
         let rows = ((reserve_time / sim.dt).ceil() as usize / sim.decimation + 2).min(n_max / sim.decimation + 2);
-        let mut log = if unstored {
+        let log = if unstored {
             Log::with_unstored(rows, self.zero_columns(), self.navigation.is_none())
         } else {
             Log::with_capacity(rows)
         };
-        let mut block = LogBlock::boxed();
-        block.set_skip(log.unstored());
-        let mut metrics = MetricsStream::new(self.autopilot.guidance.path(), &self.config.metrics);
+        (log, MetricsStream::new(self.autopilot.guidance.path(), &self.config.metrics))
+    }
+
+    /// [`Simulation::run`] on this thread; with `unstored`, the columns the run knows in advance are neither
+    /// gathered nor stored ([`Simulation::new_log`]), gathered row by row and stored as the others
+    /// otherwise (the same values).
+    fn run_logging(mut self, progress: &mut dyn FnMut(f64) -> bool, unstored: bool) -> SimResult {
+        let (log, metrics) = self.new_log(unstored);
+        let mut sink = HereSink::new(log, metrics);
+        let (status, shapes) = self.fly(&mut sink, progress);
+        let (log, metrics) = sink.finish();
+        self.result(status, shapes, log, metrics)
+    }
+
+    /// The closed loop from here to the end of the run, its rows into `sink`: how it ended, and the
+    /// tether's shapes.
+    fn fly<S: RowSink>(
+        &mut self,
+        sink: &mut S,
+        progress: &mut dyn FnMut(f64) -> bool,
+    ) -> ((StatusKind, String), Vec<TetherSnapshot>) {
+        const CHUNK: usize = 2000;
+        let sim = self.config.sim.clone();
+        let n_max = (self.time_limit / sim.dt).ceil() as usize;
+        let ratio = sim.control_ratio();
         let mut g = self.control_update();
-        self.record(&mut log, &mut block, &mut metrics, &g);
+        self.record(sink, &g);
         let mut shapes = Vec::new();
         let mut next_shape = 0.0;
         self.keep_shape(&mut shapes, &mut next_shape);
@@ -999,7 +1040,7 @@ impl Simulation {
             self.plant_step();
             if let Some(reason) = self.divergence() {
                 // Keep the diverged row: it shows where the state left the envelope.
-                self.record(&mut log, &mut block, &mut metrics, &g);
+                self.record(sink, &g);
                 break (StatusKind::Diverged, reason);
             }
             to_control -= 1;
@@ -1016,16 +1057,26 @@ impl Simulation {
             to_record -= 1;
             if to_record == 0 {
                 to_record = sim.decimation;
-                self.record(&mut log, &mut block, &mut metrics, &g);
+                self.record(sink, &g);
             }
             self.keep_shape(&mut shapes, &mut next_shape);
         };
-        block.append_to(&mut log);
         if let Some(tether) = &self.tether {
             if shapes.last().map_or(true, |s| s.t < self.t) {
                 shapes.push(tether.snapshot(self.t));
             }
         }
+        (status, shapes)
+    }
+
+    /// The result of a run flown to its end ([`Simulation::fly`]) with its log and metrics.
+    fn result(
+        self,
+        status: (StatusKind, String),
+        tether_shapes: Vec<TetherSnapshot>,
+        log: Log,
+        metrics: MetricsStream,
+    ) -> SimResult {
         let (metrics, legs) = metrics.finish();
         SimResult {
             legs,
@@ -1034,7 +1085,7 @@ impl Simulation {
             metrics,
             failures: self.failure_reports(),
             failsafe_at: self.autopilot.failsafe_since(),
-            tether_shapes: shapes,
+            tether_shapes,
         }
     }
 
@@ -1225,26 +1276,37 @@ pub fn simulate(
     Ok(Simulation::new(waypoints, vehicle, config)?.run(progress))
 }
 
+/// [`simulate`] with the log's share of the work on a thread beside this one
+/// ([`Simulation::run_with_log_thread`]): the same result, sooner for a single run on a machine with a
+/// second core free.
+pub fn simulate_with_log_thread(
+    waypoints: &[[f64; 3]],
+    vehicle: &VehicleParams,
+    config: &RunConfig,
+    progress: &mut dyn FnMut(f64) -> bool,
+) -> Result<SimResult> {
+    Ok(Simulation::new(waypoints, vehicle, config)?.run_with_log_thread(progress))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::config::PAPER_SURVEY;
+    use crate::log::LogBlock;
 
     /// A simulation some way into Case 3 (current and waves: the water changes every step), its log row
     /// just recorded.
     fn at_sea_after(steps: usize) -> (Simulation, Log) {
         let mut sim = Simulation::new(&PAPER_SURVEY, &VehicleParams::blucy_default(), &RunConfig::case3()).unwrap();
-        let mut log = Log::with_capacity(4);
-        let mut block = LogBlock::boxed();
-        let mut metrics = MetricsStream::new(sim.autopilot.guidance.path(), &sim.config.metrics);
+        let metrics = MetricsStream::new(sim.autopilot.guidance.path(), &sim.config.metrics);
+        let mut sink = HereSink::new(Log::with_capacity(4), metrics);
         let mut g = sim.control_update();
         for _ in 0..steps {
             sim.plant_step();
             g = sim.control_update();
         }
-        sim.record(&mut log, &mut block, &mut metrics, &g);
-        block.append_to(&mut log);
-        (sim, log)
+        sim.record(&mut sink, &g);
+        (sim, sink.finish().0)
     }
 
     #[test]
@@ -1459,6 +1521,70 @@ mod tests {
                 assert!(expect.iter().map(|v| v.to_bits()).eq(values.iter().map(|v| v.to_bits())), "{name}");
             }
             assert!(bits(filled.log) == bits(gathered.log));
+        }
+    }
+
+    /// A run with its log's share on a second thread gives the run on one thread to the bit: the log's
+    /// columns, the metrics, the legs, the status and what the run reports, in runs that complete, that
+    /// reach their time limit, that are interrupted part way, that diverge, and with sensors, sea, tether,
+    /// failures and a decimated log.
+    #[test]
+    fn a_run_with_a_log_thread_gives_the_same_result() {
+        let bits = |log: &Log| -> Vec<(&'static str, Vec<u64>)> {
+            log.clone()
+                .into_columns()
+                .into_iter()
+                .map(|(name, _, c)| (name, c.iter().map(|v| v.to_bits()).collect()))
+                .collect()
+        };
+        let metric_bits = |r: &SimResult| -> Vec<u64> { r.metrics.pairs().iter().map(|(_, v)| v.to_bits()).collect() };
+        let mut tethered = RunConfig::case1();
+        tethered.scenario.tether.enabled = true;
+        tethered.sim.duration = Some(250.0);
+        let mut decimated = RunConfig::case2();
+        decimated.sim.decimation = 3;
+        let mut failing = RunConfig::case1();
+        failing.scenario.thruster_failures =
+            vec![ThrusterFailure { thruster: 2, time: 20.0, mode: FailureMode::Stuck, stuck_rpm: 900.0 }];
+        failing.sim.duration = Some(250.0);
+        let mut diverging = RunConfig::case1();
+        diverging.sim.envelope.max_roll_deg = 0.15;
+        let mut short = RunConfig::case3();
+        short.sim.duration = Some(250.0);
+        let configs = [
+            (RunConfig::case1(), StatusKind::Completed),
+            (decimated, StatusKind::Completed),
+            (short, StatusKind::TimeLimit),
+            (tethered, StatusKind::TimeLimit),
+            (failing, StatusKind::TimeLimit),
+            (diverging, StatusKind::Diverged),
+        ];
+        for (config, ending) in configs {
+            let sim = Simulation::new(&PAPER_SURVEY, &VehicleParams::blucy_default(), &config).unwrap();
+            for stop_at in [usize::MAX, 2] {
+                let progress = |calls: &mut usize| {
+                    *calls += 1;
+                    *calls < stop_at
+                };
+                let (mut a, mut b) = (0, 0);
+                let here = sim.clone().run(&mut |_| progress(&mut a));
+                let there = sim.clone().run_with_log_thread(&mut |_| progress(&mut b));
+                assert_eq!(a, b, "the progress calls");
+                assert_eq!(here.status, there.status);
+                assert!(here.log.n > LogBlock::ROWS && there.log.is_complete(), "{:?}", there.status);
+                if stop_at == usize::MAX {
+                    assert_eq!(here.status.kind, ending, "{:?}", here.status);
+                } else if here.status.kind != ending {
+                    assert_eq!(here.status.kind, StatusKind::Interrupted);
+                }
+                assert!(bits(&here.log) == bits(&there.log), "{:?}", here.status);
+                assert_eq!((here.log.zeros, here.log.nav_is_truth), (there.log.zeros, there.log.nav_is_truth));
+                assert_eq!(metric_bits(&here), metric_bits(&there));
+                assert_eq!(format!("{:?}", here.legs), format!("{:?}", there.legs));
+                assert_eq!(format!("{:?}", here.failures), format!("{:?}", there.failures));
+                assert_eq!(here.failsafe_at, there.failsafe_at);
+                assert_eq!(here.tether_shapes.len(), there.tether_shapes.len());
+            }
         }
     }
 

@@ -3,7 +3,7 @@
 
 use blucy_core::config::{FailureMode, RunConfig};
 use blucy_core::log::LogColumn;
-use blucy_core::sim::{simulate as core_simulate, SimResult};
+use blucy_core::sim::{simulate as core_simulate, simulate_with_log_thread, SimResult};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
@@ -89,7 +89,12 @@ impl Config {
     }
 }
 
-/// Runs one closed-loop mission (`blucy_core::sim::simulate`) with the GIL released.
+/// Whether this process may run on more than one core (asked once: the answer reads the cgroup's files).
+static TWO_CORES: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+
+/// Runs one closed-loop mission (`blucy_core::sim::simulate`) with the GIL released, the log's share of the
+/// work on a second thread where the machine has a second core (`simulate_with_log_thread`, the same
+/// result).
 ///
 /// `progress(fraction)` (optional) is called every few thousand steps with the GIL re-acquired; Ctrl-C is
 /// checked at the same moments. Returns a dict with `columns` (name -> numpy array, moved from the log
@@ -131,7 +136,16 @@ pub fn simulate<'py>(
                 }
             })
         };
-        catch_panic_detached("simulate", || core_simulate(&wps, &params, &cfg, &mut on_progress))
+        // A single run: its log's share (the metrics, the columns' writes) on a second core where there is
+        // one, beside the closed loop (the same result to the bit).
+        let two_cores = *TWO_CORES.get_or_init(|| std::thread::available_parallelism().is_ok_and(|n| n.get() > 1));
+        catch_panic_detached("simulate", || {
+            if two_cores {
+                simulate_with_log_thread(&wps, &params, &cfg, &mut on_progress)
+            } else {
+                core_simulate(&wps, &params, &cfg, &mut on_progress)
+            }
+        })
     });
     let result = result.map_err(|msg| blucy_error(py, "SimulationError", &msg, None, None))?;
     let res = match (result, callback_error) {

@@ -1,0 +1,155 @@
+//! Where a run's log rows go once a [`LogBlock`] holds them: into the metrics and the log's columns, on
+//! the run's own thread ([`HereSink`]) or on a thread beside it ([`ThreadSink`] and [`take_blocks`]).
+//!
+//! The second thread takes the log's share of a run off the closed loop's path: the metrics' sums over
+//! every row and the columns' writes (9.4 MB in Case 1, each page faulted in where it is first written).
+//! The run hands it full blocks over a channel and takes empty ones back, a fixed pool of them circulating,
+//! so nothing is allocated after the start. Both sinks add the same rows, in the same order, with the same
+//! operations: the log and the metrics are the same to the bit.
+
+use std::sync::mpsc::{Receiver, SyncSender};
+
+use crate::log::{Log, LogBlock, LogColumnSet};
+use crate::metrics::MetricsStream;
+
+/// A place for log rows: hands out a [`LogBlock`] with room for one more row.
+pub(crate) trait RowSink {
+    /// A block with room for a row at least (the rows of a full one are taken first).
+    fn block(&mut self) -> &mut LogBlock;
+}
+
+/// The rows' metrics and columns, made on the run's thread as each block fills.
+pub(crate) struct HereSink {
+    block: Box<LogBlock>,
+    log: Log,
+    metrics: MetricsStream,
+}
+
+impl HereSink {
+    /// Rows into `log` and `metrics` (the block gathers the columns `log` stores, [`Log::unstored`]).
+    pub(crate) fn new(log: Log, metrics: MetricsStream) -> Self {
+        let mut block = LogBlock::boxed();
+        block.set_skip(log.unstored());
+        Self { block, log, metrics }
+    }
+
+    /// Takes the rows gathered and gives the log and the metrics.
+    pub(crate) fn finish(mut self) -> (Log, MetricsStream) {
+        take(&mut self.block, &mut self.log, &mut self.metrics);
+        (self.log, self.metrics)
+    }
+}
+
+impl RowSink for HereSink {
+    #[inline]
+    fn block(&mut self) -> &mut LogBlock {
+        if self.block.len() == LogBlock::ROWS {
+            take(&mut self.block, &mut self.log, &mut self.metrics);
+        }
+        &mut self.block
+    }
+}
+
+/// The rows of `block` added to `metrics` and appended to `log`, in order; `block` emptied.
+#[inline]
+fn take(block: &mut LogBlock, log: &mut Log, metrics: &mut MetricsStream) {
+    metrics.add_block(block);
+    block.append_to(log);
+}
+
+/// Blocks handed from a [`ThreadSink`] to [`take_blocks`] and back together, [`GROUP`] of them: the other
+/// thread is woken once for each group (a wake-up costs the run a system call, and on a virtual machine
+/// more), and sleeps between them.
+pub(crate) type BlockGroup = Vec<Box<LogBlock>>;
+
+/// Blocks in a [`BlockGroup`]: 256 rows, about 0.2 ms of a Case 1 run.
+pub(crate) const GROUP: usize = 4;
+
+/// A group of [`GROUP`] empty blocks, each leaving out the columns of `skip` ([`LogBlock::set_skip`]).
+pub(crate) fn block_group(skip: LogColumnSet) -> BlockGroup {
+    (0..GROUP)
+        .map(|_| {
+            let mut b = LogBlock::boxed();
+            b.set_skip(skip);
+            b
+        })
+        .collect()
+}
+
+/// Rows handed to another thread ([`take_blocks`]) a group of blocks at a time.
+pub(crate) struct ThreadSink {
+    /// The blocks being filled: those before `at` are full.
+    group: BlockGroup,
+    at: usize,
+    /// Where rows go if the other thread has gone (they are dropped).
+    spare: Box<LogBlock>,
+    full: SyncSender<BlockGroup>,
+    empty: Receiver<BlockGroup>,
+}
+
+impl ThreadSink {
+    /// Fills `group`, then the empty groups that come back on `empty`, and sends each full one on `full`.
+    pub(crate) fn new(group: BlockGroup, full: SyncSender<BlockGroup>, empty: Receiver<BlockGroup>) -> Self {
+        Self { group, at: 0, spare: LogBlock::boxed(), full, empty }
+    }
+
+    /// Sends the full group and takes an empty one (waits for one only if the other thread has every
+    /// other group).
+    fn hand_over(&mut self) {
+        self.at = 0;
+        match self.empty.try_recv().or_else(|_| self.empty.recv()) {
+            Ok(empty) => {
+                let full = core::mem::replace(&mut self.group, empty);
+                // The channel has room for every group of the pool: it never waits. It fails only if the
+                // other thread has gone, with the rows.
+                let _ = self.full.try_send(full);
+            }
+            // The other thread has gone (only with a panic, which its join hands on): its rows are lost
+            // anyway, go on in these blocks.
+            Err(_) => self.group.iter_mut().for_each(|b| b.clear()),
+        }
+    }
+
+    /// Sends the rows gathered and closes the channel (the other thread then finishes).
+    pub(crate) fn finish(self) {
+        let _ = self.full.try_send(self.group);
+    }
+}
+
+impl RowSink for ThreadSink {
+    #[inline]
+    fn block(&mut self) -> &mut LogBlock {
+        if self.group.get(self.at).is_some_and(|b| b.len() == LogBlock::ROWS) {
+            self.at += 1;
+            if self.at >= self.group.len() {
+                self.hand_over();
+            }
+        }
+        if let Some(b) = self.group.get_mut(self.at) {
+            b
+        } else {
+            // Not reached: `at` is within the group.
+            self.spare.clear();
+            &mut self.spare
+        }
+    }
+}
+
+/// The other thread of a [`ThreadSink`]: the blocks of each group received on `full` added to `metrics`
+/// and appended to `log`, in order, then the group sent back empty on `empty`, until the sink closes; gives
+/// the log and the metrics.
+pub(crate) fn take_blocks(
+    full: &Receiver<BlockGroup>,
+    empty: &SyncSender<BlockGroup>,
+    mut log: Log,
+    mut metrics: MetricsStream,
+) -> (Log, MetricsStream) {
+    for mut group in full {
+        for block in &mut group {
+            take(block, &mut log, &mut metrics);
+        }
+        // Gone once the run has finished: nothing more to fill.
+        let _ = empty.try_send(group);
+    }
+    (log, metrics)
+}
