@@ -432,8 +432,10 @@ pub(crate) fn write_csv(py: Python<'_>, path: PathBuf, header: &str, columns: Ve
             return Err(parameter_error(py, &name, &format!("has {n} rows, the first column {expected}")));
         }
         rows = Some(n);
-        // `iter` walks the array in logical (row-major) order whatever its memory layout.
-        blocks.push(Block { width, values: view.iter().copied().collect() });
+        // A C-contiguous array (every log column) is copied as one block of memory; another layout is walked
+        // by `iter`, in logical (row-major) order whatever its memory layout (element by element, slower).
+        let values = view.as_slice().map_or_else(|| view.iter().copied().collect(), <[f64]>::to_vec);
+        blocks.push(Block { width, values });
     }
     let rows = rows.unwrap_or(0);
     py.detach(|| write_table(&path, header, rows, &blocks)).map_err(PyErr::from)
