@@ -80,6 +80,13 @@ class Config:
         ``name`` is one of ``default``, ``paper``, ``los``, ``ilos``, ``alos``, ``current``; raises
         ``ParameterError`` (field ``guidance``) otherwise.
         """
+    def with_toml_overlay(self, overlay: str) -> Config:
+        """Return the configuration with the keys of the TOML document ``overlay`` set, validated again.
+
+        Its tables are merged key by key into the configuration's, any other value replaces the one under
+        its key: what ``from_toml`` gives for ``to_toml()`` with those keys set. Raises ``ConfigError`` or
+        ``ParameterError`` as ``from_toml`` does.
+        """
     def to_toml(self) -> str:
         """Serialise the configuration as TOML."""
     def __eq__(self, other: object) -> bool: ...

@@ -277,6 +277,55 @@ def apply_overrides(config: Config, **overrides: Any) -> Config:
         config = config.with_guidance(given.pop("guidance"))
     if "sensors" in given and given["sensors"] not in SENSOR_SUITES:
         raise ConfigError(f"must be one of {', '.join(SENSOR_SUITES)}", field="scenario.sensors.suite")
+    quick = _with_overlay(config, given)
+    if quick is not None:
+        return quick
+    return _with_document(config, given)
+
+
+def _overlay(given: dict[str, Any]) -> dict[str, Any] | None:
+    """The TOML tables that set the overrides ``given`` (``guidance`` applied already).
+
+    ``None`` where a value set depends on the configuration's own (``current``'s speed range) or is a
+    table whose keys would be merged instead of replaced (a ``waves`` key holding a table).
+    """
+    waves = given.get("waves", {})
+    if "current" in given or any(isinstance(v, dict) for v in waves.values()):
+        return None
+    doc: dict[str, Any] = {}
+    for name, value in given.items():
+        if name == "sensors":
+            doc.setdefault("scenario", {}).setdefault("sensors", {})["suite"] = value
+        elif name == "tether":
+            doc.setdefault("scenario", {}).setdefault("tether", {})["enabled"] = bool(value)
+        elif name == "waves":
+            doc.setdefault("scenario", {})["waves"] = dict(waves)
+        else:
+            table, key = _OVERRIDE_KEYS[name]
+            doc.setdefault(table, {})[key] = _plain(value)
+    if given.get("guidance_mode") == "target":
+        doc.setdefault("guidance", {})["turns"] = "switch"
+    return doc
+
+
+def _with_overlay(config: Config, given: dict[str, Any]) -> Config | None:
+    """``config`` with ``given`` set as an overlay of its document (:meth:`Config.with_toml_overlay`).
+
+    The same configuration as :func:`_with_document`'s in about a tenth of its time; ``None`` where the
+    overlay does not apply or does not validate (the document's way then names what is wrong).
+    """
+    doc = _overlay(given)
+    if doc is None:
+        return None
+    try:
+        return config.with_toml_overlay(tomli_w.dumps(doc))
+    except (BlucyError, TypeError, ValueError):
+        return None
+
+
+def _with_document(config: Config, given: dict[str, Any]) -> Config:
+    """``config`` with ``given`` set in its TOML document, parsed again (errors name the overrides)."""
+    given = dict(given)
     doc = tomllib.loads(config.to_toml())
     if "sensors" in given:
         doc.setdefault("scenario", {}).setdefault("sensors", {})["suite"] = given.pop("sensors")

@@ -369,6 +369,24 @@ impl RunConfig {
         Ok(c)
     }
 
+    /// This configuration with the keys of the TOML document `overlay` replaced, validated again: what
+    /// [`RunConfig::from_toml_str`] gives for this configuration's document ([`RunConfig::to_toml_string`])
+    /// with those keys set, the overlay's tables merged key by key into the document's and any other value
+    /// (an array among them) replacing the one under its key. Neither document is written out as text: for
+    /// a few keys this is a fraction of that round trip.
+    pub fn with_toml_overlay(&self, overlay: &str) -> Result<Self> {
+        let parse = |message: String| Error::Parse { message };
+        crate::toml_shape::check_against(overlay, &Self::default())?;
+        let overlay: toml::Table = overlay.parse().map_err(|e: toml::de::Error| parse(e.to_string()))?;
+        let toml::Value::Table(mut doc) = toml::Value::try_from(self).map_err(|e| parse(e.to_string()))? else {
+            return Err(parse("the configuration is not a table".into()));
+        };
+        merge_tables(&mut doc, overlay);
+        let c: Self = toml::Value::Table(doc).try_into().map_err(|e: toml::de::Error| parse(e.to_string()))?;
+        c.validate()?;
+        Ok(c)
+    }
+
     /// Serialises to TOML (every key written, so the file records exactly what ran).
     pub fn to_toml_string(&self) -> String {
         toml::to_string(self).unwrap_or_default()
@@ -387,5 +405,55 @@ impl RunConfig {
         self.metrics.validate()?;
         self.health.validate()?;
         Ok(())
+    }
+}
+
+/// Merges `from` into `into`: a table into the table under the same key, key by key; any other value
+/// replaces what is under its key ([`RunConfig::with_toml_overlay`]).
+fn merge_tables(into: &mut toml::Table, from: toml::Table) {
+    for (key, value) in from {
+        match (into.get_mut(&key), value) {
+            (Some(toml::Value::Table(a)), toml::Value::Table(b)) => merge_tables(a, b),
+            (_, value) => {
+                into.insert(key, value);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An overlay gives what the whole document with the same keys set gives: a value replaced, a table
+    /// merged key by key, an array of tables replaced; and it is refused as the document would be.
+    #[test]
+    fn an_overlay_gives_the_documents_configuration() {
+        let base = RunConfig::case2();
+        let overlay = "[sim]\nduration = 120.0\nseed = 9\n[scenario.waves]\nhs = 0.5\ntp = 6.0\n\
+                       [[scenario.thruster_failures]]\nthruster = 2\ntime = 30.0\nmode = \"stuck\"\nstuck_rpm = 900.0\n";
+        let quick = base.with_toml_overlay(overlay).unwrap();
+        let mut doc: toml::Table = base.to_toml_string().parse().unwrap();
+        let mut edit = |path: &[&str], value: toml::Value| {
+            let (last, tables) = path.split_last().unwrap();
+            let mut t = &mut doc;
+            for k in tables {
+                t = t.get_mut(*k).and_then(toml::Value::as_table_mut).unwrap();
+            }
+            t.insert((*last).to_string(), value);
+        };
+        edit(&["sim", "duration"], toml::Value::Float(120.0));
+        edit(&["sim", "seed"], toml::Value::Integer(9));
+        edit(&["scenario", "waves", "hs"], toml::Value::Float(0.5));
+        edit(&["scenario", "waves", "tp"], toml::Value::Float(6.0));
+        let failure: toml::Table = "thruster = 2\ntime = 30.0\nmode = \"stuck\"\nstuck_rpm = 900.0\n".parse().unwrap();
+        edit(&["scenario", "thruster_failures"], toml::Value::Array(vec![toml::Value::Table(failure)]));
+        let slow = RunConfig::from_toml_str(&toml::to_string(&doc).unwrap()).unwrap();
+        assert_eq!(quick, slow);
+        assert_ne!(quick, base);
+        assert_eq!(quick.scenario.waves.direction_deg, base.scenario.waves.direction_deg);
+        assert!(base.with_toml_overlay("[sim]\ndt = -1.0\n").is_err());
+        assert!(base.with_toml_overlay("[sim]\ndt = \"fast\"\n").is_err());
+        assert!(base.with_toml_overlay("[scenario.current]\nconstant = [0.1, 0.2]\n").is_err());
     }
 }

@@ -75,6 +75,15 @@ impl Config {
         Ok(Self { inner })
     }
 
+    /// This configuration with the keys of the TOML document `overlay` set (its tables merged key by key,
+    /// any other value replacing the one under its key), validated again: `from_toml` of this
+    /// configuration's document with those keys set, without the round trip through text.
+    fn with_toml_overlay(&self, py: Python<'_>, overlay: &str) -> PyResult<Self> {
+        let inner =
+            catch_panic(py, "Config.with_toml_overlay", || self.inner.with_toml_overlay(overlay))?.py_err(py)?;
+        Ok(Self { inner })
+    }
+
     /// Serialises the configuration as TOML.
     fn to_toml(&self) -> String {
         self.inner.to_toml_string()
