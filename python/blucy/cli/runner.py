@@ -433,6 +433,25 @@ def _report_endings(
     return 0
 
 
+def _import_beside_the_runs(name: str) -> None:
+    """Import the module ``name`` in a thread of its own while the runs go (they release the GIL).
+
+    ``blucy.export`` (the maps: shapely and pymap3d, ~70 ms of CPU) was imported by the thread that writes
+    the small files, beside the logs' writers. A failure is left to the import where the module is used,
+    which reports it. Only where nothing is forked from this process afterwards: a fork while another
+    thread holds an import lock would leave the child waiting for it for ever.
+    """
+    import importlib
+
+    def quietly() -> None:
+        try:
+            importlib.import_module(name)
+        except Exception:  # reported by the import that uses the module
+            return
+
+    threading.Thread(target=quietly, name=f"import {name}", daemon=True).start()
+
+
 def _early_figure_process() -> Any:
     """The figure process forked as the command started (``None`` if there is none)."""
     figure_files = sys.modules.get("blucy.figure_files")
@@ -494,6 +513,10 @@ def run_and_write(
             early_painter = painter is not None
             if painter is None:
                 painter = _figure_process(out_dir, figures)
+        if figures is None or painter is not None:
+            # Nothing is forked from this process after the runs (the figure process, if any, forks its
+            # own workers), so the maps' module can be imported beside them.
+            _import_beside_the_runs("blucy.export")
         try:
             results = _run_all(jobs, mis, veh, quiet=json_out, ctrl_c=ctrl_c)
         except BaseException:
