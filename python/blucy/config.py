@@ -283,71 +283,66 @@ def apply_overrides(config: Config, **overrides: Any) -> Config:
     return _with_document(config, given)
 
 
-def _overlay(given: dict[str, Any]) -> dict[str, Any] | None:
-    """The TOML tables that set the overrides ``given`` (``guidance`` applied already).
+def _overlay(given: dict[str, Any]) -> dict[str, Any]:
+    """The TOML tables that set the overrides ``given`` (``guidance`` applied already; not ``current``).
 
-    ``None`` where a value set depends on the configuration's own (``current``'s speed range) or is a
-    table whose keys would be merged instead of replaced (a ``waves`` key holding a table).
+    Merged into a configuration's document table by table, each other value replacing its own
+    (:func:`_merge`, :meth:`Config.with_toml_overlay`).
     """
-    waves = given.get("waves", {})
-    if "current" in given or any(isinstance(v, dict) for v in waves.values()):
-        return None
     doc: dict[str, Any] = {}
     for name, value in given.items():
+        if name == "current":
+            continue
         if name == "sensors":
             doc.setdefault("scenario", {}).setdefault("sensors", {})["suite"] = value
         elif name == "tether":
+            # The configured cable (the documented default unless [scenario.tether] sets it), on or off.
             doc.setdefault("scenario", {}).setdefault("tether", {})["enabled"] = bool(value)
         elif name == "waves":
-            doc.setdefault("scenario", {})["waves"] = dict(waves)
+            doc.setdefault("scenario", {})["waves"] = dict(value)
         else:
             table, key = _OVERRIDE_KEYS[name]
             doc.setdefault(table, {})[key] = _plain(value)
     if given.get("guidance_mode") == "target":
+        # Fillet arcs need the projection; the paper's moving target switches at the waypoints.
         doc.setdefault("guidance", {})["turns"] = "switch"
     return doc
+
+
+def _merge(into: dict[str, Any], overlay: dict[str, Any]) -> None:
+    """Merge ``overlay`` into ``into``: a table into the table under its key, any other value replacing."""
+    for key, value in overlay.items():
+        if isinstance(value, dict) and isinstance(into.get(key), dict):
+            _merge(into[key], value)
+        else:
+            into[key] = value
 
 
 def _with_overlay(config: Config, given: dict[str, Any]) -> Config | None:
     """``config`` with ``given`` set as an overlay of its document (:meth:`Config.with_toml_overlay`).
 
     The same configuration as :func:`_with_document`'s in about a tenth of its time; ``None`` where the
-    overlay does not apply or does not validate (the document's way then names what is wrong).
+    overlay does not apply (``current``: its speed range is widened from the configuration's own values)
+    or does not validate (the document's way then names what is wrong).
     """
-    doc = _overlay(given)
-    if doc is None:
+    if "current" in given:
         return None
     try:
-        return config.with_toml_overlay(tomli_w.dumps(doc))
+        return config.with_toml_overlay(tomli_w.dumps(_overlay(given)))
     except (BlucyError, TypeError, ValueError):
         return None
 
 
 def _with_document(config: Config, given: dict[str, Any]) -> Config:
     """``config`` with ``given`` set in its TOML document, parsed again (errors name the overrides)."""
-    given = dict(given)
     doc = tomllib.loads(config.to_toml())
-    if "sensors" in given:
-        doc.setdefault("scenario", {}).setdefault("sensors", {})["suite"] = given.pop("sensors")
-    if "tether" in given:
-        # The configured cable (the documented default unless [scenario.tether] sets it), switched on/off.
-        doc.setdefault("scenario", {}).setdefault("tether", {})["enabled"] = bool(given.pop("tether"))
-    sea = {name: given.pop(name) for name in ("current", "waves") if name in given}
-    for name, value in given.items():
-        table, key = _OVERRIDE_KEYS[name]
-        doc.setdefault(table, {})[key] = _plain(value)
-    if given.get("guidance_mode") == "target":
-        # Fillet arcs need the projection; the paper's moving target switches at the waypoints.
-        doc["guidance"]["turns"] = "switch"
-    scenario = doc.setdefault("scenario", {})
-    if "current" in sea:
-        speed, direction = sea["current"]
-        cur = scenario.setdefault("current", {})
+    _merge(doc, _overlay(given))
+    if "current" in given:
+        speed, direction = given["current"]
+        cur = doc.setdefault("scenario", {}).setdefault("current", {})
         cur.update(speed=float(speed), direction_deg=float(direction))
         cur["speed_min"] = min(float(cur.get("speed_min", 0.0)), float(speed))
         cur["speed_max"] = max(float(cur.get("speed_max", 3.0)), float(speed))
-    if "waves" in sea:
-        scenario.setdefault("waves", {}).update(sea["waves"])
     try:
         text = tomli_w.dumps(doc)
     except (TypeError, ValueError):
@@ -357,7 +352,8 @@ def _with_document(config: Config, given: dict[str, Any]) -> Config:
         return _to_rust(text, Config.from_toml, None)
     except BlucyError as err:
         # The lines of the generated document mean nothing to the user: name the overrides instead.
-        overridden = frozenset(".".join(_OVERRIDE_KEYS[name]) for name in given)
+        named = [name for name in given if name not in ("sensors", "tether", "current", "waves")]
+        overridden = frozenset(".".join(_OVERRIDE_KEYS[name]) for name in named)
         raise _with_values(err.without_line("(overrides)"), text, "the configuration", overridden) from None
 
 

@@ -81,8 +81,8 @@ pub(crate) struct ThreadSink {
     /// The blocks being filled: those before `at` are full.
     group: BlockGroup,
     at: usize,
-    /// Where rows go if the other thread has gone (they are dropped).
-    spare: Box<LogBlock>,
+    /// A block for the case that cannot arise (`at` beyond the group), made only if it does.
+    spare: Option<Box<LogBlock>>,
     full: SyncSender<BlockGroup>,
     empty: Receiver<BlockGroup>,
 }
@@ -90,7 +90,7 @@ pub(crate) struct ThreadSink {
 impl ThreadSink {
     /// Fills `group`, then the empty groups that come back on `empty`, and sends each full one on `full`.
     pub(crate) fn new(group: BlockGroup, full: SyncSender<BlockGroup>, empty: Receiver<BlockGroup>) -> Self {
-        Self { group, at: 0, spare: LogBlock::boxed(), full, empty }
+        Self { group, at: 0, spare: None, full, empty }
     }
 
     /// Sends the full group and takes an empty one (waits for one only if the other thread has every
@@ -129,8 +129,9 @@ impl RowSink for ThreadSink {
             b
         } else {
             // Not reached: `at` is within the group.
-            self.spare.clear();
-            &mut self.spare
+            let spare = self.spare.get_or_insert_with(LogBlock::boxed);
+            spare.clear();
+            spare
         }
     }
 }

@@ -282,11 +282,10 @@ impl<'a> Row<'a> {
             d_hat: wide(&log.d_hat, i)?,
         })
     }
-}
 
-impl<'a> Row<'a> {
-    /// Row `k` of `block`, `None` beyond its rows. The navigation's columns are the truth's where the block
-    /// does not gather them (a run on the true state, [`LogBlock::skip`]).
+    /// Row `k` of `block`, `None` beyond [`LogBlock::ROWS`] (the caller reads the rows gathered,
+    /// [`LogBlock::len`]). The navigation's columns are the truth's where the block does not gather them
+    /// (a run on the true state, [`LogBlock::skip`]).
     #[inline]
     fn of_block(block: &'a LogBlock, k: usize) -> Option<Self> {
         let skip = block.skip();

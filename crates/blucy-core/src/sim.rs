@@ -812,8 +812,8 @@ impl Simulation {
     /// Appends one row to `log` through `block` (the row waits there until the block is full or appended,
     /// [`LogBlock::append_to`]): the state, the guidance's and the controller's outputs, the thrusters'
     /// wrench at the state (evaluated once, its thrusts and torques giving the power), the disturbance
-    /// (evaluated once for its wrench and its accelerations), the sea, the navigation and the tether; the
-    /// row's metrics added to `metrics` (the values written to the log, in the order of its rows).
+    /// (evaluated once for its wrench and its accelerations), the sea, the navigation and the tether, into
+    /// the block `sink` hands out (whose rows the sink adds to the metrics and appends to the log).
     fn record<S: RowSink>(&mut self, sink: &mut S, g: &GuidanceOutput) {
         let state: [f64; STATE_DIM] = self.x.data.0[0];
         let [x, y, depth, phi, theta, psi, u, v, w, p, q, r, n0, n1, n2, n3, n4, n5] = state;
