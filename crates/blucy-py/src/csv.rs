@@ -5,9 +5,10 @@
 //! digits, `nan`, `inf`, `-inf`, `-0`), so the file is byte for byte what `numpy.savetxt(fmt="%.10g")`
 //! writes, in a fraction of its time.
 
+use std::borrow::Cow;
 use std::fmt::Write as _;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::PathBuf;
 
 use numpy::{PyReadonlyArrayDyn, PyUntypedArray, PyUntypedArrayMethods};
@@ -368,24 +369,26 @@ fn push_decimal(out: &mut Vec<u8>, decimal: &Decimal, scratch: &mut String) {
     }
 }
 
-/// One block of columns of the table: `width` values per row, row-major.
-struct Block {
+/// One block of columns of the table: `width` values per row, row-major (the numpy array's own memory when
+/// it is C-contiguous, a copy otherwise).
+struct Block<'a> {
     width: usize,
-    values: Vec<f64>,
+    values: Cow<'a, [f64]>,
 }
 
 /// Writes `header` and one line per row of the blocks to `path`, each value as `%.10g` (flushed to the
 /// operating system, not forced to disk: see the Python package's `_io`).
-fn write_table(path: &PathBuf, header: &str, rows: usize, blocks: &[Block]) -> std::io::Result<()> {
-    let file = File::create(path)?;
-    let mut writer = BufWriter::with_capacity(1 << 20, file);
-    writer.write_all(header.as_bytes())?;
-    writer.write_all(b"\n")?;
+///
+/// The lines are formatted a chunk of [`ROWS_PER_CHUNK`] rows at a time into one buffer, handed to the file
+/// as it fills (no second buffer in between).
+fn write_table(path: &PathBuf, header: &str, rows: usize, blocks: &[Block<'_>]) -> std::io::Result<()> {
+    let mut file = File::create(path)?;
     let width: usize = blocks.iter().map(|b| b.width).sum();
-    let mut line = Vec::with_capacity(ROWS_PER_CHUNK * width * 12);
+    let mut line = Vec::with_capacity(header.len() + 1 + ROWS_PER_CHUNK * width * 12);
+    line.extend_from_slice(header.as_bytes());
+    line.push(b'\n');
     let mut format = Formatter::new();
     for start in (0..rows).step_by(ROWS_PER_CHUNK) {
-        line.clear();
         for row in start..rows.min(start + ROWS_PER_CHUNK) {
             let mut first = true;
             for block in blocks {
@@ -400,9 +403,11 @@ fn write_table(path: &PathBuf, header: &str, rows: usize, blocks: &[Block]) -> s
             }
             line.push(b'\n');
         }
-        writer.write_all(&line)?;
+        file.write_all(&line)?;
+        line.clear();
     }
-    writer.flush()
+    file.write_all(&line)?;
+    file.flush()
 }
 
 /// Writes a table as CSV to `path`: the line `header`, then one line per row, the values of `columns`
@@ -411,17 +416,22 @@ fn write_table(path: &PathBuf, header: &str, rows: usize, blocks: &[Block]) -> s
 #[pyfunction]
 #[allow(clippy::needless_pass_by_value)] // PyO3 hands the arguments over by value
 pub(crate) fn write_csv(py: Python<'_>, path: PathBuf, header: &str, columns: Vec<Bound<'_, PyAny>>) -> PyResult<()> {
-    let mut rows: Option<usize> = None;
-    let mut blocks = Vec::with_capacity(columns.len());
+    let mut arrays = Vec::with_capacity(columns.len());
     for (i, column) in columns.iter().enumerate() {
-        let name = format!("columns[{i}]");
         let Ok(arr) = column.extract::<PyReadonlyArrayDyn<'_, f64>>() else {
+            let name = format!("columns[{i}]");
             if let Ok(arr) = column.cast::<PyUntypedArray>() {
                 let dtype = arr.dtype();
                 return Err(parameter_error(py, &name, &format!("expected a float64 array, got dtype {dtype}")));
             }
             return Err(parameter_error(py, &name, "expected a float64 array of shape (n,) or (n, k)"));
         };
+        arrays.push(arr);
+    }
+    let mut rows: Option<usize> = None;
+    let mut blocks = Vec::with_capacity(arrays.len());
+    for (i, arr) in arrays.iter().enumerate() {
+        let name = format!("columns[{i}]");
         let view = arr.as_array();
         let (n, width) = match view.shape() {
             &[n] => (n, 1),
@@ -432,9 +442,11 @@ pub(crate) fn write_csv(py: Python<'_>, path: PathBuf, header: &str, columns: Ve
             return Err(parameter_error(py, &name, &format!("has {n} rows, the first column {expected}")));
         }
         rows = Some(n);
-        // A C-contiguous array (every log column) is copied as one block of memory; another layout is walked
-        // by `iter`, in logical (row-major) order whatever its memory layout (element by element, slower).
-        let values = view.as_slice().map_or_else(|| view.iter().copied().collect(), <[f64]>::to_vec);
+        // A C-contiguous array (every log column) is read where it lies, borrowed read-only (`arrays` holds
+        // the borrows until the file is written); another layout is copied by `iter`, in logical (row-major)
+        // order whatever its memory layout (element by element, slower).
+        let values =
+            arr.as_array().to_slice().map_or_else(|| Cow::Owned(view.iter().copied().collect()), Cow::Borrowed);
         blocks.push(Block { width, values });
     }
     let rows = rows.unwrap_or(0);
