@@ -9,6 +9,7 @@ described in ``docs/metrics.md``.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -434,8 +435,42 @@ def _savez(path: Path, arrays: Mapping[str, Any], compressed: bool = False) -> N
         zf = zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED)
     with zf:
         for name, value in arrays.items():
+            arr = np.asanyarray(value)
             with zf.open(f"{name}.npy", "w", force_zip64=True) as member:
-                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
+                header = _npy_header(arr)
+                if header is None:
+                    np.lib.format.write_array(member, arr, allow_pickle=False)
+                else:
+                    # The array's own memory handed to the member (its CRC and the file write release the
+                    # GIL), not copied chunk by chunk into new bytes as write_array does for a member.
+                    member.write(header)
+                    member.write(memoryview(arr).cast("B"))
+
+
+#: Arrays from this size on are written by :func:`_savez` from their own memory.
+_NPY_DIRECT_BYTES = 1 << 16
+
+
+def _npy_header(arr: np.ndarray) -> bytes | None:
+    """The ``.npy`` header :func:`numpy.lib.format.write_array` writes before ``arr``'s data, or ``None``.
+
+    ``None`` (left to ``write_array``) for a small array, one not C-contiguous, and one whose data are not
+    plain bytes in memory (objects, user-defined dtypes); also when the header does not fit format 1.0,
+    the version ``write_array`` picks when it does.
+    """
+    if (
+        arr.nbytes < _NPY_DIRECT_BYTES
+        or not arr.flags.c_contiguous
+        or arr.dtype.hasobject
+        or not getattr(type(arr.dtype), "_legacy", True)
+    ):
+        return None
+    head = io.BytesIO()
+    try:
+        np.lib.format.write_array_header_1_0(head, np.lib.format.header_data_from_array_1_0(arr))
+    except (ValueError, UnicodeEncodeError):
+        return None
+    return head.getvalue()
 
 
 def _leg(row: Mapping[str, Any]) -> dict[str, Any]:

@@ -141,6 +141,35 @@ def test_result_npz_holds_what_numpy_savez_holds(short, tmp_path, compressed):
     assert back.metrics() == pytest.approx(short.metrics(), nan_ok=True)
 
 
+@pytest.mark.parametrize("compressed", [False, True])
+def test_npz_members_are_numpy_savez_members_byte_for_byte(tmp_path, compressed):
+    # Large C-contiguous arrays are written from their own memory, the others by numpy's write_array: the
+    # members (names, order, .npy headers and data, CRCs) are those numpy.savez writes, whatever the layout.
+    from blucy.results import _NPY_DIRECT_BYTES, _savez
+
+    rng = np.random.default_rng(11)
+    big = rng.standard_normal((_NPY_DIRECT_BYTES // 8 + 5, 6))
+    arrays = {
+        "big": big,
+        "big_1d": big[:, 0].copy(),
+        "fortran": np.asfortranarray(big),
+        "strided": big[::2],
+        "small": big[:3],
+        "ints": np.arange(_NPY_DIRECT_BYTES, dtype=np.int32).reshape(-1, 4),
+        "empty": np.zeros((0, 6)),
+        "text": np.array("a config, long enough " * 10000),
+        "label": np.array("Case 1"),
+    }
+    save = np.savez_compressed if compressed else np.savez
+    save(tmp_path / "numpy.npz", **arrays)
+    _savez(tmp_path / "fast.npz", arrays, compressed)
+    with zipfile.ZipFile(tmp_path / "fast.npz") as fast, zipfile.ZipFile(tmp_path / "numpy.npz") as ref:
+        assert [i.filename for i in fast.infolist()] == [i.filename for i in ref.infolist()]
+        for mine, theirs in zip(fast.infolist(), ref.infolist(), strict=True):
+            assert (mine.CRC, mine.file_size) == (theirs.CRC, theirs.file_size), mine.filename
+            assert fast.read(mine) == ref.read(theirs), mine.filename
+
+
 def test_one_pass_png_is_the_savefig_png(short, tmp_path):
     # The same image as savefig's file: pixels, size, mode, resolution and text (the compression differs).
     from PIL import Image
