@@ -9,6 +9,11 @@ while the command line is imported and its arguments are parsed (click would tur
 there into "Aborted!" and exit status 1), and is replaced by the default one when the command itself
 starts (:func:`command_started`), whose own handling then writes what finished.
 
+When a command has written everything it writes (:func:`files_complete`), the process ends as soon as the
+command returns (:func:`leave_if_done`): its exit status, its output flushed and the interpreter's exit
+functions run, but without the interpreter's own teardown (every module and object freed one by one, the
+logs' arrays among them: a few hundredths of a second of a ``blucy simulate --no-plots``).
+
 The command also asks numpy's OpenBLAS for one thread (``OPENBLAS_NUM_THREADS=1`` unless the environment
 sets it): no command multiplies matrices large enough to gain from more, and OpenBLAS otherwise starts a
 thread per CPU as numpy is imported, each spinning for a while on a CPU the command's own threads need
@@ -26,12 +31,17 @@ from typing import Any
 __all__ = [
     "command_environment",
     "command_started",
+    "files_complete",
     "import_done",
+    "leave_if_done",
     "quiet_interrupts_while_importing",
     "restore_interrupts",
 ]
 
 _previous: Any = None
+
+#: Set by :func:`files_complete`: the command's files are all written and closed.
+_complete = False
 
 
 def _is_command() -> bool:
@@ -101,3 +111,60 @@ def import_done() -> None:
 def command_started() -> None:
     """A ``blucy`` command's own code starts: from now on Ctrl-C is its to handle."""
     restore_interrupts()
+
+
+def files_complete() -> None:
+    """The command has written, closed and renamed into place every file it writes (:func:`leave_if_done`)."""
+    global _complete
+    _complete = True
+
+
+def _is_the_process() -> bool:
+    """Whether this process is the ``blucy`` command itself: its console script or ``python -m blucy``.
+
+    Not a program that calls :func:`blucy.cli.main` itself (a test, ``python -c``): it goes on afterwards.
+    """
+    top = sys.modules.get("__main__")
+    spec = getattr(top, "__spec__", None)
+    if spec is not None and spec.name == "blucy.__main__":
+        return True
+    path = getattr(top, "__file__", None)
+    name = os.path.splitext(os.path.basename(path))[0] if isinstance(path, str) else ""
+    return name in ("blucy", "blucy-script")
+
+
+def leave_if_done(code: object) -> None:
+    """End the process at once with exit status ``code`` if the command is done (module docs).
+
+    Only when this process is the ``blucy`` command itself, the command said its files are complete
+    (:func:`files_complete`), no thread but this one and daemon threads is left (none being joined at exit),
+    and ``code`` is an exit status (``None`` or an integer, as ``sys.exit`` takes it). Standard output and
+    error are flushed and the exit functions (:mod:`atexit`: logging's, multiprocessing's, finalizers) run
+    first, as at a normal exit; if flushing fails the normal exit reports it. Otherwise this returns and
+    the interpreter ends as usual.
+    """
+    if not (_complete and (code is None or isinstance(code, int)) and _is_the_process()):
+        return
+    import threading
+
+    main = threading.main_thread()
+    if threading.current_thread() is not main:
+        return
+    if any(t is not main and not t.daemon for t in threading.enumerate()):
+        return
+    try:
+        for stream in (sys.stdout, sys.stderr):
+            if stream is not None:
+                stream.flush()
+    except (OSError, ValueError):
+        return
+    import atexit
+
+    atexit._run_exitfuncs()
+    try:
+        for stream in (sys.stdout, sys.stderr):
+            if stream is not None:
+                stream.flush()
+    except (OSError, ValueError):
+        return
+    os._exit(0 if code is None else code)

@@ -188,13 +188,21 @@ def main() -> None:
     (:func:`gc.freeze`): the interpreter's shutdown then no longer walks them all (numpy, typer, rich and a
     run's logs: a tenth of a second of a ``blucy simulate --no-plots``). Every file the command wrote is
     closed and renamed into place by then, and the figure process forked as ``blucy simulate`` started
-    (:func:`blucy.figure_files.fork_early`) ended if the command did not take it.
+    (:func:`blucy.figure_files.fork_early`) ended if the command did not take it. A command whose files
+    are complete (``blucy simulate``, ``blucy compare``) then ends the process at once, with its exit
+    status and its output flushed (:func:`blucy._startup.leave_if_done`).
     """
+    status: SystemExit | None = None
     try:
         _app_for(sys.argv)()
+    except SystemExit as stop:
+        status = stop
+        raise
     finally:
         # The figure process forked as the command started, if the command did not take it (an error).
         figure_files = sys.modules.get("blucy.figure_files")
         if figure_files is not None:
             figure_files.end_early()
         gc.freeze()
+        if status is not None:
+            _startup.leave_if_done(status.code)

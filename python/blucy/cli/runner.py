@@ -21,7 +21,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from blucy import _core, _json
+from blucy import _core, _json, _startup
 from blucy._io import atomic_write_text
 from blucy.cli.common import (
     EXIT_DIVERGED,
@@ -568,5 +568,8 @@ def run_and_write(
                     out.print(table)
                 out.print(f"wrote {len(written)} files to [bold]{escape(str(out_dir))}[/]")
         code = _report_endings(results, jobs, out_dir, ctrl_c.requested)
+    # Every file is written, closed and in place, the manifest with them: nothing is left for the
+    # interpreter's teardown to finish.
+    _startup.files_complete()
     if code:
         raise typer.Exit(code)
