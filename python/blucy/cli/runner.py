@@ -12,7 +12,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -149,8 +149,9 @@ def _run_all(
     vehicle: _core.Vehicle,
     quiet: bool,
     ctrl_c: CtrlC | None = None,
+    on_result: Callable[[SimulationResult], Any] | None = None,
 ) -> list[SimulationResult]:
-    """Run each ``(label, config)`` with a progress bar per run.
+    """Run each ``(label, config)`` with a progress bar per run; ``on_result`` is given each run as it ends.
 
     After a Ctrl-C, the run going on stops (status ``interrupted``, its log so far kept) and the
     remaining ones are not started.
@@ -168,6 +169,8 @@ def _run_all(
 
             results.append(run(mission, vehicle, cfg, progress=progress, label=label))
             bar.update(task, completed=1.0)
+            if on_result is not None:
+                on_result(results[-1])
     return results
 
 
@@ -222,30 +225,62 @@ def _slug(label: str) -> str:
     return "".join(c if c.isalnum() else "_" for c in label.lower()).strip("_") or "run"
 
 
-class _EarlyCsv:
-    """The CSV logs of ``results`` written into ``out_dir`` in threads, started at once.
+class _EarlyLogs:
+    """The logs of runs written into ``out_dir`` in threads, each run's started as it is given (:meth:`add`).
 
-    :meth:`join` waits for them and ends the threads (the figure workers are forked after it); a
-    failure is kept for :meth:`raise_error`, which raises it where the other logs' errors are raised.
+    Each run's CSV log and, with ``npz``, its ``.npz`` archive: the CSV formatting runs in Rust without the
+    GIL, and the archive's writes release it too, so they go on beside the next run. :meth:`job` gives the
+    write of one file (for the progress display and its error); :meth:`join` waits for every file and ends
+    the threads (figure workers are forked only after it), :meth:`abort` (after a failure or a second
+    Ctrl-C) finishes the files being written and begins no other; the first failure is kept for
+    :meth:`raise_error`.
     """
 
-    def __init__(self, out_dir: Path, results: Sequence[SimulationResult]) -> None:
-        self._pool = ThreadPoolExecutor(max_workers=max(1, len(results)))
-        self._jobs = [self._pool.submit(res.to_csv, out_dir / f"{_slug(res.label)}.csv") for res in results]
+    def __init__(self, out_dir: Path, npz: bool, workers: int) -> None:
+        self._out_dir = out_dir
+        self._npz = npz
+        self._pool = ThreadPoolExecutor(max_workers=max(1, workers))
+        self._jobs: list[dict[str, Future[None]]] = []
         self._error: BaseException | None = None
 
+    def add(self, res: SimulationResult) -> None:
+        """Start writing the logs of ``res``, the next run (its index is the number of runs given before)."""
+        slug = _slug(res.label)
+        writes = [(f"{slug}.csv", res.to_csv)]
+        if self._npz:
+            writes.append((f"{slug}.npz", res.to_npz))
+        self._jobs.append({name: self._pool.submit(write, self._out_dir / name) for name, write in writes})
+
+    def job(self, index: int, name: str) -> Future[None] | None:
+        """The write of file ``name`` of run ``index`` (in the order given); ``None``: not written here."""
+        return self._jobs[index].get(name) if index < len(self._jobs) else None
+
     def join(self) -> None:
-        """Wait for every CSV file and end the threads."""
+        """Wait for every file and end the threads."""
         try:
-            for job in self._jobs:
-                exc = job.exception()
-                if exc is not None and self._error is None:
-                    self._error = exc
+            for jobs in self._jobs:
+                for job in jobs.values():
+                    self._keep(job)
         finally:
             self._pool.shutdown(wait=True, cancel_futures=True)
 
+    def abort(self) -> None:
+        """Wait for the files begun, cancel the others, and end the threads."""
+        try:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+        finally:
+            for jobs in self._jobs:
+                for job in jobs.values():
+                    if not job.cancelled():
+                        self._keep(job)
+
+    def _keep(self, job: Future[None]) -> None:
+        exc = job.exception()
+        if exc is not None and self._error is None:
+            self._error = exc
+
     def raise_error(self) -> None:
-        """Raise the first CSV file's error, if one failed."""
+        """Raise the first error of the files written here, if one failed."""
         if self._error is not None:
             raise self._error
 
@@ -257,14 +292,14 @@ def _write_outputs(
     vehicle: _core.Vehicle,
     plots: Sequence[tuple[str, Callable[[], Any]]],
     quiet: bool = True,
-    early: _EarlyCsv | None = None,
+    early: _EarlyLogs | None = None,
     writer: Any = None,
 ) -> list[Path]:
     """Write the logs, configurations, metrics, maps and figures of ``results`` into ``out_dir``.
 
     The figures are rendered by worker processes (:func:`blucy.figure_files.write_figures`), or by
     ``writer`` (a :class:`blucy.figure_files.FigureProcess` given the results), while this process
-    writes the logs (the CSV formatting runs without the GIL); CSV logs that ``early`` already wrote are
+    writes the logs (the CSV formatting runs without the GIL); the logs that ``early`` writes (or wrote) are
     not written again.
     """
     logs: list[Path] = []
@@ -295,11 +330,12 @@ def _write_with_progress(
     logs: list[Path],
     quiet: bool,
     n_figures: int,
-    early: _EarlyCsv | None = None,
+    early: _EarlyLogs | None = None,
 ) -> list[Path]:
     """The logs (appended to ``logs``) and ``writer``'s figures, with one progress display; the figures.
 
-    The CSV logs are ``early``'s if given (written before; its error, if any, raised with the others').
+    The logs ``early`` writes are its own (begun before; waited for here, their errors raised with the
+    others').
     """
     # One progress step per log, per figure and for the maps: long missions take seconds in each.
     with _progress(quiet, 24) as bar:
@@ -335,16 +371,14 @@ def _write_with_progress(
                 jobs = []
                 small = pool.submit(small_files)
                 small.add_done_callback(lambda _job: bar.advance(task, len(results) + 2))
-                for res in results:
+                for i, res in enumerate(results):
                     slug = _slug(res.label)
-                    writes = [(f"{slug}.npz", res.to_npz)]
-                    if early is None:
-                        writes.insert(0, (f"{slug}.csv", res.to_csv))
-                    else:
-                        bar.advance(task)
-                    for name, write in writes:
-                        jobs.append(pool.submit(write, out_dir / name))
-                        jobs[-1].add_done_callback(lambda _job: bar.advance(task))
+                    for name, write in ((f"{slug}.csv", res.to_csv), (f"{slug}.npz", res.to_npz)):
+                        job = early.job(i, name) if early is not None else None
+                        if job is None:
+                            job = pool.submit(write, out_dir / name)
+                        jobs.append(job)
+                        job.add_done_callback(lambda _job: bar.advance(task))
                 # Every file finished before the first error is raised (not the others cancelled).
                 errors = [job.exception() for job in [*jobs, small]]
                 for exc in errors:
@@ -354,6 +388,8 @@ def _write_with_progress(
                     early.raise_error()
             finally:
                 pool.shutdown(wait=True, cancel_futures=True)
+                if early is not None:
+                    early.join()
             configs, rest = small.result()[: len(results)], small.result()[len(results) :]
             for res, config in zip(results, configs, strict=True):
                 slug = _slug(res.label)
@@ -513,28 +549,35 @@ def run_and_write(
             early_painter = painter is not None
             if painter is None:
                 painter = _figure_process(out_dir, figures)
+        # The files there before the runs (the logs may be written while they go).
+        before = {p.name for p in out_dir.iterdir()}
+        early: _EarlyLogs | None = None
         if figures is None or painter is not None:
             # Nothing is forked from this process after the runs (the figure process, if any, forks its
-            # own workers), so the maps' module can be imported beside them.
+            # own workers), so the maps' module can be imported beside them, and each run's logs are
+            # written as soon as it ends, beside the next run.
             _import_beside_the_runs("blucy.export")
+            early = _EarlyLogs(out_dir, npz=True, workers=min(4, 2 * len(jobs)))
         try:
-            results = _run_all(jobs, mis, veh, quiet=json_out, ctrl_c=ctrl_c)
+            results = _run_all(
+                jobs, mis, veh, quiet=json_out, ctrl_c=ctrl_c, on_result=early.add if early else None
+            )
         except BaseException:
             if painter is not None:
                 painter.abort()
+            if early is not None:
+                early.abort()
             raise
         _note_interrupt(ctrl_c, results)
         if not results and painter is not None:
             painter.cancel()  # nothing to draw
         if results:
-            before = {p.name for p in out_dir.iterdir()}
 
             def new_files() -> list[Path]:
                 own = (LOCK, MANIFEST)
                 return [p for p in out_dir.iterdir() if p.name not in before and p.name not in own]
 
             try:
-                early = None
                 figs: Figures = []
                 # The figure process, importing matplotlib since before the runs, draws them (unless
                 # they cannot be handed over: then this process does, as without a figure process).
@@ -545,7 +588,10 @@ def run_and_write(
                     # The CSV logs are formatted (in Rust, without the GIL) on the other CPU while this
                     # thread imports matplotlib and builds the figures' factories, instead of beside the
                     # figure workers later; finished (the threads gone) before the workers are forked.
-                    early = _EarlyCsv(out_dir, results)
+                    if early is None:
+                        early = _EarlyLogs(out_dir, npz=False, workers=len(results))
+                        for res in results:
+                            early.add(res)
                     try:
                         figs = figures(results)
                     finally:
@@ -556,6 +602,8 @@ def run_and_write(
             except BaseException:
                 if painter is not None:
                     painter.abort()  # (done already if the figures were being written)
+                if early is not None:
+                    early.abort()  # (done already if the logs were being written)
                 # What this run wrote, even if a later write failed.
                 held.record(new_files())
                 raise
