@@ -277,9 +277,12 @@ class SimulationResult:
         path : str or os.PathLike
             Target file.
         """
+        self._write_csv(path, self.geodetic_columns())
+
+    def _write_csv(self, path: str | os.PathLike[str], geo: Mapping[str, npt.NDArray[np.float64]]) -> None:
+        """:meth:`to_csv` with the :meth:`geodetic_columns` given (made once for several files)."""
         from blucy import _core
 
-        geo = self.geodetic_columns()
         head = ",".join([*(header(n) for n in self.flat_names()), *(f"{g} [deg]" for g in geo)])
         columns = [np.asarray(a, dtype=np.float64) for a in [*self._columns.values(), *geo.values()]]
         # Formatted in Rust as numpy.savetxt(fmt="%.10g") would, with the GIL released.
@@ -302,6 +305,15 @@ class SimulationResult:
         compressed : bool, optional
             Deflate the members.
         """
+        self._write_npz(path, self.geodetic_columns(), compressed)
+
+    def _write_npz(
+        self,
+        path: str | os.PathLike[str],
+        geo: Mapping[str, npt.NDArray[np.float64]],
+        compressed: bool = False,
+    ) -> None:
+        """:meth:`to_npz` with the :meth:`geodetic_columns` given (made once for several files)."""
         extra = {
             "status": np.array(_json.dumps(asdict(self.status))),
             "metrics": np.array(_json.dumps(self._metrics)),
@@ -311,7 +323,7 @@ class SimulationResult:
             "vehicle": np.array(self.vehicle_toml),
         }
         with atomic_path(Path(path), suffix=".npz") as tmp:
-            _savez(tmp, {**self._columns, **self.geodetic_columns(), **extra}, compressed)
+            _savez(tmp, {**self._columns, **geo, **extra}, compressed)
 
     @classmethod
     def from_npz(cls, path: str | os.PathLike[str]) -> SimulationResult:

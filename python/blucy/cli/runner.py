@@ -220,9 +220,41 @@ def _metrics_tables(results: Sequence[SimulationResult], title: str, width: int)
     return tables
 
 
+class _Rendered:
+    """A renderable laid out by ``console`` when made, printed later as those lines (rich segments).
+
+    Printed with ``console.print`` it writes what printing the renderable itself then would (the same
+    console and options), without laying it out again.
+    """
+
+    def __init__(self, console: Any, renderable: Any) -> None:
+        self._segments = list(console.render(renderable, console.options))
+
+    def __rich_console__(self, console: Any, options: Any) -> Any:
+        yield from self._segments
+
+
 def _slug(label: str) -> str:
     """A file-name stem from a label: never empty (config `!!!.toml` gives `run`), so never hidden."""
     return "".join(c if c.isalnum() else "_" for c in label.lower()).strip("_") or "run"
+
+
+class _Once:
+    """The value of ``make()``, made by the first thread that asks for it; the others wait for it."""
+
+    def __init__(self, make: Callable[[], Any]) -> None:
+        self._make = make
+        self._lock = threading.Lock()
+        self._made = False
+        self._value: Any = None
+
+    def get(self) -> Any:
+        """The value (an error of ``make`` is raised to each thread that asks)."""
+        with self._lock:
+            if not self._made:
+                self._value = self._make()
+                self._made = True
+        return self._value
 
 
 class _EarlyLogs:
@@ -244,11 +276,23 @@ class _EarlyLogs:
         self._error: BaseException | None = None
 
     def add(self, res: SimulationResult) -> None:
-        """Start writing the logs of ``res``, the next run (its index is the number of runs given before)."""
+        """Start writing the logs of ``res``, the next run (its index is the number of runs given before).
+
+        Its latitude and longitude columns (:meth:`SimulationResult.geodetic_columns`) are computed once,
+        by whichever of its files needs them first, for both.
+        """
         slug = _slug(res.label)
-        writes = [(f"{slug}.csv", res.to_csv)]
+        geo = _Once(res.geodetic_columns)
+
+        def csv(target: Path) -> None:
+            res._write_csv(target, geo.get())
+
+        def npz(target: Path) -> None:
+            res._write_npz(target, geo.get())
+
+        writes = [(f"{slug}.csv", csv)]
         if self._npz:
-            writes.append((f"{slug}.npz", res.to_npz))
+            writes.append((f"{slug}.npz", npz))
         self._jobs.append({name: self._pool.submit(write, self._out_dir / name) for name, write in writes})
 
     def job(self, index: int, name: str) -> Future[None] | None:
@@ -294,13 +338,14 @@ def _write_outputs(
     quiet: bool = True,
     early: _EarlyLogs | None = None,
     writer: Any = None,
+    meanwhile: Callable[[], Any] | None = None,
 ) -> list[Path]:
     """Write the logs, configurations, metrics, maps and figures of ``results`` into ``out_dir``.
 
     The figures are rendered by worker processes (:func:`blucy.figure_files.write_figures`), or by
     ``writer`` (a :class:`blucy.figure_files.FigureProcess` given the results), while this process
     writes the logs (the CSV formatting runs without the GIL); the logs that ``early`` writes (or wrote) are
-    not written again.
+    not written again. ``meanwhile()`` is called in this thread while the files are being written.
     """
     logs: list[Path] = []
     # The figure workers are forked first, before the progress display starts its refresh thread (their
@@ -312,7 +357,7 @@ def _write_outputs(
         writer = FigureWriter([(out_dir / f"{name}.png", make) for name, make in plots])
     try:
         figures = _write_with_progress(
-            out_dir, results, mission, vehicle, writer, logs, quiet, len(plots), early
+            out_dir, results, mission, vehicle, writer, logs, quiet, len(plots), early, meanwhile
         )
     except BaseException:
         if writer is not None:
@@ -331,11 +376,12 @@ def _write_with_progress(
     quiet: bool,
     n_figures: int,
     early: _EarlyLogs | None = None,
+    meanwhile: Callable[[], Any] | None = None,
 ) -> list[Path]:
     """The logs (appended to ``logs``) and ``writer``'s figures, with one progress display; the figures.
 
     The logs ``early`` writes are its own (begun before; waited for here, their errors raised with the
-    others').
+    others'). ``meanwhile()`` is called once every file is begun, before they are waited for.
     """
     # One progress step per log, per figure and for the maps: long missions take seconds in each.
     with _progress(quiet, 24) as bar:
@@ -379,6 +425,8 @@ def _write_with_progress(
                             job = pool.submit(write, out_dir / name)
                         jobs.append(job)
                         job.add_done_callback(lambda _job: bar.advance(task))
+                if meanwhile is not None:
+                    meanwhile()
                 # Every file finished before the first error is raised (not the others cancelled).
                 errors = [job.exception() for job in [*jobs, small]]
                 for exc in errors:
@@ -577,6 +625,16 @@ def run_and_write(
                 own = (LOCK, MANIFEST)
                 return [p for p in out_dir.iterdir() if p.name not in before and p.name not in own]
 
+            tables: list[_Rendered] = []
+
+            def render_tables() -> None:
+                # Laid out while the files are written (~20 ms of rich's work for the survey's two runs),
+                # printed once they are.
+                if not json_out:
+                    tables.extend(
+                        _Rendered(out, table) for table in _metrics_tables(results, title, out.width)
+                    )
+
             try:
                 figs: Figures = []
                 # The figure process, importing matplotlib since before the runs, draws them (unless
@@ -597,7 +655,15 @@ def run_and_write(
                     finally:
                         early.join()
                 written = _write_outputs(
-                    out_dir, results, mis, veh, figs, quiet=json_out, early=early, writer=painter
+                    out_dir,
+                    results,
+                    mis,
+                    veh,
+                    figs,
+                    quiet=json_out,
+                    early=early,
+                    writer=painter,
+                    meanwhile=render_tables,
                 )
             except BaseException:
                 if painter is not None:
@@ -612,7 +678,9 @@ def run_and_write(
             if json_out:
                 sys.stdout.write(_summary_json(results) + "\n")
             else:
-                for table in _metrics_tables(results, title, out.width):
+                if not tables:
+                    render_tables()
+                for table in tables:
                     out.print(table)
                 out.print(f"wrote {len(written)} files to [bold]{escape(str(out_dir))}[/]")
         code = _report_endings(results, jobs, out_dir, ctrl_c.requested)
