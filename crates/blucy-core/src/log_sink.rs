@@ -6,8 +6,16 @@
 //! The run hands it full blocks over a channel and takes empty ones back, a fixed pool of them circulating,
 //! so nothing is allocated after the start. Both sinks add the same rows, in the same order, with the same
 //! operations: the log and the metrics are the same to the bit.
+//!
+//! The run's thread makes no system call to hand a group over: the other thread looks for full groups
+//! itself, sleeping [`POLL`] between looks, and is woken only when the run ends. (Woken by the run for
+//! every group, the wake-up's system call and the interrupt it sends to the other CPU cost the run about
+//! 4 µs each on a virtual machine, some 1.5 % of a Case 1 run.) The groups' blocks are kept for the next
+//! run ([`take_group`], [`give_back`]): a run neither allocates them nor clears their 56 KB each.
 
-use std::sync::mpsc::{Receiver, SyncSender};
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError};
+use std::sync::Mutex;
+use std::time::Duration;
 
 use crate::log::{Log, LogBlock, LogColumnSet};
 use crate::metrics::MetricsStream;
@@ -65,15 +73,37 @@ pub(crate) type BlockGroup = Vec<Box<LogBlock>>;
 /// Blocks in a [`BlockGroup`]: 256 rows, about 0.2 ms of a Case 1 run.
 pub(crate) const GROUP: usize = 4;
 
-/// A group of [`GROUP`] empty blocks, each leaving out the columns of `skip` ([`LogBlock::set_skip`]).
-pub(crate) fn block_group(skip: LogColumnSet) -> BlockGroup {
-    (0..GROUP)
-        .map(|_| {
-            let mut b = LogBlock::boxed();
-            b.set_skip(skip);
-            b
-        })
-        .collect()
+/// How long the other thread sleeps between two looks for full groups: about a fifth of the time a run
+/// takes to fill one, with two more groups in circulation to fill while it sleeps.
+pub(crate) const POLL: Duration = Duration::from_micros(200);
+
+/// Groups kept from finished runs for the next ones ([`take_group`], [`give_back`]).
+static KEPT: Mutex<Vec<BlockGroup>> = Mutex::new(Vec::new());
+
+/// Groups [`KEPT`] holds at most: those of two runs at a time (about 1.3 MB).
+const KEPT_MAX: usize = 6;
+
+/// A group of [`GROUP`] empty blocks, each leaving out the columns of `skip` ([`LogBlock::set_skip`]): one
+/// kept from a finished run ([`give_back`]) if there is one, else a new one. The rows a kept block held
+/// are never read: a row's columns are all written before it is read, and the columns of `skip` are
+/// neither written nor read.
+pub(crate) fn take_group(skip: LogColumnSet) -> BlockGroup {
+    let kept = KEPT.lock().ok().and_then(|mut k| k.pop());
+    let mut group = kept.unwrap_or_else(|| (0..GROUP).map(|_| LogBlock::boxed()).collect());
+    for b in &mut group {
+        b.clear();
+        b.set_skip(skip);
+    }
+    group
+}
+
+/// Keeps `group` for a later run ([`take_group`]), if fewer than [`KEPT_MAX`] are kept.
+pub(crate) fn give_back(group: BlockGroup) {
+    if let Ok(mut kept) = KEPT.lock() {
+        if kept.len() < KEPT_MAX && group.len() == GROUP {
+            kept.push(group);
+        }
+    }
 }
 
 /// Rows handed to another thread ([`take_blocks`]) a group of blocks at a time.
@@ -110,9 +140,11 @@ impl ThreadSink {
         }
     }
 
-    /// Sends the rows gathered and closes the channel (the other thread then finishes).
+    /// Sends the rows gathered and closes the channel (the other thread finishes once it has looked at
+    /// it again: wake it, [`std::thread::Thread::unpark`]); keeps the empty groups for a later run.
     pub(crate) fn finish(self) {
         let _ = self.full.try_send(self.group);
+        self.empty.try_iter().for_each(give_back);
     }
 }
 
@@ -138,19 +170,28 @@ impl RowSink for ThreadSink {
 
 /// The other thread of a [`ThreadSink`]: the blocks of each group received on `full` added to `metrics`
 /// and appended to `log`, in order, then the group sent back empty on `empty`, until the sink closes; gives
-/// the log and the metrics.
+/// the log and the metrics. It looks for full groups every [`POLL`] (or when unparked) and sleeps in
+/// between, so the sink never has to wake it.
 pub(crate) fn take_blocks(
     full: &Receiver<BlockGroup>,
     empty: &SyncSender<BlockGroup>,
     mut log: Log,
     mut metrics: MetricsStream,
 ) -> (Log, MetricsStream) {
-    for mut group in full {
-        for block in &mut group {
-            take(block, &mut log, &mut metrics);
+    loop {
+        match full.try_recv() {
+            Ok(mut group) => {
+                for block in &mut group {
+                    take(block, &mut log, &mut metrics);
+                }
+                // The sink has gone once the run has finished: the group is kept for a later run.
+                if let Err(TrySendError::Disconnected(group) | TrySendError::Full(group)) = empty.try_send(group) {
+                    give_back(group);
+                }
+            }
+            Err(TryRecvError::Empty) => std::thread::park_timeout(POLL),
+            Err(TryRecvError::Disconnected) => break,
         }
-        // Gone once the run has finished: nothing more to fill.
-        let _ = empty.try_send(group);
     }
     (log, metrics)
 }

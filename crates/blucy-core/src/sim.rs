@@ -935,14 +935,15 @@ impl Simulation {
     /// alone if the other cannot be started.
     pub fn run_with_log_thread(self, progress: &mut dyn FnMut(f64) -> bool) -> SimResult {
         // Groups of blocks in circulation: the run fills one while the other thread takes another (it takes
-        // a tenth of the time the run takes to fill one), the third covers that thread's being woken late.
+        // a tenth of the time the run takes to fill one), the third covers that thread's sleep between its
+        // looks (`log_sink::POLL`) and its being woken late.
         const GROUPS: usize = 3;
         let (log, metrics) = self.new_log(true);
         let skip = log.unstored();
         let (full_tx, full_rx) = mpsc::sync_channel(GROUPS);
         let (empty_tx, empty_rx) = mpsc::sync_channel(GROUPS);
         for _ in 1..GROUPS {
-            let _ = empty_tx.try_send(log_sink::block_group(skip));
+            let _ = empty_tx.try_send(log_sink::take_group(skip));
         }
         std::thread::scope(|scope| {
             let taker = std::thread::Builder::new()
@@ -952,9 +953,11 @@ impl Simulation {
                 return self.run_logging(progress, true);
             };
             let mut this = self;
-            let mut sink = ThreadSink::new(log_sink::block_group(skip), full_tx, empty_rx);
+            let mut sink = ThreadSink::new(log_sink::take_group(skip), full_tx, empty_rx);
             let (status, shapes) = this.fly(&mut sink, progress);
             sink.finish();
+            // The other thread sleeps between its looks for rows: the last ones are there now.
+            taker.thread().unpark();
             match taker.join() {
                 Ok((log, metrics)) => this.result(status, shapes, log, metrics),
                 // A panic there is a bug: handed on as it is (the bindings report it).
