@@ -96,8 +96,13 @@ def simulate(
     vehicle: Vehicle,
     config: Config,
     progress: Callable[[float], bool | None] | None = None,
+    log_thread: bool | None = None,
 ) -> dict[str, Any]:
     """Run one closed loop in Rust (GIL released): {"columns", "unstored", "status", "metrics", "legs"}.
+
+    The log's share of the work (the metrics, the columns' writes) runs on a second thread where the
+    machine has a second core; ``log_thread`` decides instead (``False``: one thread). The result is the
+    same to the bit either way.
 
     ``"unstored"`` describes the log columns the run did not store, by name: ``("zeros", width)`` for a
     column of zeros, ``("copy", source)`` for a copy of another column (``eta_nav`` of ``eta`` on the true

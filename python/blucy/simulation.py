@@ -95,6 +95,7 @@ def simulate(
     tether: bool | None = None,
     progress: ProgressCallback | None = None,
     label: str | None = None,
+    log_thread: bool | None = None,
 ) -> SimulationResult:
     """Run one closed-loop mission in Rust and return its log, status and metrics.
 
@@ -134,6 +135,11 @@ def simulate(
         interrupts the run (the status is then ``"interrupted"``).
     label : str, optional
         Name of the run in tables and legends (default ``"Case N"`` or ``"run"``).
+    log_thread : bool, optional
+        Whether the log's share of the work (the metrics over every row, the columns' writes) runs on a
+        second thread beside the closed loop. By default it does where the machine has a second core;
+        ``False`` keeps the run on one thread (for a caller that keeps every core busy with runs of its
+        own). The result is the same to the bit either way.
 
     Returns
     -------
@@ -169,7 +175,7 @@ def simulate(
     )
     if label is None:
         label = f"Case {case}" if case is not None else ("Case 1" if config is None else "run")
-    return run(mission, vehicle, cfg, progress=progress, label=label)
+    return run(mission, vehicle, cfg, progress=progress, label=label, log_thread=log_thread)
 
 
 def run(
@@ -179,6 +185,7 @@ def run(
     *,
     progress: ProgressCallback | None = None,
     label: str = "run",
+    log_thread: bool | None = None,
 ) -> SimulationResult:
     """Run validated inputs through the core (the step under :func:`simulate`, without conversions).
 
@@ -194,6 +201,8 @@ def run(
         As for :func:`simulate`.
     label : str, optional
         Name of the run.
+    log_thread : bool, optional
+        As for :func:`simulate`.
 
     Returns
     -------
@@ -218,7 +227,7 @@ def run(
         return res
 
     try:
-        raw = _core.simulate(mission.waypoints, vehicle, config, progress)
+        raw = _core.simulate(mission.waypoints, vehicle, config, progress, log_thread)
     except BaseException as exc:
         # Ctrl-C or a raising callback: what was simulated rides on the exception, as a result object.
         partial = getattr(exc, "partial", None)

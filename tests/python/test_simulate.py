@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -94,6 +95,43 @@ def test_same_seed_same_log_bit_for_bit():
         np.testing.assert_array_equal(a[name], b[name])
     c = blucy.simulate(case=2, duration=20.0, seed=8)
     assert not np.array_equal(a.nu, c.nu)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"case": 1, "duration": 120.0},
+        {"case": 2, "duration": 120.0, "seed": 5},
+        {"case": 3, "duration": 120.0, "sensors": "typical"},
+        {"case": 1, "duration": 120.0, "tether": True},
+    ],
+    ids=["case1", "case2", "case3-sensors", "tether"],
+)
+def test_one_thread_and_log_thread_give_the_same_bits(kwargs):
+    """A run on one thread and one with its log's share on a second thread: every column, byte for byte."""
+    seen: dict[bool, set[str]] = {False: set(), True: set()}
+
+    def names(key: bool):
+        # The threads of this process while the run goes (Linux), to see which way it went.
+        def progress(fraction: float) -> bool:
+            for comm in Path("/proc/self/task").glob("*/comm"):
+                seen[key].add(comm.read_text().strip())
+            return True
+
+        return progress
+
+    one = blucy.simulate(**kwargs, log_thread=False, progress=names(False))
+    two = blucy.simulate(**kwargs, log_thread=True, progress=names(True))
+    if Path("/proc/self/task").is_dir():
+        assert "blucy-log" in seen[True] and "blucy-log" not in seen[False]
+    assert len(one) == len(two) > 100
+    assert one.status == two.status
+    for name in one.columns:
+        assert one[name].tobytes() == two[name].tobytes(), name
+    a, b = one.metrics(), two.metrics()
+    assert a.keys() == b.keys()
+    assert all(np.float64(a[k]).tobytes() == np.float64(b[k]).tobytes() for k in a)
+    assert json.dumps(one.legs(), sort_keys=True) == json.dumps(two.legs(), sort_keys=True)
 
 
 def test_progress_false_interrupts():

@@ -103,7 +103,8 @@ static TWO_CORES: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
 
 /// Runs one closed-loop mission (`blucy_core::sim::simulate`) with the GIL released, the log's share of the
 /// work on a second thread where the machine has a second core (`simulate_with_log_thread`, the same
-/// result).
+/// result). `log_thread` decides instead: `True` a second thread whatever the cores, `False` one thread (for
+/// a caller that keeps every core busy with runs of its own).
 ///
 /// `progress(fraction)` (optional) is called every few thousand steps with the GIL re-acquired; Ctrl-C is
 /// checked at the same moments. Returns a dict with `columns` (name -> numpy array, moved from the log
@@ -114,13 +115,14 @@ static TWO_CORES: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
 /// with status `interrupted`), so that nothing computed is lost. A panic in the core (a bug) becomes
 /// `blucy.SimulationError`.
 #[pyfunction]
-#[pyo3(signature = (waypoints, vehicle, config, progress=None))]
+#[pyo3(signature = (waypoints, vehicle, config, progress=None, log_thread=None))]
 pub fn simulate<'py>(
     py: Python<'py>,
     waypoints: &Bound<'py, PyAny>,
     vehicle: &Vehicle,
     config: &Config,
     progress: Option<Py<PyAny>>,
+    log_thread: Option<bool>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let wps = waypoints_arg(py, "waypoints", waypoints)?;
     let params = vehicle.inner.clone();
@@ -147,9 +149,11 @@ pub fn simulate<'py>(
         };
         // A single run: its log's share (the metrics, the columns' writes) on a second core where there is
         // one, beside the closed loop (the same result to the bit).
-        let two_cores = *TWO_CORES.get_or_init(|| std::thread::available_parallelism().is_ok_and(|n| n.get() > 1));
+        let log_thread = log_thread.unwrap_or_else(|| {
+            *TWO_CORES.get_or_init(|| std::thread::available_parallelism().is_ok_and(|n| n.get() > 1))
+        });
         catch_panic_detached("simulate", || {
-            if two_cores {
+            if log_thread {
                 simulate_with_log_thread(&wps, &params, &cfg, &mut on_progress)
             } else {
                 core_simulate(&wps, &params, &cfg, &mut on_progress)
