@@ -145,6 +145,22 @@ def geojson(
     dict
         The GeoJSON document (``json.dumps`` it).
     """
+    return _geojson(mission, _track_coords(mission, results, tolerance), tolerance)
+
+
+def _track_coords(
+    mission: Mission, results: Sequence[SimulationResult], tolerance: float
+) -> list[tuple[SimulationResult, list[list[float]]]]:
+    """Each run with a track of two points or more, with its thinned track's :func:`_coords`."""
+    origin = _need_origin(mission)
+    tracks = [(res, _track(res, tolerance)) for res in results]
+    return [(res, _coords(track, origin)) for res, track in tracks if len(track) >= 2]
+
+
+def _geojson(
+    mission: Mission, tracks: Sequence[tuple[SimulationResult, list[list[float]]]], tolerance: float
+) -> dict[str, Any]:
+    """:func:`geojson` of the tracks made by :func:`_track_coords`."""
     origin = _need_origin(mission)
     wp = mission.waypoints
     features: list[dict[str, Any]] = [
@@ -159,10 +175,7 @@ def geojson(
             "geometry": {"type": "MultiPoint", "coordinates": _coords(wp, origin)},
         },
     ]
-    for res in results:
-        track = _track(res, tolerance)
-        if len(track) < 2:
-            continue
+    for res, coords in tracks:
         features.append(
             {
                 "type": "Feature",
@@ -173,7 +186,7 @@ def geojson(
                     "duration_s": res.status.time,
                     "simplified_tolerance_m": tolerance,
                 },
-                "geometry": {"type": "LineString", "coordinates": _coords(track, origin)},
+                "geometry": {"type": "LineString", "coordinates": coords},
             }
         )
     return {"type": "FeatureCollection", "name": mission.name, "features": features}
@@ -198,18 +211,25 @@ def kml(
     str
         The KML text; names are XML-escaped.
     """
+    return _kml(mission, _track_coords(mission, results, tolerance), tolerance)
+
+
+def _kml(
+    mission: Mission, tracks: Sequence[tuple[SimulationResult, list[list[float]]]], tolerance: float
+) -> str:
+    """:func:`kml` of the tracks made by :func:`_track_coords`."""
     origin = _need_origin(mission)
 
-    def coords(ned: npt.NDArray[np.float64]) -> str:
-        return "\n".join(f"{lon:.9f},{lat:.9f},{alt:.3f}" for lon, lat, alt in _coords(ned, origin))
+    def text(positions: list[list[float]]) -> str:
+        return "\n".join(f"{lon:.9f},{lat:.9f},{alt:.3f}" for lon, lat, alt in positions)
 
-    def placemark(name: str, desc: str, style: str, ned: npt.NDArray[np.float64]) -> str:
+    def placemark(name: str, desc: str, style: str, pos: list[list[float]]) -> str:
         return (
             f"  <Placemark>\n    <name>{_xml_escape(name)}</name>\n"
             f"    <description>{_xml_escape(desc)}</description>\n"
             f"    <styleUrl>#{style}</styleUrl>\n    <LineString>\n      <tessellate>1</tessellate>\n"
             "      <altitudeMode>clampToGround</altitudeMode>\n"
-            f"      <coordinates>\n{coords(ned)}\n      </coordinates>\n    </LineString>\n  </Placemark>\n"
+            f"      <coordinates>\n{text(pos)}\n      </coordinates>\n    </LineString>\n  </Placemark>\n"
         )
 
     depth = mission.waypoints[:, 2]
@@ -218,17 +238,15 @@ def kml(
         f"{len(mission)} waypoints, {mission.total_length():.0f} m, "
         f"depth {depth.min():g} to {depth.max():g} m (altitude values are -depth)",
         "planned",
-        mission.waypoints,
+        _coords(mission.waypoints, origin),
     )
-    for res in results:
-        track = _track(res, tolerance)
-        if len(track) >= 2:
-            body += placemark(
-                f"{res.label}: flown track",
-                f"status {res.status.kind}, {res.status.time:.0f} s; thinned to {tolerance} m",
-                "track",
-                track,
-            )
+    for res, coords in tracks:
+        body += placemark(
+            f"{res.label}: flown track",
+            f"status {res.status.kind}, {res.status.time:.0f} s; thinned to {tolerance} m",
+            "track",
+            coords,
+        )
     return (
         '<?xml version="1.0" encoding="UTF-8"?>\n<kml xmlns="http://www.opengis.net/kml/2.2">\n<Document>\n'
         f"  <name>{_xml_escape(mission.name)}</name>\n"
@@ -312,7 +330,11 @@ def write_map_files(
     written = [out / "lines.csv"]
     atomic_write_text(written[0], lines_csv(results, mission))
     if mission.origin is not None:
-        atomic_write_text(out / "tracks.geojson", json.dumps(geojson(mission, results)) + "\n")
-        atomic_write_text(out / "tracks.kml", kml(mission, results))
+        # Each track thinned and converted once, for both files.
+        tracks = _track_coords(mission, results, TRACK_TOLERANCE)
+        atomic_write_text(
+            out / "tracks.geojson", json.dumps(_geojson(mission, tracks, TRACK_TOLERANCE)) + "\n"
+        )
+        atomic_write_text(out / "tracks.kml", _kml(mission, tracks, TRACK_TOLERANCE))
         written += [out / "tracks.geojson", out / "tracks.kml"]
     return written
