@@ -204,6 +204,12 @@ impl<W: AsRef<[[f64; 3]]>, C: Controller> Autopilot<W, C> {
         &self.last_control
     }
 
+    /// The same, to be written over by a test.
+    #[cfg(test)]
+    pub(crate) fn last_control_mut(&mut self) -> &mut ControlOutput {
+        &mut self.last_control
+    }
+
     /// Back to the start: guidance to the first segment, controller states cleared, thrusters idle, all
     /// healthy, the nominal allocation.
     pub fn reset(&mut self) {

@@ -83,6 +83,34 @@ pub(crate) fn step_kept(
     step_on(Sse2, world, t, x, cmd, dt, kept)
 }
 
+/// [`step_kept`] written over `x` itself: the step's result stored where the state is kept, not
+/// returned through the dispatch and copied in (a 144-byte `memcpy` per step).
+pub(crate) fn step_kept_in_place(
+    world: &ClosedLoopPlant,
+    t: f64,
+    x: &mut SVector<f64, STATE_DIM>,
+    cmd: &RpmCommand,
+    dt: f64,
+    kept: Option<&FirstStage>,
+) {
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    if let Some(simd) = pulp::x86::V3::try_new() {
+        // The closure consumes the token, so that it is `FnOnce` only (see `Once`).
+        let once = crate::control::lanes::Once;
+        simd.vectorize(
+            #[inline(always)]
+            move || {
+                once.consume();
+                let next = step_on(simd, world, t, x, cmd, dt, kept);
+                *x = next;
+            },
+        );
+        return;
+    }
+    let next = step_on(Sse2, world, t, x, cmd, dt, kept);
+    *x = next;
+}
+
 /// [`step_kept`] on the lanes `l` (whatever instruction set the caller is compiled for).
 ///
 /// The stages' states and the step's sum are formed entry by entry on arrays, with the operations of

@@ -733,7 +733,7 @@ impl Simulation {
         // The last log row's attitude and thrust (taken at this state: only `run` records and keeps them),
         // if it was taken in this water.
         let kept = self.kept.as_ref().filter(|k| k.holds_for(&self.world));
-        self.x = lag_step::step_kept(&self.world, self.t, &self.x, &rpm_cmd, dt, kept);
+        lag_step::step_kept_in_place(&self.world, self.t, &mut self.x, &rpm_cmd, dt, kept);
         self.kept = None;
         self.step += 1;
         self.t = self.step as f64 * dt;
@@ -755,10 +755,11 @@ impl Simulation {
         // The common case, every check passed, tested first; the reason is worked out only when one fails.
         let env = &self.config.sim.envelope;
         let x = &self.x.data.0[0];
-        // `v * 0` is a zero (of `v`'s sign) for a finite `v`, NaN otherwise: the bits of the products or-ed
-        // together are at most the sign bit when every value is finite (side by side, without branches).
-        let products = |v: &[f64]| v.iter().fold(0u64, |bits, &v| bits | (v * 0.0).to_bits());
-        let finite = (products(x) | products(self.autopilot.last_control().tau.as_slice())) & !(1u64 << 63) == 0;
+        // The sum of the values is not finite if one of them is not (a NaN stays NaN, an infinity stays
+        // infinite or meets the other sign's and gives NaN), and may be for finite values only if it
+        // overflows, which the reason's own checks (one by one) then clear: one addition per value.
+        let sum = x.iter().chain(self.autopilot.last_control().tau.iter()).fold(0.0, |s, &v| s + v);
+        let finite = sum.is_finite();
         let [_, _, depth, roll, pitch, ..] = *x;
         let inside = roll.to_degrees().abs() <= env.max_roll_deg
             && pitch.to_degrees().abs() <= env.max_pitch_deg
@@ -1444,6 +1445,10 @@ mod tests {
             let a = lag_step::step_kept(&sim.world, sim.t, x, cmd, dt, kept);
             let b = lag_step::step_on(Sse2, &sim.world, sim.t, x, cmd, dt, kept);
             assert_eq!(bits(a), bits(b), "from {x} with {cmd:?}");
+            // The step written over the state itself (what the simulator runs).
+            let mut c = *x;
+            lag_step::step_kept_in_place(&sim.world, sim.t, &mut c, cmd, dt, kept);
+            assert_eq!(bits(c), bits(b), "in place from {x} with {cmd:?}");
         };
         same(&sim.x, &cmd, Some(&kept));
         same(&sim.x, &cmd, None);
@@ -1592,7 +1597,8 @@ mod tests {
     }
 
     /// The divergence check's test of finiteness finds any non-finite entry of the state (NaN of either
-    /// sign, either infinity) and passes finite extremes (the largest, the smallest subnormal, signed zeros).
+    /// sign, either infinity) and of the controller's command, and passes finite extremes (the largest, the
+    /// smallest subnormal, signed zeros), also where their sum overflows.
     #[test]
     fn the_divergence_check_finds_every_non_finite_entry() {
         let sim = Simulation::new(&PAPER_SURVEY, &VehicleParams::blucy_default(), &RunConfig::case1()).unwrap();
@@ -1610,6 +1616,20 @@ mod tests {
                 s.x[k] = fine;
                 assert!(s.divergence().is_none(), "x[{k}] = {fine:e}");
             }
+        }
+        // Finite values whose sum overflows to either infinity, or cancels.
+        for (a, b) in [(0, 1), (12, 17), (1, 13)] {
+            for (va, vb) in [(f64::MAX, f64::MAX), (-f64::MAX, -f64::MAX), (f64::MAX, -f64::MAX)] {
+                let mut s = sim.clone();
+                s.x[a] = va;
+                s.x[b] = vb;
+                assert!(s.divergence().is_none(), "x[{a}] = {va:e}, x[{b}] = {vb:e}");
+            }
+        }
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut s = sim.clone();
+            s.autopilot.last_control_mut().tau[1] = bad;
+            assert!(s.divergence().is_some_and(|r| r.contains("command")), "tau = {bad}");
         }
     }
 
