@@ -18,6 +18,7 @@ it); leave the count to the profile unless a property is slow.
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -49,6 +50,12 @@ settings.register_profile(
 )
 # An unknown name raises hypothesis.errors.InvalidArgument here, at collection: a typo in CI fails loudly.
 settings.load_profile(os.environ.get(PROFILE_ENV, "ci"))
+
+# A suite started in the background by a shell without job control inherits SIGINT ignored, and so would
+# every process the Ctrl-C tests start (blucy rightly keeps an ignored SIGINT ignored): those tests press
+# Ctrl-C, so the processes they start get the default disposition, whoever started the suite.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture
