@@ -152,19 +152,22 @@ def leave_if_done(code: object) -> None:
         return
     if any(t is not main and not t.daemon for t in threading.enumerate()):
         return
-    try:
-        for stream in (sys.stdout, sys.stderr):
-            if stream is not None:
-                stream.flush()
-    except (OSError, ValueError):
+    if not _flushed():
         return
     import atexit
 
     atexit._run_exitfuncs()
+    if not _flushed():
+        return
+    os._exit(0 if code is None else code)
+
+
+def _flushed() -> bool:
+    """Flush standard output and error; whether that worked (if not, the normal exit reports it)."""
     try:
         for stream in (sys.stdout, sys.stderr):
             if stream is not None:
                 stream.flush()
     except (OSError, ValueError):
-        return
-    os._exit(0 if code is None else code)
+        return False
+    return True
