@@ -30,7 +30,7 @@ import pickle
 import signal
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -720,19 +720,54 @@ def import_figure_modules() -> None:
     """Import matplotlib, the figure modules and those the runs unpickle into (in a figure process).
 
     The garbage collector is off meanwhile: imports allocate many objects and free few, and its
-    collections (a few percent of matplotlib's import) find nothing to free.
+    collections (a few percent of matplotlib's import) find nothing to free. The artist classes
+    matplotlib defines meanwhile get ``set`` methods without their docstring's table of properties
+    (:func:`_artist_property_tables_skipped`): a process that only draws never reads them.
     """
     enabled = gc.isenabled()
     gc.disable()
     try:
-        import blucy.plot_legend
-        import blucy.plot_sets
-        import blucy.plots
-        import blucy.plots_tether
-        import blucy.results  # noqa: F401
+        with _artist_property_tables_skipped():
+            import blucy.plot_legend
+            import blucy.plot_sets
+            import blucy.plots
+            import blucy.plots_tether
+            import blucy.results  # noqa: F401
     finally:
         if enabled:
             gc.enable()
+
+
+def _no_property_table(artist: object) -> str:
+    """What ``matplotlib.artist.kwdoc`` gives while :func:`_artist_property_tables_skipped` holds."""
+    return ""
+
+
+@contextlib.contextmanager
+def _artist_property_tables_skipped() -> Iterator[None]:
+    """Within: matplotlib's ``kwdoc`` (the table of an artist's properties) gives an empty text.
+
+    matplotlib writes that table into the docstring of every artist class's ``set`` method as the
+    class is defined, and into a few docstrings more (``Line2D``'s, ``Patch``'s keyword arguments):
+    introspection of each class's setters and their docstrings, about a sixth of the figure modules'
+    import (``cProfile``: 0.49 of 1.68 s), on the figure process's critical path. Nothing is drawn
+    differently: the tables are documentation only. ``kwdoc`` is restored on the way out, so a class
+    defined later gets its table again; without ``matplotlib.artist.kwdoc`` nothing is changed.
+    """
+    try:
+        import matplotlib.artist as artist
+    except ImportError:
+        yield
+        return
+    kwdoc = getattr(artist, "kwdoc", None)
+    if not callable(kwdoc):
+        yield
+        return
+    artist.kwdoc = _no_property_table
+    try:
+        yield
+    finally:
+        artist.kwdoc = kwdoc
 
 
 #: The figure process forked as the command started (:func:`fork_early`), until it is taken.

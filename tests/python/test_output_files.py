@@ -474,3 +474,56 @@ def test_importing_the_figure_modules_leaves_the_garbage_collector_as_it_was():
         assert not gc.isenabled()
     finally:
         gc.enable()
+
+
+_DRAW_IN_A_FRESH_PROCESS = """
+import sys
+from pathlib import Path
+
+skip = sys.argv[2] == "skip"
+if skip:
+    from blucy.figure_files import import_figure_modules
+
+    import_figure_modules()
+import matplotlib.artist
+import matplotlib.lines
+
+import blucy
+from blucy import plots
+from blucy.figure_files import save_png
+
+# The property tables are left out only while the figure modules are imported, and only then.
+assert matplotlib.artist.kwdoc.__name__ == "kwdoc"
+table = "agg_filter"  # a property every artist's table lists
+assert (table in matplotlib.lines.Line2D.set.__doc__) is not skip
+
+
+class Later(matplotlib.artist.Artist):
+    pass
+
+
+assert table in Later.set.__doc__
+run = blucy.simulate(case=2, duration=20.0)
+for name in ("errors", "states"):
+    save_png(getattr(plots, name)([run]), Path(sys.argv[1]) / f"{name}.png")
+"""
+
+
+def test_the_figure_process_imports_draw_the_same_pngs(tmp_path):
+    """The figure modules imported without the artists' property tables draw the same bytes."""
+    import subprocess
+    import sys
+
+    out = {}
+    for way in ("skip", "full"):
+        out[way] = tmp_path / way
+        out[way].mkdir()
+        done = subprocess.run(
+            [sys.executable, "-c", _DRAW_IN_A_FRESH_PROCESS, str(out[way]), way],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert done.returncode == 0, done.stderr
+    for name in ("errors.png", "states.png"):
+        assert (out["skip"] / name).read_bytes() == (out["full"] / name).read_bytes()
