@@ -42,7 +42,9 @@ __all__ = [
     "bench_floors",
     "bench_simulate_command",
     "bench_step",
+    "cpu_times",
     "floor_rows",
+    "steal_fraction",
 ]
 
 #: The floors: measurement -> (floor, unit). The values are compared in the table, never asserted.
@@ -209,13 +211,15 @@ def bench_floors(case1: dict[str, Any], quick: bool = False) -> dict[str, Any]:
     dict
         ``closed_loop_step``, ``simulate``, ``simulate_no_plots``, ``derivative``, ``components``,
         ``values`` (each figure of :data:`FLOORS` by name), ``repeat`` (the rounds) and ``load`` (the
-        1-minute load average ``before`` and ``after``, and the number of ``cpus``: wall-clock figures
-        measured beside other work are not the machine's).
+        1-minute load average ``before`` and ``after``, the number of ``cpus``, and the fraction of
+        the CPUs' time the host ``steal``-s meanwhile, :func:`steal_fraction`, ``None`` off Linux:
+        wall-clock figures measured beside other work, or while the host runs other guests, are not
+        the machine's).
     """
     from blucy.bench import bench_case1
 
     rounds = 1 if quick else 3
-    load_before = _load()
+    load_before, times_before = _load(), _cpu_times_now()
     steps, sims, sims_np, ders, parts, case1s = [], [], [], [], [], [case1]
     for _ in range(rounds):
         steps.append(bench_step(repeat=1))
@@ -240,7 +244,12 @@ def bench_floors(case1: dict[str, Any], quick: bool = False) -> dict[str, Any]:
     sim, sim_np = best_command(sims), best_command(sims_np)
     return {
         "repeat": rounds,
-        "load": {"before": load_before, "after": _load(), "cpus": os.cpu_count() or 1},
+        "load": {
+            "before": load_before,
+            "after": _load(),
+            "cpus": os.cpu_count() or 1,
+            "steal": steal_fraction(times_before, _cpu_times_now()),
+        },
         "closed_loop_step": step,
         "simulate": sim,
         "simulate_no_plots": sim_np,
@@ -263,6 +272,66 @@ def _load() -> float | None:
     try:
         return os.getloadavg()[0]
     except (AttributeError, OSError):
+        return None
+
+
+def cpu_times(stat: str) -> tuple[int, int] | None:
+    """``(steal, total)`` clock ticks of all CPUs from the text of Linux's ``/proc/stat``.
+
+    The first line, ``cpu  user nice system idle iowait irq softirq steal ...``, adds up the time of
+    every CPU since boot; *steal* is the time a virtual CPU was ready to run while its host ran another
+    guest. The total is the first eight fields (``guest`` and ``guest_nice`` are already counted in
+    ``user`` and ``nice``). ``None`` for a text without that line (another system, an older kernel
+    without the steal field).
+
+    Parameters
+    ----------
+    stat : str
+        The contents of ``/proc/stat``.
+
+    Returns
+    -------
+    tuple of int or None
+        The steal and total ticks.
+    """
+    for line in stat.splitlines():
+        fields = line.split()
+        if fields[:1] != ["cpu"]:
+            continue
+        try:
+            ticks = [int(f) for f in fields[1:9]]
+        except ValueError:
+            return None
+        return (ticks[7], sum(ticks)) if len(ticks) == 8 else None
+    return None
+
+
+def steal_fraction(before: tuple[int, int] | None, after: tuple[int, int] | None) -> float | None:
+    """The fraction of the CPUs' time stolen by the host between two :func:`cpu_times` readings.
+
+    Parameters
+    ----------
+    before, after : tuple of int or None
+        ``(steal, total)`` at the start and at the end.
+
+    Returns
+    -------
+    float or None
+        In ``[0, 1]``; ``None`` if either reading is missing or no time passed between them.
+    """
+    if before is None or after is None:
+        return None
+    steal, total = after[0] - before[0], after[1] - before[1]
+    if total <= 0 or steal < 0:
+        return None
+    return min(steal / total, 1.0)
+
+
+def _cpu_times_now() -> tuple[int, int] | None:
+    """:func:`cpu_times` of this system now (``None`` without a readable ``/proc/stat``)."""
+    try:
+        return cpu_times(Path("/proc/stat").read_text(encoding="ascii", errors="replace"))
+    except OSError:
         return None
 
 
@@ -311,6 +380,16 @@ def floor_rows(floors: dict[str, Any]) -> list[tuple[str, str, str]]:
             f"1-minute load average before and after, {load['cpus']} CPUs; each figure is the best of "
             f"{floors['repeat']} round(s) spread over the measurement; a load above about half the CPUs "
             "means other work inflated them",
+        )
+    )
+    steal = load.get("steal")
+    rows.append(
+        (
+            "CPU time stolen by the host",
+            "n/a" if steal is None else f"{100 * steal:.1f} %",
+            "of the CPUs' time while measuring, a virtual machine's CPUs ready to run while the host ran "
+            "other guests (/proc/stat); the load average does not show it, and above a few per cent the "
+            "wall-clock figures are the host's slow phase as much as blucy's",
         )
     )
     parts = floors["components"]

@@ -268,12 +268,17 @@ def test_bench_quick(tmp_path):
     assert floors["repeat"] == 1
     assert floors["load"]["cpus"] >= 1
     assert all(v is None or v >= 0 for v in (floors["load"]["before"], floors["load"]["after"]))
+    steal = floors["load"]["steal"]
+    assert steal is None or 0.0 <= steal <= 1.0
+    if Path("/proc/stat").exists():
+        assert steal is not None  # Linux reports it
 
     table = run_cli("bench", "--quick", "--python-steps", "50", cwd=tmp_path).stdout
     rows = ("case1 end to end", "decimation=1", "decimation=10", "growth exponent", "plain-Python loop")
     rows += ("closed-loop step from Python", "blucy simulate --no-plots", "Vehicle.derivative per call")
     rows += ("NAISMC update", "allocation", "closed-loop step in Rust", "instructions per step")
-    for row in (*rows, "Vehicle.derivative_batch", "machine load while measuring"):
+    rows += ("Vehicle.derivative_batch", "machine load while measuring", "CPU time stolen by the host")
+    for row in rows:
         assert row in table, row
 
 
