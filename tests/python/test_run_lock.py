@@ -170,3 +170,31 @@ def test_campaign_resume_keeps_the_list_of_its_files(tmp_path, second):
     assert proc.returncode == 0, proc.stderr
     assert _manifest(out) == listed
     assert len(_csv_rows(out / "runs.csv")) == 4
+
+
+def test_the_manifest_is_written_when_it_gains_a_name_and_only_then(tmp_path):
+    from blucy.cli.outdir import output_dir
+
+    out = tmp_path / "out"
+    with output_dir(out, overwrite=False) as held:
+        (out / "a.csv").write_text("1\n")
+        held.record([out / "a.csv"])
+        first = (out / MANIFEST).stat().st_ino
+        assert (out / MANIFEST).read_text() == "a.csv\n"
+        held.record([out / "a.csv"])  # nothing new: the same file, not written again
+        assert (out / MANIFEST).stat().st_ino == first
+        (out / "b.csv").write_text("2\n")
+        held.record([out / "b.csv"])  # a new name: written again (renamed into place)
+        assert (out / MANIFEST).read_text() == "a.csv\nb.csv\n"
+        second = (out / MANIFEST).stat().st_ino
+        assert second != first
+        (out / "c.csv").write_text("3\n")
+    # The directory's files the command did not record are added as it is left; with none, no write.
+    assert (out / MANIFEST).read_text() == "a.csv\nb.csv\nc.csv\n"
+    with output_dir(out, overwrite=True) as held:
+        (out / "d.csv").write_text("4\n")
+    assert (out / MANIFEST).read_text() == "d.csv\n"
+    assert not (out / "a.csv").exists()
+    with output_dir(tmp_path / "empty", overwrite=False):
+        pass
+    assert (tmp_path / "empty" / MANIFEST).read_text() == ""  # a run that wrote nothing lists nothing

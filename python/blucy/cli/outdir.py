@@ -36,14 +36,23 @@ class OutputDir:
         self.path = path
         self._written: list[str] = list(previous or [])
         self._before = {p.name for p in path.iterdir()}
+        # How many names the manifest on disk lists (None: not written by this run yet).
+        self._on_disk: int | None = None
 
     def record(self, files: list[Path]) -> None:
-        """Add ``files`` (inside the directory) to the manifest, written at once (atomically)."""
+        """Add ``files`` (inside the directory) to the manifest, written at once (atomically).
+
+        The manifest is written when it gains a name, or the first time; a call that adds nothing to
+        the manifest already written leaves it as it is (the same bytes).
+        """
         for f in files:
             name = f.name if f.parent.resolve() == self.path.resolve() else str(f)
             if name not in self._written:
                 self._written.append(name)
+        if self._on_disk == len(self._written):
+            return
         atomic_write_text(self.path / MANIFEST, "".join(n + "\n" for n in self._written))
+        self._on_disk = len(self._written)
 
     def record_new(self) -> None:
         """Add every file that appeared in the directory since it was held (not the lock or manifest)."""
