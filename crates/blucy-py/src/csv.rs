@@ -445,8 +445,7 @@ pub(crate) fn write_csv(py: Python<'_>, path: PathBuf, header: &str, columns: Ve
         // A C-contiguous array (every log column) is read where it lies, borrowed read-only (`arrays` holds
         // the borrows until the file is written); another layout is copied by `iter`, in logical (row-major)
         // order whatever its memory layout (element by element, slower).
-        let values =
-            arr.as_array().to_slice().map_or_else(|| Cow::Owned(view.iter().copied().collect()), Cow::Borrowed);
+        let values = view.to_slice().map_or_else(|| Cow::Owned(view.iter().copied().collect()), Cow::Borrowed);
         blocks.push(Block { width, values });
     }
     let rows = rows.unwrap_or(0);
